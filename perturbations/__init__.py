@@ -1,0 +1,1 @@
+"""Stochastic length-perturbation waveforms (Kirsch, Boskov & Rymer 1994 protocol)."""

@@ -1,0 +1,1 @@
+"""Paper tables, figures and the HTML report."""

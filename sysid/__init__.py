@@ -1,0 +1,1 @@
+"""System identification: Welch frequency responses, coherence, band selection, fits, VAF."""

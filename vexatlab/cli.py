@@ -1,0 +1,56 @@
+"""The ``vexatlab`` command line.
+
+Each command lives in its own module under :mod:`vexatlab.commands` and is imported only when it
+is invoked (or when ``--help`` lists it), so ``vexatlab --help`` stays fast and a broken optional
+command cannot take the others down.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import click
+
+# command name -> (module, attribute, one-line help used when listing)
+COMMANDS: dict[str, tuple[str, str, str]] = {
+    "curves": ("vexatlab.commands.curves", "command", "Tabulate and plot a parameter set's curves."),
+    "perturb": ("vexatlab.commands.perturb", "command", "Generate the stochastic length waveforms."),
+    "simulate": ("vexatlab.commands.simulate", "command", "Simulate one trial and write its CSV."),
+    "sysid": ("vexatlab.commands.sysid_cmd", "command", "Frequency response and K, B fit of a recording."),
+    "study": ("vexatlab.commands.study", "command", "Run a batch study (kirsch1994)."),
+    "experiment": ("vexatlab.commands.experiment", "command", "Run a benchmark experiment."),
+    "report": ("vexatlab.commands.report", "command", "(Re)build report.html from results on disk."),
+}
+
+
+class LazyGroup(click.Group):
+    """A click group whose subcommands are imported on first use."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return list(COMMANDS)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in COMMANDS:
+            return None
+        module_name, attr, _ = COMMANDS[cmd_name]
+        module = importlib.import_module(module_name)
+        return getattr(module, attr)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        rows = [(name, help_text) for name, (_, _, help_text) in COMMANDS.items()]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
+
+
+@click.group(cls=LazyGroup)
+@click.version_option(package_name="vexatlab")
+def main() -> None:
+    """vexatlab: measure and compare the mechanical impedance of muscle models.
+
+    VEXAT and Hill musculotendon models, stochastic length perturbations, Welch
+    frequency responses, spring-damper fits (Millard, Franklin & Herzog, eLife 2023).
+    """
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

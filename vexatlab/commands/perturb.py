@@ -1,0 +1,5 @@
+"""`vexatlab perturb` (not built yet)."""
+
+from vexatlab.commands._stub import not_built
+
+command = not_built("perturb", 3)

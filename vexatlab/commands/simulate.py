@@ -1,0 +1,5 @@
+"""`vexatlab simulate` (not built yet)."""
+
+from vexatlab.commands._stub import not_built
+
+command = not_built("simulate", 7)

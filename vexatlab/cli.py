@@ -12,14 +12,15 @@ import importlib
 import click
 
 # command name -> (module, attribute, one-line help used when listing)
+_PKG = "vexatlab.commands"
 COMMANDS: dict[str, tuple[str, str, str]] = {
-    "curves": ("vexatlab.commands.curves", "command", "Tabulate and plot a parameter set's curves."),
-    "perturb": ("vexatlab.commands.perturb", "command", "Generate the stochastic length waveforms."),
-    "simulate": ("vexatlab.commands.simulate", "command", "Simulate one trial and write its CSV."),
-    "sysid": ("vexatlab.commands.sysid_cmd", "command", "Frequency response and K, B fit of a recording."),
-    "study": ("vexatlab.commands.study", "command", "Run a batch study (kirsch1994)."),
-    "experiment": ("vexatlab.commands.experiment", "command", "Run a benchmark experiment."),
-    "report": ("vexatlab.commands.report", "command", "(Re)build report.html from results on disk."),
+    "curves": (f"{_PKG}.curves", "command", "Tabulate and plot a parameter set's curves."),
+    "perturb": (f"{_PKG}.perturb", "command", "Generate the stochastic length waveforms."),
+    "simulate": (f"{_PKG}.simulate", "command", "Simulate one trial and write its CSV."),
+    "sysid": (f"{_PKG}.sysid_cmd", "command", "Frequency response and K, B fit of a recording."),
+    "study": (f"{_PKG}.study", "command", "Run a batch study (kirsch1994)."),
+    "experiment": (f"{_PKG}.experiment", "command", "Run a benchmark experiment."),
+    "report": (f"{_PKG}.report", "command", "(Re)build report.html from results on disk."),
 }
 
 

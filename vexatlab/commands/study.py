@@ -1,5 +1,97 @@
-"""`vexatlab study` (not built yet)."""
+"""`vexatlab study kirsch1994`: the stochastic-perturbation study of paper §3.1 end to end."""
 
-from vexatlab.commands._stub import not_built
+from __future__ import annotations
 
-command = not_built("study", 4)
+import os
+import sys
+from pathlib import Path
+
+import click
+
+
+def parse_forces(text: str) -> list[float]:
+    """Parse ``start:step:stop`` (inclusive, MATLAB style) or a comma list of forces in N."""
+    try:
+        if ":" in text:
+            parts = [float(p) for p in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, step, stop = parts
+            if step <= 0 or stop < start:
+                raise ValueError
+            n = int(round((stop - start) / step)) + 1
+            values = [round(start + i * step, 10) for i in range(n)]
+        else:
+            values = [float(p) for p in text.split(",") if p.strip()]
+    except ValueError:
+        raise click.BadParameter(
+            f"{text!r}: expected start:step:stop (e.g. 2.5:1:11.5) or a comma list of forces in N",
+            param_hint="--forces-n",
+        ) from None
+    if not values or any(not (v > 0) for v in values):
+        raise click.BadParameter(
+            f"{text!r}: every force must be > 0 N", param_hint="--forces-n"
+        )
+    return values
+
+
+def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
+    values = [v.strip() for v in text.split(",") if v.strip()]
+    bad = [v for v in values if v not in allowed]
+    if bad or not values:
+        raise click.BadParameter(
+            f"{text!r}: allowed a comma list of {', '.join(allowed)}", param_hint=hint
+        )
+    return values
+
+
+@click.command(name="study")
+@click.argument("name", type=click.Choice(["kirsch1994"]))
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Output folder (created; an existing study there is resumed).")
+@click.option("--jobs", type=click.IntRange(min=1), default=None,
+              help="Worker processes [default: all cores].")
+@click.option("--models", default="vexat,hill", show_default=True, help="Comma list: vexat,hill.")
+@click.option("--tendons", default="elastic,rigid", show_default=True,
+              help="Comma list: elastic,rigid.")
+@click.option("--forces-n", default="2.5:1:11.5", show_default=True,
+              help="Nominal forces in N: start:step:stop or a comma list.")
+@click.option("--quick", is_flag=True,
+              help="Reduced smoke-test set: 2 forces, elastic tendon (plus the Fig-3 trials).")
+@click.option("--reference-data", type=click.Path(exists=True, file_okay=False, path_type=Path),
+              default=None, help="Folder laid out like shared/reference-data (Kirsch overlays).")
+@click.option("--variant", type=click.Choice(["reference", "paper"]), default="reference",
+              show_default=True, help="Reproduce the reference code, or the paper text.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the waveform base vector.")
+@click.option("--params", "params_file", type=click.Path(exists=True, dir_okay=False),
+              default=None, help="A TOML parameter set used in place of the cat soleus presets.")
+@click.option("--progress/--no-progress", default=True, show_default=True)
+def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_data, variant,
+            seed, params_file, progress) -> None:
+    """Run a batch study. NAME: kirsch1994 (paper Tables 4, 5 and Figs 5-8, 16)."""
+    from vexatlab.experiments import kirsch1994 as k94
+    from vexatlab.experiments.kirsch1994_study import run_study
+
+    models_l = _csv_choice(models, k94.MODELS, "--models")
+    tendons_l = _csv_choice(tendons, k94.TENDONS, "--tendons")
+    forces = parse_forces(forces_n)
+    manifest = run_study(
+        out_dir,
+        models=models_l,
+        tendons=tendons_l,
+        forces_N=forces,
+        quick=quick,
+        jobs=jobs or os.cpu_count(),
+        seed=seed,
+        variant=variant,
+        reference_data=reference_data,
+        params_file=str(Path(params_file).resolve()) if params_file else None,
+        progress=progress,
+        command=" ".join(["vexatlab", *sys.argv[1:]]),
+    )
+    c = manifest["counts"]
+    click.echo(
+        f"kirsch1994: {c['total']} trials ({c['cached']} from cache, {c['computed']} computed), "
+        f"{c['ok']} ok, {c['failed']} failed, {manifest['wall_s']:.1f} s -> {out_dir}/report.html"
+    )

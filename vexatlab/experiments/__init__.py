@@ -1,0 +1,1 @@
+"""Benchmark experiments: one module per experiment of the paper."""

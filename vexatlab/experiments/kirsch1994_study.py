@@ -1,0 +1,190 @@
+"""Run the whole Kirsch 1994 study into a folder: trials, summary, tables, figures, report."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from vexatlab.experiments import kirsch1994 as k94
+from vexatlab.study import atomic_write_text, run_trials
+
+TRIAL_COLUMNS = [
+    "trial_id",
+    "model",
+    "tendon",
+    "fit",
+    "amplitude_mm",
+    "bandwidth_hz",
+    "target_force_N",
+    "nominal_force_N",
+    "activation",
+    "stiffness_N_per_m",
+    "damping_Ns_per_m",
+    "vaf",
+    "band_lo_hz",
+    "band_hi_hz",
+    "status",
+    "error",
+    "wall_s",
+]
+
+QUICK_FORCES_N = (3.5, 8.5)
+
+
+def versions() -> dict[str, str]:
+    """Versions of vexatlab and the libraries whose numbers end up in the results."""
+    import importlib.metadata as md
+    import platform
+
+    out = {"python": platform.python_version()}
+    for name in ("vexatlab", "numpy", "scipy", "pandas", "numba", "control", "matplotlib"):
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:  # pragma: no cover
+            out[name] = "not installed"
+    return out
+
+
+def _write_csv(df: pd.DataFrame, path: Path) -> None:
+    atomic_write_text(path, df.to_csv(index=False, float_format="%.10g", lineterminator="\n"))
+
+
+def run_study(
+    out_dir: Path,
+    *,
+    models: Sequence[str] = k94.MODELS,
+    tendons: Sequence[str] = k94.TENDONS,
+    forces_N: Sequence[float] = k94.FORCES_N,
+    quick: bool = False,
+    jobs: int | None = None,
+    seed: int = 0,
+    variant: str = "reference",
+    reference_data: Path | None = None,
+    params_file: str | None = None,
+    progress: bool = True,
+    stop_after: int | None = None,
+    command: str = "",
+) -> dict[str, Any]:
+    """Run (or resume) the study into ``out_dir`` and write every output; return the manifest.
+
+    Finished trials are cached in ``out_dir/cache``; rerunning with the same options computes
+    only what is missing. ``stop_after`` interrupts after that many new trials (test hook).
+    """
+    started = time.perf_counter()
+    started_utc = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if quick:
+        forces_N = QUICK_FORCES_N
+        tendons = ["elastic"]
+    jobs = jobs or os.cpu_count() or 1
+    specs = k94.trial_specs(
+        models=models,
+        tendons=tendons,
+        forces_N=forces_N,
+        seed=seed,
+        variant=variant,
+        params_file=params_file,
+    )
+    rows, counts = run_trials(
+        specs,
+        k94.run_trial,
+        out_dir / "cache",
+        jobs=jobs,
+        progress=progress,
+        label="kirsch1994",
+        stop_after=stop_after,
+    )
+    return write_outputs(
+        out_dir,
+        rows,
+        counts,
+        options={
+            "models": list(models),
+            "tendons": list(tendons),
+            "forces_N": [float(f) for f in forces_N],
+            "quick": quick,
+            "jobs": jobs,
+            "seed": seed,
+            "variant": variant,
+            "reference_data": str(reference_data) if reference_data else None,
+            "params_file": params_file,
+        },
+        reference_data=reference_data,
+        started=started,
+        started_utc=started_utc,
+        command=command,
+    )
+
+
+def write_outputs(
+    out_dir: Path,
+    rows: list[dict[str, Any]],
+    counts: dict[str, int],
+    *,
+    options: dict[str, Any],
+    reference_data: Path | None,
+    started: float,
+    started_utc: str,
+    command: str,
+) -> dict[str, Any]:
+    """Write waveforms, trials, summary, tables, figures, report and manifest from trial rows."""
+    import reports
+
+    trials = pd.DataFrame(rows)
+    for col in TRIAL_COLUMNS:
+        if col not in trials:
+            trials[col] = float("nan") if col not in ("status", "error") else ""
+    trials = trials[TRIAL_COLUMNS]
+    trials["error"] = trials["error"].fillna("")
+    _write_csv(trials, out_dir / "trials.csv")
+
+    wave_set = k94.waveforms(int(options["seed"]), options["variant"])
+    _write_csv(wave_set.to_dataframe(), out_dir / "waveforms.csv")
+
+    summary = reports.summarise(trials)
+    _write_csv(summary, out_dir / "summary.csv")
+
+    manifest: dict[str, Any] = {
+        "command": command,
+        "study": "kirsch1994",
+        "options": options,
+        "variant": options["variant"],
+        "variant_settings": k94.VARIANT_SETTINGS[options["variant"]],
+        "seed": options["seed"],
+        "waveform_settings": {k: v for k, v in wave_set.settings.items() if k != "versions"},
+        "presets": {
+            "vexat": "cat_soleus(tendon, fit='fig12'|'fig3', model='vexat')",
+            "hill": "cat_soleus(tendon, model='hill')",
+        },
+        "protocol": {
+            "fs_hz": k94.FS_HZ,
+            "n_samples": k94.N_SAMPLES,
+            "padding": k94.PADDING,
+            "min_freq_hz": k94.MIN_FREQ_HZ,
+            "coherence_threshold": k94.COHERENCE_THRESHOLD,
+            "hill_fiber_damping": {"elastic": k94.HILL_FIBER_DAMPING_ELASTIC, "rigid": 0.0},
+            "normalisation": "F_end = tendon force at the last sample",
+        },
+        "versions": versions(),
+        "counts": counts,
+        "started_utc": started_utc,
+    }
+    # the report reads the manifest, so write a provisional one first
+    manifest["wall_s"] = time.perf_counter() - started
+    atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=str))
+
+    files = reports.write_study_outputs(out_dir, summary=summary, reference_data=reference_data)
+    manifest["files"] = sorted({str(Path(f).name) for f in files})
+    manifest["wall_s"] = time.perf_counter() - started
+    manifest["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=str))
+    reports.build_report(out_dir, reference_data_dir=reference_data)
+    return manifest

@@ -21,6 +21,8 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "study": (f"{_PKG}.study", "command", "Run a batch study (kirsch1994)."),
     "experiment": (f"{_PKG}.experiment", "command", "Run a benchmark experiment."),
     "report": (f"{_PKG}.report", "command", "(Re)build report.html from results on disk."),
+    "fit": (f"{_PKG}.fit", "command", "Fit model parameters to experimental data (App. B)."),
+    "muscle": (f"{_PKG}.muscle", "command", "Build a parameter set for your own muscle."),
 }
 
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from vexatlab.curves.bezier import curve_eval, curve_eval_pair
+from vexatlab.curves.bezier import curve_eval_pair
 from vexatlab.models import ModelError
 from vexatlab.models.kinematics import dalpha_dlce, fiber_from_along_tendon
 
@@ -320,8 +320,14 @@ def hill_derivative(
     dx = np.zeros(1)
     out = np.empty(N_OUTPUTS)
     hill_evaluate(
-        x, a, float(path_length_m), float(path_velocity_m_per_s), sysm.constants, sysm.curves,
-        dx, out,
+        x,
+        a,
+        float(path_length_m),
+        float(path_velocity_m_per_s),
+        sysm.constants,
+        sysm.curves,
+        dx,
+        out,
     )
     if not np.isfinite(out[0]):
         raise ModelError(

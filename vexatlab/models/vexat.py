@@ -308,7 +308,6 @@ def vexat_evaluate(x, a, lp, dlp, c, bank, dx, out):
         # step 1: the fiber follows the path; a negative lceAT loses its sign (reference)
         lce, _ca, _sa = fiber_from_along_tendon(lp - lts, h)
 
-    lceN = lce / lo
     lceH = 0.5 * lce
     lceHN = lceH / lo
     lxH = lceH - (lmH + laH)
@@ -530,7 +529,13 @@ def vexat_derivative(
     dx = np.empty(sysm.n_states)
     out = np.empty(N_OUTPUTS)
     vexat_evaluate(
-        x, a, float(path_length_m), float(path_velocity_m_per_s), sysm.constants, sysm.curves,
-        dx, out,
+        x,
+        a,
+        float(path_length_m),
+        float(path_velocity_m_per_s),
+        sysm.constants,
+        sysm.curves,
+        dx,
+        out,
     )
     return dx, dict(zip(OUTPUT_NAMES, out.tolist(), strict=True))

@@ -1,0 +1,465 @@
+"""Figures 5, 6/16, 7 and 8 of the Kirsch 1994 study (spec kirsch1994.md §5.4), as PNG.
+
+Figures are drawn on :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot, no GUI,
+no global state). Missing inputs never raise: the figure is written with a note saying what is
+missing, so that the report always has something to show.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
+
+from reports import paper_values as pv
+from reports import reference_data as rd
+from reports._io import atomic_savefig
+
+DPI = 150
+MODEL_LABEL: dict[str, str] = {"vexat": "VEXAT", "hill": "Hill", "kirsch": "Kirsch et al."}
+MODEL_COLOR: dict[str, str] = {"vexat": "tab:blue", "hill": "tab:red", "kirsch": "0.45"}
+TENDON_SHORT: dict[str, str] = {"elastic": "ET", "rigid": "RT"}
+FIG_FILES: dict[str, str] = {
+    "fig5": "fig5_waveforms.png",
+    "fig6": "fig6_frequency_response_elastic.png",
+    "fig16": "fig16_frequency_response_rigid.png",
+    "fig7": "fig7_stiffness_damping.png",
+    "fig8": "fig8_vaf_bars.png",
+}
+T = TypeVar("T")
+_WAVE_COLUMN = re.compile(r"^length_(?P<amp>[0-9.]+)mm_(?P<bw>[0-9.]+)hz_m$")
+
+
+def _figure(width_in: float, height_in: float) -> Figure:
+    fig = Figure(figsize=(width_in, height_in), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _note(ax: Axes, message: str) -> None:
+    ax.text(0.5, 0.5, message, ha="center", va="center", transform=ax.transAxes, fontsize=9)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def placeholder(out_path: str | os.PathLike[str], title: str, message: str) -> Path:
+    """Write a small PNG saying that a figure could not be drawn, and why."""
+    fig = _figure(6.0, 2.0)
+    ax = fig.subplots()
+    ax.set_title(title, loc="left", fontsize=10)
+    _note(ax, message)
+    return atomic_savefig(out_path, fig, dpi=DPI)
+
+
+# --------------------------------------------------------------------------------- Fig 5
+def amplitude_spectrum(x_m: NDArray, fs_hz: float) -> tuple[NDArray, NDArray]:
+    """Single-sided amplitude spectrum ``2 |fft(x)| / N`` over bins ``0 .. N // 2``."""
+    n = x_m.size
+    p = 2.0 * np.abs(np.fft.rfft(x_m)) / n
+    return np.arange(p.size) * fs_hz / n, p
+
+
+def fig5_waveforms(
+    waveforms: pd.DataFrame | None,
+    out_path: str | os.PathLike[str],
+    window_s: float = 0.25,
+    start_index: int = 180,
+) -> Path:
+    """Fig. 5: A, a ``window_s`` window of the largest-amplitude waveforms (mm); B, their
+    amplitude spectra normalised to 1, with the -3 dB (1/sqrt 2) line.
+
+    Parameters
+    ----------
+    waveforms : pandas.DataFrame or None
+        ``waveforms.csv`` (``time_s``, ``length_<A>mm_<bw>hz_m``, ...). None -> a note.
+    out_path : path-like
+    window_s : float
+        Length of panel A's window in s (from sample ``start_index``, 0.54 s in the paper).
+    """
+    title = "Fig. 5: perturbation waveforms"
+    if waveforms is None or "time_s" not in waveforms.columns:
+        return placeholder(out_path, title, "no waveforms.csv in the study directory")
+    found = []
+    for col in waveforms.columns:
+        m = _WAVE_COLUMN.match(col)
+        if m:
+            found.append((float(m["amp"]), float(m["bw"]), col))
+    if not found:
+        return placeholder(out_path, title, "waveforms.csv has no length_<A>mm_<bw>hz_m column")
+    amp = max(a for a, _, _ in found)
+    chosen = sorted((f for f in found if f[0] == amp), key=lambda f: -f[1])
+    time_s = waveforms["time_s"].to_numpy(dtype=float)
+    fs_hz = 1.0 / float(np.median(np.diff(time_s)))
+    n_win = max(2, int(round(window_s * fs_hz)) + 1)
+    sl = slice(start_index, min(start_index + n_win, time_s.size))
+    fig = _figure(9.0, 3.4)
+    ax_a, ax_b = fig.subplots(1, 2)
+    for _, bw, col in chosen:
+        x_m = waveforms[col].to_numpy(dtype=float)
+        ax_a.plot(time_s[sl], x_m[sl] * 1000.0, label=f"{bw:g} Hz")
+        f_hz, p = amplitude_spectrum(x_m, fs_hz)
+        ax_b.plot(f_hz, p / p.max() if p.max() > 0 else p, lw=0.8, label=f"{bw:g} Hz")
+    ax_a.set(xlabel="Time (s)", ylabel="Length change (mm)")
+    ax_a.set_title(f"A. {amp:g} mm perturbations", loc="left")
+    ax_a.legend(frameon=False, fontsize=8)
+    ax_b.axhline(1.0 / math.sqrt(2.0), color="k", ls="--", lw=0.8, label="-3 dB (1/\u221a2)")
+    ax_b.set_xlim(-1.0, max(100.0, 1.1 * max(bw for _, bw, _ in chosen)))
+    ax_b.set_yticks([0.0, 1.0 / math.sqrt(2.0), 1.0], ["0", "1/\u221a2", "1"])
+    ax_b.set(xlabel="Frequency (Hz)", ylabel="Norm. amplitude (-)")
+    ax_b.set_title("B. Normalised amplitude spectra", loc="left")
+    ax_b.legend(frameon=False, fontsize=8)
+    return atomic_savefig(out_path, fig, dpi=DPI)
+
+
+# --------------------------------------------------------------------------- Fig 6 / 16
+def load_trace(traces_dir: str | os.PathLike[str], trial_id: str) -> dict[str, NDArray] | None:
+    """The arrays of ``traces/<trial_id>.npz``, or None if the file is absent or unreadable."""
+    path = Path(traces_dir) / f"{trial_id}.npz"
+    try:
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def _rmse(x: NDArray, y: NDArray, ref: NDArray) -> float:
+    """RMSE of ``y(x)`` against the digitised ``ref`` interpolated at ``x`` (inside its range)."""
+    inside = (x >= ref[0, 0]) & (x <= ref[-1, 0])
+    if not inside.any():
+        return math.nan
+    ref_y = np.interp(x[inside], ref[:, 0], ref[:, 1])
+    return float(np.sqrt(np.mean((y[inside] - ref_y) ** 2)))
+
+
+def _frequency_panels(
+    axes: list[Axes],
+    trial: pd.Series,
+    trace: dict[str, NDArray] | None,
+    fig3: dict[str, dict[float, NDArray]] | None,
+) -> None:
+    ax_t, ax_g, ax_p = axes
+    bw = float(trial["bandwidth_hz"])
+    name = f"{MODEL_LABEL.get(trial['model'], trial['model'])} {bw:g} Hz"
+    if trace is None:
+        for ax in axes:
+            _note(ax, f"{name}: no trace")
+        return
+    t = trace["time_s"]
+    win = (t >= 0.30) & (t <= 0.80)
+    ax_t.plot(t[win], trace["force_N"][win], color="k", lw=1.0, label="model")
+    ax_t.plot(t[win], trace["force_fit_N"][win], color="tab:orange", lw=0.8, label="K-B fit")
+    k_n_per_mm = float(trial["stiffness_N_per_m"]) / 1000.0
+    b_ns_per_mm = float(trial["damping_Ns_per_m"]) / 1000.0
+    ax_t.text(
+        0.02, 0.97,
+        f"K {k_n_per_mm:1.1f} N/mm\n\u03b2 {b_ns_per_mm:1.3f} N s/mm\n"
+        f"VAF {100 * float(trial['vaf']):1.0f}%",
+        transform=ax_t.transAxes, va="top", fontsize=7,
+    )  # fmt: skip
+    ax_t.set(xlabel="Time (s)", ylabel="Force (N)")
+    ax_t.set_title(name, loc="left", fontsize=9)
+    ax_t.legend(frameon=False, fontsize=6, loc="lower right")
+    lo, hi = (int(i) for i in trace["band_index"])
+    f_hz = trace["freq_hz"][lo : hi + 1]
+    gain = trace["gain_N_per_m"][lo : hi + 1] / 1000.0
+    phase = np.degrees(trace["phase_rad"][lo : hi + 1])
+    ax_g.plot(f_hz, gain, color=MODEL_COLOR.get(trial["model"], "k"), label="model")
+    ax_p.plot(f_hz, phase, color=MODEL_COLOR.get(trial["model"], "k"), label="model")
+    if fig3 is not None:
+        for ax, kind, y, unit, fmt in (
+            (ax_g, "gain", gain, "N/mm", "%1.2f"),
+            (ax_p, "phase", phase, "\u00b0", "%1.1f"),
+        ):
+            ref = fig3.get(kind, {}).get(bw)
+            if ref is None:
+                continue
+            shown = ref[(ref[:, 0] >= pv.KIRSCH_BAND_LO_HZ) & (ref[:, 0] <= bw)]
+            ax.plot(shown[:, 0], shown[:, 1], color="0.5", ls="--", label="Kirsch Fig. 3")
+            rmse = _rmse(f_hz, y, ref)
+            ax.text(
+                0.98, 0.03, f"RMSE {fmt % rmse} {unit}", transform=ax.transAxes,
+                ha="right", fontsize=7,
+            )  # fmt: skip
+    ax_g.set(xlabel="Frequency (Hz)", ylabel="Gain (N/mm)")
+    ax_g.set_ylim(0.0, max(8.0, 1.1 * float(np.nanmax(gain, initial=0.0))))
+    ax_p.set(xlabel="Frequency (Hz)", ylabel="Phase (deg)")
+    ax_p.set_ylim(min(0.0, float(np.nanmin(phase, initial=0.0))), 90.0)
+    ax_g.legend(frameon=False, fontsize=6, loc="upper left")
+
+
+def fig_frequency_response(
+    trials: pd.DataFrame,
+    traces_dir: str | os.PathLike[str],
+    tendon: str,
+    out_path: str | os.PathLike[str],
+    fig3: dict[str, dict[float, NDArray]] | None = None,
+) -> Path:
+    """Fig. 6 (elastic) / Fig. 16 (rigid): the Fig.-3-fitted runs (1.6 mm, 5 N, 15 and 90 Hz).
+
+    One row per model (VEXAT, Hill); for 15 and 90 Hz: force vs time (0.30-0.80 s) with the
+    spring-damper fit and its K, beta, VAF; gain (N/mm) and phase (deg) over the analysis band,
+    with Kirsch's Fig. 3 (4 Hz to bw) and the RMSE against it when ``fig3`` is given.
+
+    Parameters
+    ----------
+    trials : pandas.DataFrame
+        ``trials.csv``; the ``fit == "fig3"``, ``status == "ok"`` rows of ``tendon`` are used.
+    traces_dir : path-like
+        ``DIR/traces``.
+    tendon : {"elastic", "rigid"}
+    out_path : path-like
+    fig3 : dict, optional
+        :func:`reports.reference_data.kirsch_fig3` output.
+    """
+    number = 6 if tendon == "elastic" else 16
+    title = f"Fig. {number}: frequency response, {tendon} tendon"
+    sel = trials[
+        (trials["fit"] == "fig3") & (trials["tendon"] == tendon) & (trials["status"] == "ok")
+    ]
+    if sel.empty:
+        return placeholder(out_path, title, f"no successful fig3 trials for the {tendon} tendon")
+    models = [m for m in ("vexat", "hill") if m in set(sel["model"])]
+    models += sorted(set(sel["model"]) - set(models))
+    bandwidths = sorted(set(sel["bandwidth_hz"].astype(float)))[:2]
+    fig = _figure(15.0, 2.9 * len(models))
+    axes = np.atleast_2d(fig.subplots(len(models), 3 * len(bandwidths)))
+    fig.suptitle(title + " (1.6 mm, 5 N)", fontsize=10)
+    for i, model in enumerate(models):
+        for j, bw in enumerate(bandwidths):
+            panels = list(axes[i, 3 * j : 3 * j + 3])
+            rows = sel[(sel["model"] == model) & np.isclose(sel["bandwidth_hz"], bw)]
+            if rows.empty:
+                for ax in panels:
+                    _note(ax, f"{MODEL_LABEL.get(model, model)} {bw:g} Hz: no trial")
+                continue
+            trial = rows.sort_values("trial_id").iloc[0]
+            trace = load_trace(traces_dir, str(trial["trial_id"]))
+            _frequency_panels(panels, trial, trace, fig3)
+    return atomic_savefig(out_path, fig, dpi=DPI)
+
+
+# --------------------------------------------------------------------------------- Fig 7
+def fig7_stiffness_damping(
+    trials: pd.DataFrame,
+    out_path: str | os.PathLike[str],
+    fig12: dict[str, dict[str, NDArray]] | None = None,
+    amplitude_mm: float = 0.8,
+    bandwidth_hz: float = 35.0,
+) -> Path:
+    """Fig. 7: K (N/mm) and B (N s/mm) vs F_end (N) for ET (A, B) and RT (C, D).
+
+    VEXAT and Hill fig12 trials at ``amplitude_mm``/``bandwidth_hz``; Kirsch Fig. 12 soleus
+    and MG in grey when ``fig12`` (:func:`reports.reference_data.kirsch_fig12`) is given. Each
+    panel states the VAF range (min-max over forces) of each model.
+    """
+    title = f"Fig. 7: stiffness and damping vs force ({amplitude_mm:g} mm, {bandwidth_hz:g} Hz)"
+    sel = trials[
+        (trials["fit"] == "fig12")
+        & (trials["status"] == "ok")
+        & np.isclose(trials["amplitude_mm"].astype(float), amplitude_mm)
+        & np.isclose(trials["bandwidth_hz"].astype(float), bandwidth_hz)
+    ]
+    if sel.empty:
+        return placeholder(out_path, title, "no successful fig12 trials at this waveform")
+    fig = _figure(9.0, 6.5)
+    axes = fig.subplots(2, 2)
+    fig.suptitle(title, fontsize=10)
+    letters = iter("ABCD")
+    for i, tendon in enumerate(pv.TENDONS):
+        for j, (column, kind, scale, ylabel) in enumerate(
+            (
+                ("stiffness_N_per_m", "K", 1e-3, "Stiffness K (N/mm)"),
+                ("damping_Ns_per_m", "D", 1e-3, "Damping B (N s/mm)"),
+            )
+        ):
+            ax = axes[i, j]
+            if fig12 is not None:
+                for muscle, marker in (("soleus", "o"), ("mg", "s")):
+                    pts = fig12.get(kind, {}).get(muscle)
+                    if pts is not None:
+                        ax.scatter(
+                            pts[:, 0], pts[:, 1], s=12, marker=marker, facecolor="none",
+                            edgecolor="0.6", label=f"Kirsch Fig. 12 {muscle}",
+                        )  # fmt: skip
+            notes = []
+            for model in ("vexat", "hill"):
+                rows = sel[(sel["tendon"] == tendon) & (sel["model"] == model)]
+                if rows.empty:
+                    continue
+                ax.scatter(
+                    rows["nominal_force_N"], rows[column].astype(float) * scale, s=16,
+                    color=MODEL_COLOR[model], label=MODEL_LABEL[model],
+                )  # fmt: skip
+                vaf = 100.0 * rows["vaf"].astype(float)
+                notes.append(f"{MODEL_LABEL[model]} VAF {vaf.min():.0f}-{vaf.max():.0f}%")
+            ax.text(0.02, 0.97, "\n".join(notes), transform=ax.transAxes, va="top", fontsize=7)
+            ax.set(xlabel="Force F_end (N)", ylabel=ylabel, xlim=(0.0, 12.5))
+            ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
+            ax.set_title(f"{next(letters)}. {tendon} tendon", loc="left", fontsize=9)
+            ax.legend(frameon=False, fontsize=6, loc="lower right")
+    return atomic_savefig(out_path, fig, dpi=DPI)
+
+
+# --------------------------------------------------------------------------------- Fig 8
+BAR_SERIES: tuple[tuple[str, str], ...] = (
+    ("kirsch", "elastic"),
+    ("vexat", "elastic"),
+    ("vexat", "rigid"),
+    ("hill", "elastic"),
+    ("hill", "rigid"),
+)
+BAR_ROWS: tuple[tuple[str, str], ...] = (
+    ("norm_stiffness_per_mm", "Norm. stiffness K/F (1/mm)"),
+    ("norm_damping_s_per_mm", "Norm. damping \u03b2/F (s/mm)"),
+    ("vaf_percent", "VAF (%)"),
+)
+
+
+def _bar_label(model: str, tendon: str) -> str:
+    return (
+        MODEL_LABEL[model] if model == "kirsch" else f"{MODEL_LABEL[model]} {TENDON_SHORT[tendon]}"
+    )
+
+
+def fig8_vaf_bars(
+    summary: pd.DataFrame,
+    out_path: str | os.PathLike[str],
+    kirsch_points: pd.DataFrame | None = None,
+) -> Path:
+    """Fig. 8: bars of norm. stiffness, norm. damping and VAF (rows) at 15/35/90 Hz (columns).
+
+    One group per amplitude; bars Kirsch, VEXAT ET, VEXAT RT, Hill ET, Hill RT (mean over
+    forces) with min-max whiskers; the Kirsch VAF range 78-99 % is shaded. Kirsch K/F and
+    beta/F whiskers come from ``kirsch_points`` (:func:`reports.reference_data.
+    kirsch_normalised`) when given; missing bars are left out.
+    """
+    fig = _figure(12.0, 8.0)
+    axes = fig.subplots(3, 3)
+    fig.suptitle("Fig. 8: stiffness, damping and VAF (mean over forces, min-max)", fontsize=10)
+    width = 0.8 / len(BAR_SERIES)
+    x_amp = np.arange(len(pv.AMPLITUDES_MM), dtype=float)
+    for i, (quantity, ylabel) in enumerate(BAR_ROWS):
+        for j, bw in enumerate(pv.BANDWIDTHS_HZ):
+            ax = axes[i, j]
+            if quantity == "vaf_percent":
+                lo, hi = pv.KIRSCH_VAF_RANGE_PERCENT
+                ax.axhspan(lo, hi, color="0.9", zorder=0, label="Kirsch VAF 78-99%")
+            for k, (model, tendon) in enumerate(BAR_SERIES):
+                mean, low, high = _bar_values(summary, kirsch_points, model, tendon, quantity, bw)
+                if not np.isfinite(mean).any():
+                    continue
+                xs = x_amp + (k - (len(BAR_SERIES) - 1) / 2) * width
+                err = np.vstack([mean - low, high - mean])
+                color = MODEL_COLOR[model]
+                ax.bar(
+                    xs, mean, width, yerr=np.where(np.isfinite(err), err, 0.0), capsize=2,
+                    color=color, alpha=1.0 if tendon == "elastic" else 0.5,
+                    label=_bar_label(model, tendon), error_kw={"lw": 0.7},
+                )  # fmt: skip
+            ax.set_xticks(x_amp, [f"{a:g} mm" for a in pv.AMPLITUDES_MM])
+            ax.set_ylabel(ylabel)
+            ax.set_xlabel("Amplitude")
+            if quantity == "vaf_percent":
+                ax.set_ylim(0.0, 100.0)
+            if i == 0:
+                ax.set_title(f"{'ABC'[j]}. {bw:g} Hz", loc="left", fontsize=9)
+    axes[2, 2].legend(frameon=False, fontsize=6, loc="lower right")
+    return atomic_savefig(out_path, fig, dpi=DPI)
+
+
+def _bar_values(
+    summary: pd.DataFrame,
+    kirsch_points: pd.DataFrame | None,
+    model: str,
+    tendon: str,
+    quantity: str,
+    bw: float,
+) -> tuple[NDArray, NDArray, NDArray]:
+    mean, low, high = (np.full(len(pv.AMPLITUDES_MM), np.nan) for _ in range(3))
+    for a, amp in enumerate(pv.AMPLITUDES_MM):
+        rows = summary[
+            (summary["model"] == model)
+            & (summary["tendon"] == tendon)
+            & np.isclose(summary["amplitude_mm"].astype(float), amp)
+            & np.isclose(summary["bandwidth_hz"].astype(float), bw)
+        ]
+        if rows.empty:
+            continue
+        row = rows.iloc[0]
+        mean[a] = row[quantity]
+        low[a] = row[f"min_{quantity}"]
+        high[a] = row[f"max_{quantity}"]
+        if model == "kirsch" and kirsch_points is not None and quantity != "vaf_percent":
+            pts = kirsch_points[
+                (kirsch_points["quantity"] == quantity)
+                & np.isclose(kirsch_points["amplitude_mm"], amp)
+                & np.isclose(kirsch_points["bandwidth_hz"], bw)
+            ]
+            if not pts.empty:
+                low[a], high[a] = pts.iloc[0]["min"], pts.iloc[0]["max"]
+    return mean, low, high
+
+
+# ------------------------------------------------------------------------------ all figures
+def write_kirsch_figures(
+    study_dir: str | os.PathLike[str],
+    summary: pd.DataFrame,
+    trials: pd.DataFrame,
+    reference_data_dir: str | os.PathLike[str] | None = None,
+    out_dir: str | os.PathLike[str] | None = None,
+) -> list[Path]:
+    """Write Figs. 5, 6, 16, 7 and 8 for a study directory.
+
+    Parameters
+    ----------
+    study_dir : path-like
+        Holds ``waveforms.csv`` and ``traces/``.
+    summary, trials : pandas.DataFrame
+        ``summary.csv`` and ``trials.csv`` contents.
+    reference_data_dir : path-like, optional
+        Reference-data root (or its ``kirsch1994/``); overlays Kirsch's Figs. 3 and 12 and
+        the Fig. 9/10 whiskers. Unreadable reference data is skipped, not fatal.
+    out_dir : path-like, optional
+        Where the PNGs go (default ``study_dir``).
+
+    Returns
+    -------
+    list of Path
+        The files written, in :data:`FIG_FILES` order.
+    """
+    study = Path(study_dir)
+    out = Path(out_dir) if out_dir is not None else study
+    out.mkdir(parents=True, exist_ok=True)
+    fig3 = fig12 = points = None
+    if reference_data_dir is not None:
+        fig3 = _try(rd.kirsch_fig3, reference_data_dir)
+        fig12 = _try(rd.kirsch_fig12, reference_data_dir)
+        points = _try(rd.kirsch_normalised, reference_data_dir)
+    wave_path = study / "waveforms.csv"
+    waveforms = pd.read_csv(wave_path) if wave_path.is_file() else None
+    traces = study / "traces"
+    return [
+        fig5_waveforms(waveforms, out / FIG_FILES["fig5"]),
+        fig_frequency_response(trials, traces, "elastic", out / FIG_FILES["fig6"], fig3),
+        fig_frequency_response(trials, traces, "rigid", out / FIG_FILES["fig16"], fig3),
+        fig7_stiffness_damping(trials, out / FIG_FILES["fig7"], fig12),
+        fig8_vaf_bars(summary, out / FIG_FILES["fig8"], points),
+    ]
+
+
+def _try(reader: Callable[[Any], T], reference_data_dir: str | os.PathLike[str]) -> T | None:
+    """``reader(reference_data_dir)``, or None if the reference data cannot be read."""
+    try:
+        return reader(reference_data_dir)
+    except (rd.ReferenceDataError, OSError, KeyError, ValueError):
+        return None

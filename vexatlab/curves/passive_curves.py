@@ -1,0 +1,336 @@
+"""Passive curves: fiber f^PE, ECM half curve, titin f1/f2 and the WLC extension (spec §4.5–4.6).
+
+Lengths are normalised by ℓ_o (the ECM and titin curves take *half*-fiber lengths), forces by
+f_o^M.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from vexatlab.curves.bezier import BezierCurve, corner_control_points, curviness_to_c
+
+__all__ = [
+    "PassiveCurveSettings",
+    "TitinGeometry",
+    "ecm_half_curve",
+    "fiber_force_length_curve",
+    "titin_curves",
+    "wlc_force",
+    "wlc_force_slope",
+]
+
+
+@dataclass(frozen=True)
+class PassiveCurveSettings:
+    """Shape of a passive force-length curve (``createFiberForceLengthCurve2021`` inputs).
+
+    Attributes
+    ----------
+    length_zero_norm : float
+        Length at which the curve leaves its small-slope foot (slack), [ℓ_o].
+    length_toe_norm : float
+        End of the toe region; linear beyond, [ℓ_o].
+    force_toe_norm : float
+        Force at the toe, [f_o^M].
+    k_zero : float
+        Slope at and below slack, [f_o^M/ℓ_o]; the curve passes through the origin below slack.
+    k_low : float
+        Accepted but unused by the construction (kept for the titin stiffness scaling).
+    k_toe : float
+        Slope at the toe, [f_o^M/ℓ_o].
+    curviness : float
+        Raw curviness k (0.75 → c = 0.7).
+    """
+
+    length_zero_norm: float
+    length_toe_norm: float
+    force_toe_norm: float
+    k_zero: float
+    k_low: float
+    k_toe: float
+    curviness: float = 0.75
+
+
+def fiber_force_length_points(
+    length_zero_norm: float,
+    length_toe_norm: float,
+    force_toe_norm: float,
+    k_zero: float,
+    k_toe: float,
+    c: float,
+) -> np.ndarray:
+    """Control points (6, 2) of the one-segment passive curve (slack → toe)."""
+    if not length_toe_norm > length_zero_norm:
+        raise ValueError(
+            f"length_toe_norm = {length_toe_norm!r} must exceed length_zero_norm = "
+            f"{length_zero_norm!r}"
+        )
+    if not k_toe > force_toe_norm / (length_toe_norm - length_zero_norm):
+        raise ValueError(
+            f"k_toe = {k_toe!r} must exceed force_toe/(toe - zero) = "
+            f"{force_toe_norm / (length_toe_norm - length_zero_norm)!r}"
+        )
+    return corner_control_points(
+        length_zero_norm,
+        k_zero * length_zero_norm,
+        k_zero,
+        length_toe_norm,
+        force_toe_norm,
+        k_toe,
+        c,
+    )
+
+
+def fiber_force_length_curve(
+    settings: PassiveCurveSettings, name: str = "fiber_force_length"
+) -> BezierCurve:
+    """Passive fiber force-length curve f^PE(ℓ̃^M) (``createFiberForceLengthCurve2021``).
+
+    One corner segment from (ℓ_0, k_0 ℓ_0) with slope k_0 to (ℓ_toe, f_toe) with slope
+    k_toe, c = 0.1 + 0.8·curviness; linear outside (through the origin below slack).
+    """
+    s = settings
+    p = fiber_force_length_points(
+        s.length_zero_norm,
+        s.length_toe_norm,
+        s.force_toe_norm,
+        s.k_zero,
+        s.k_toe,
+        curviness_to_c(s.curviness),
+    )
+    return BezierCurve(
+        p[None],
+        name=name,
+        x_end=(s.length_zero_norm, s.length_toe_norm),
+        y_end=(s.k_zero * s.length_zero_norm, s.force_toe_norm),
+        dydx_end=(s.k_zero, s.k_toe),
+    )
+
+
+def ecm_half_settings(settings: PassiveCurveSettings, ecm_fraction: float) -> PassiveCurveSettings:
+    """Settings of the ECM half curve: lengths halved, force × P, slopes × 2P (spec §4.5)."""
+    s = settings
+    p = ecm_fraction
+    return PassiveCurveSettings(
+        length_zero_norm=0.5 * s.length_zero_norm,
+        length_toe_norm=0.5 * s.length_toe_norm,
+        force_toe_norm=p * s.force_toe_norm,
+        k_zero=2.0 * p * s.k_zero,
+        k_low=2.0 * p * s.k_low,
+        k_toe=2.0 * p * s.k_toe,
+        curviness=s.curviness,
+    )
+
+
+def ecm_half_curve(
+    settings: PassiveCurveSettings, ecm_fraction: float, name: str = "ecm_half"
+) -> BezierCurve:
+    """ECM force-length curve in half-fiber coordinates, f^ECM_H(x_H) = P·f^PE(2 x_H).
+
+    Built by the same construction with halved lengths and scaled forces/slopes
+    (``createFittedMuscleCurves.m`` l.599–611); evaluated at ℓ^M/(2ℓ_o).
+    """
+    if not 0.0 <= ecm_fraction <= 1.0:
+        raise ValueError(f"ecm_fraction = {ecm_fraction!r} is outside the allowed range [0, 1]")
+    if ecm_fraction == 0.0:
+        raise ValueError("ecm_fraction = 0.0: the ECM curve needs P in the range (0, 1]")
+    return fiber_force_length_curve(ecm_half_settings(settings, ecm_fraction), name=name)
+
+
+# ------------------------------------------------------------------------------------------
+# Worm-like chain (§4.6)
+# ------------------------------------------------------------------------------------------
+
+
+def wlc_force(z: float, contour_length: float, scale: float) -> float:
+    """WLC force B·(1/(4(1 − z/L)²) + z/L − ¼) at end-to-end extension z (L = contour)."""
+    zl = z / contour_length
+    t = 1.0 - zl
+    return scale * (1.0 / (4.0 * t * t) + zl - 0.25)
+
+
+def wlc_force_slope(z: float, contour_length: float, scale: float) -> float:
+    """dF/dz of :func:`wlc_force`."""
+    t = 1.0 - z / contour_length
+    return scale * (1.0 / (2.0 * contour_length * t**3) + 1.0 / contour_length)
+
+
+def wlc_extension_points(
+    length_toe_norm: float,
+    force_toe_norm: float,
+    k_toe: float,
+    contour_length_norm: float,
+    failure_force_norm: float,
+    n_iterations: int = 10,
+) -> tuple[np.ndarray, float, float, float]:
+    """Second (WLC) segment of a titin curve (``createWLCForceLengthCurve2022``, spec §4.6).
+
+    The WLC offset is the toe tangent's x-intercept x_o = x_toe − f_toe/k_toe (spec §8 item
+    21); the WLC scale B makes f_W(x_toe) = f_toe; x_fail solves f_W = ``failure_force_norm``
+    (a bracketed root replaces the reference's clamped Newton, §8 item 16). The segment runs
+    (x_toe, f_toe, k_toe) → (x_fail, f_fail, f_W'(x_fail)) with a corner parameter from the
+    reference's 10-step search (start 0.5, step 0.25) matching f_W at the segment midpoint.
+
+    Returns
+    -------
+    points : numpy.ndarray, shape (6, 2)
+    x_fail, y_fail, k_fail : float
+        End knot and the extrapolation slope beyond it.
+    """
+    x_o = length_toe_norm - force_toe_norm / k_toe
+    length = contour_length_norm - x_o
+    if not length > length_toe_norm - x_o:
+        raise ValueError(
+            f"contour_length_norm = {contour_length_norm!r} must exceed the toe length "
+            f"{length_toe_norm!r}"
+        )
+    scale = force_toe_norm / wlc_force(length_toe_norm - x_o, length, 1.0)
+    z_fail = brentq(
+        lambda z: wlc_force(z, length, scale) - failure_force_norm,
+        length_toe_norm - x_o,
+        length * (1.0 - 1e-12),
+        xtol=1e-15,
+        rtol=4.0 * np.finfo(float).eps,
+        maxiter=500,
+    )
+    x_fail = z_fail + x_o
+    y_fail = wlc_force(z_fail, length, scale)
+    k_fail = wlc_force_slope(z_fail, length, scale)
+    x_mid = length_toe_norm + 0.5 * (x_fail - length_toe_norm)
+    f_mid = wlc_force(x_mid - x_o, length, scale)
+
+    def seg(c: float) -> np.ndarray:
+        return corner_control_points(
+            length_toe_norm, force_toe_norm, k_toe, x_fail, y_fail, k_fail, c
+        )
+
+    def err(c: float) -> float:
+        curve = BezierCurve(seg(c)[None])
+        return abs(float(curve(np.array([x_mid]))[0]) - f_mid)
+
+    c_best = 0.5
+    e_best = err(c_best)
+    delta = 0.25
+    for _ in range(n_iterations):
+        c_left, c_right = c_best - delta, c_best + delta
+        e_left, e_right = err(c_left), err(c_right)
+        if e_left < e_right and e_left < e_best:
+            c_best, e_best = c_left, e_left
+        if e_right < e_left and e_right < e_best:
+            c_best, e_best = c_right, e_right
+        delta *= 0.5
+    return seg(c_best), float(x_fail), float(y_fail), float(k_fail)
+
+
+# ------------------------------------------------------------------------------------------
+# Titin (§4.5)
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TitinGeometry:
+    """Titin segment properties used to split the passive stiffness (all normalised by ℓ_o).
+
+    Attributes
+    ----------
+    igp_stretch_rate, pevk_stretch_rate, igd_free_stretch_rate : float
+        Elongation of each segment per unit sarcomere elongation (Trombitás, scaled).
+    igp_contour_length_norm, pevk_contour_length_norm, igd_free_contour_length_norm : float
+        Contour lengths, [ℓ_o].
+    t12_length_norm, igd_fixed_length_norm : float
+        Rigid Z-line→T12 length and the myosin-bound IgD length, [ℓ_o].
+    attachment_point : float
+        Fraction Q of the PEVK segment proximal to the titin-actin bond *as used to build the
+        curves*.
+    """
+
+    igp_stretch_rate: float
+    pevk_stretch_rate: float
+    igd_free_stretch_rate: float
+    igp_contour_length_norm: float
+    pevk_contour_length_norm: float
+    igd_free_contour_length_norm: float
+    t12_length_norm: float
+    igd_fixed_length_norm: float
+    attachment_point: float
+
+
+def titin_curves(
+    fiber_force_length: BezierCurve,
+    settings: PassiveCurveSettings,
+    ecm_half: BezierCurve,
+    ecm_fraction: float,
+    geometry: TitinGeometry,
+    use_wlc: bool = False,
+    failure_force_norm: float = 5.14,
+    reference_force_fraction: float = 0.5,
+) -> tuple[BezierCurve, BezierCurve]:
+    """Proximal (f1) and distal (f2) titin curves (``createTitinCurves2022``, spec §4.5).
+
+    1. ℓ_ref solves f^PE(ℓ_ref) = ½·f_toe (the code's reference point, not 1).
+    2. Half-fiber titin stiffness k_Ti = 2 f^PE'(ℓ_ref) − f^ECM_H'(ℓ_ref/2).
+    3. Series split by stretch rates: A = s_D/s_P, k_D = k_Ti (A+1)/A, k_P = A k_D, with
+       s_P = s_IgP + Q s_PEVK and s_D = (1−Q) s_PEVK + s_IgD (elastic IgD).
+    4. ℓ_Ti,ref = ℓ_ref/2 − (L^IgD,fixed + L^T12), split in proportion to compliance.
+    5. f_ref = ½ f_toe (1−P); slack ℓ_0 = ℓ_ref − (f_ref/k)(1 + w_low) with
+       w_low = (w − 1/k_toe)/(1/k_toe), w the f^PE toe width.
+    6. One corner segment (ℓ_0, k_0' ℓ_0, k_0') → (ℓ_ref, f_ref, k), k_0' = k k_0/k_toe,
+       c = 0.1 + 0.8·curviness; linear beyond, or a WLC extension to the failure force
+       2 × ``failure_force_norm`` (§4.6).
+
+    Returns
+    -------
+    (BezierCurve, BezierCurve)
+        f1(ℓ̃_1) and f2(ℓ̃_2) over half-fiber segment lengths, [ℓ_o] → [f_o^M].
+    """
+    s = settings
+    g = geometry
+    p = ecm_fraction
+    f_ref_pe = reference_force_fraction * s.force_toe_norm
+    l_ref = fiber_force_length.x_given_y(f_ref_pe)
+    k_pe = fiber_force_length(l_ref, der=1)
+    k_titin = 2.0 * k_pe - ecm_half(0.5 * l_ref, der=1)
+    q = g.attachment_point
+    rate_p = g.igp_stretch_rate + q * g.pevk_stretch_rate
+    rate_d = (1.0 - q) * g.pevk_stretch_rate + g.igd_free_stretch_rate
+    contour_p = g.igp_contour_length_norm + q * g.pevk_contour_length_norm
+    contour_d = (1.0 - q) * g.pevk_contour_length_norm + g.igd_free_contour_length_norm
+    ratio = rate_d / rate_p
+    k_d = k_titin * (ratio + 1.0) / ratio
+    k_p = ratio * k_d
+    l_titin_ref = 0.5 * l_ref - (g.igd_fixed_length_norm + g.t12_length_norm)
+    l_p_ref = l_titin_ref / (1.0 + k_p / k_d)
+    l_d_ref = l_titin_ref / (1.0 + k_d / k_p)
+    width = s.length_toe_norm - s.length_zero_norm
+    low_strain_width = (width - 1.0 / s.k_toe) / (1.0 / s.k_toe)
+    f_ref = reference_force_fraction * s.force_toe_norm * (1.0 - p)
+    c = curviness_to_c(s.curviness)
+    out = []
+    for which, k, l_ref_seg, contour in (
+        ("titin_proximal", k_p, l_p_ref, contour_p),
+        ("titin_distal", k_d, l_d_ref, contour_d),
+    ):
+        l_zero = l_ref_seg - (f_ref / k) * (1.0 + low_strain_width)
+        k_zero = k * s.k_zero / s.k_toe
+        seg1 = fiber_force_length_points(l_zero, l_ref_seg, f_ref, k_zero, k, c)
+        if use_wlc:
+            seg2, x_end, y_end, k_end = wlc_extension_points(
+                l_ref_seg, f_ref, k, contour, 2.0 * failure_force_norm
+            )
+            cp = np.stack([seg1, seg2])
+        else:
+            cp, x_end, y_end, k_end = seg1[None], l_ref_seg, f_ref, k
+        out.append(
+            BezierCurve(
+                cp,
+                name=which,
+                x_end=(l_zero, x_end),
+                y_end=(k_zero * l_zero, y_end),
+                dydx_end=(k_zero, k_end),
+            )
+        )
+    return out[0], out[1]

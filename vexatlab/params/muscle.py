@@ -1,0 +1,143 @@
+"""The complete parameter set of one muscle model: :class:`MuscleParameters`."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from os import PathLike
+from typing import Any
+
+from vexatlab.curves.bezier import BezierCurve
+from vexatlab.params.architecture import Architecture
+from vexatlab.params.sarcomere import ActivationParameters, CurveSettings, SarcomereParameters
+from vexatlab.params.validation import check_choice
+
+TENDON_TYPES = ("elastic", "rigid")
+MODEL_TYPES = ("vexat", "hill")
+
+
+@dataclass(frozen=True)
+class MuscleParameters:
+    """Architecture, normalised constants, activation constants and curve settings of a muscle.
+
+    Attributes
+    ----------
+    name : str
+        Human-readable name of the set.
+    tendon : {"elastic", "rigid"}
+        Tendon model.
+    fit : str
+        Which crossbridge fit the set carries ("fig12", "fig3", "default", "fibril", ...).
+    architecture : Architecture
+        SI-unit architecture (f_o^M, ℓ_o, α_o, v_max, ℓ_s^T, tendon damping).
+    sarcomere : SarcomereParameters
+        Normalised sarcomere/crossbridge/titin/ECM constants.
+    activation : ActivationParameters
+        Activation dynamics constants.
+    curve_settings : CurveSettings
+        Inputs of the curve constructors (f^V targets, f^PE fit, tendon shape).
+    model : {"vexat", "hill"}
+        Which model the set is meant for.
+    use_calibrated_curves : bool
+        Whether the model evaluates the calibrated f^L / f^V (True for every VEXAT preset).
+    use_wlc_titin : bool
+        Whether the titin curves carry the worm-like-chain extension.
+    notes : str
+        Free-form provenance notes (reference departures, fits).
+
+    Notes
+    -----
+    :attr:`curves` is built on first access and cached; it is a read-only mapping from the
+    names in :data:`vexatlab.params.curves.CURVE_NAMES` to :class:`BezierCurve` objects.
+    """
+
+    name: str
+    tendon: str
+    fit: str
+    architecture: Architecture
+    sarcomere: SarcomereParameters
+    activation: ActivationParameters
+    curve_settings: CurveSettings
+    model: str = "vexat"
+    use_calibrated_curves: bool = True
+    use_wlc_titin: bool = False
+    notes: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        check_choice(self, "tendon", TENDON_TYPES)
+        check_choice(self, "model", MODEL_TYPES)
+        for attr, cls in (
+            ("architecture", Architecture),
+            ("sarcomere", SarcomereParameters),
+            ("activation", ActivationParameters),
+            ("curve_settings", CurveSettings),
+        ):
+            if not isinstance(getattr(self, attr), cls):
+                raise ValueError(
+                    f"MuscleParameters.{attr} = {getattr(self, attr)!r}; allowed: a "
+                    f"{cls.__name__}"
+                )
+        if self.tendon == "elastic" and not self.architecture.tendon_slack_length_m > 0.0:
+            raise ValueError(
+                f"Architecture.tendon_slack_length_m = "
+                f"{self.architecture.tendon_slack_length_m!r} is outside the allowed range "
+                "(0.0, inf) for an elastic tendon"
+            )
+        s = self.curve_settings
+        m = self.sarcomere
+        if not m.titin_fixed_length_norm < 0.5 * s.passive_length_zero_norm:
+            raise ValueError(
+                f"SarcomereParameters.titin_fixed_length_norm = {m.titin_fixed_length_norm!r} "
+                f"must be below half the passive slack length "
+                f"{0.5 * s.passive_length_zero_norm!r}"
+            )
+
+    @cached_property
+    def curves(self) -> Mapping[str, BezierCurve]:
+        """Read-only mapping curve name -> :class:`BezierCurve` (built once, then cached)."""
+        from vexatlab.params.curves import build_curves
+
+        return build_curves(self)
+
+    def replace(self, **changes: Any) -> MuscleParameters:
+        """A copy with top-level fields replaced; a nested change goes through
+        ``dataclasses.replace`` on the sub-object (e.g. ``sarcomere=replace(p.sarcomere, ...)``).
+        Unknown names are also looked up in the sub-objects, so ``p.replace(
+        titin_actin_damping_active_max=77.7)`` works too."""
+        top = {f.name for f in dataclasses.fields(self)}
+        sub: dict[str, dict[str, Any]] = {}
+        direct: dict[str, Any] = {}
+        for key, value in changes.items():
+            if key in top:
+                direct[key] = value
+                continue
+            for part in ("architecture", "sarcomere", "activation", "curve_settings"):
+                if key in {f.name for f in dataclasses.fields(getattr(self, part))}:
+                    sub.setdefault(part, {})[key] = value
+                    break
+            else:
+                raise ValueError(f"MuscleParameters.replace: unknown field {key!r}")
+        for part, kw in sub.items():
+            direct[part] = dataclasses.replace(direct.get(part, getattr(self, part)), **kw)
+        return dataclasses.replace(self, **direct)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict of every field (floats, strings, bools)."""
+        from vexatlab.params.toml_io import to_dict
+
+        return to_dict(self)
+
+    def to_toml(self, path: str | PathLike[str]) -> None:
+        """Write the set as TOML (atomic; floats round-trip exactly)."""
+        from vexatlab.params.toml_io import save_toml
+
+        save_toml(self, path)
+
+    @classmethod
+    def from_toml(cls, path: str | PathLike[str]) -> MuscleParameters:
+        """Read a set written by :meth:`to_toml` (validated on construction)."""
+        from vexatlab.params.toml_io import load_toml
+
+        return load_toml(path)

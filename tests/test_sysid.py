@@ -1,0 +1,398 @@
+"""Tests of the sysid package (issue 3; spec kirsch1994 §3, §4, §8)."""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy import signal
+
+import perturbations as pt
+import sysid
+from sysid import SysIdInputError
+
+FS = 333.0
+K_FIG4 = 4460.0  # 4.46 N/mm
+B_FIG4 = 8.9  # 0.0089 N s/mm
+
+
+@pytest.fixture(scope="module")
+def ws() -> pt.WaveformSet:
+    return pt.reference_waveforms()
+
+
+def spring_damper(ws, bw, amp=1.6, K=K_FIG4, B=B_FIG4):
+    w = ws.get(amp, bw)
+    return w.length_m, K * w.length_m + B * w.velocity_m_per_s, w.velocity_m_per_s
+
+
+def add_noise(y, snr_db, seed):
+    rng = np.random.default_rng(seed)
+    return y + rng.standard_normal(y.size) * np.std(y) / 10 ** (snr_db / 20)
+
+
+# --- MATLAB parity (spec §3.2, §8) -------------------------------------------------------
+
+
+def test_matlab_parity_segmentation(ws):
+    x, y, _ = spring_damper(ws, 90)
+    frf = sysid.frequency_response(x, y, FS)
+    assert frf.n_segments == 7
+    assert frf.freq_hz.size == 257
+    assert frf.df_hz == 0.650390625
+    assert frf.freq_hz[1] == pytest.approx(0.650390625)
+    s = frf.settings
+    assert (s["nperseg"], s["noverlap"], s["nfft"], s["detrend"]) == (455, 227, 512, False)
+    assert s["window"] == "hamming" and s["symmetric_window"] is True
+    assert s["samples_used"] == 1823
+    assert sysid.matlab_welch_defaults(2048) == {"nperseg": 455, "noverlap": 227, "nfft": 512}
+
+
+def test_h1_equals_csd_over_welch(ws):
+    x, y, _ = spring_damper(ws, 35)
+    y = add_noise(y, 20, 3)
+    frf = sysid.frequency_response(x, y, FS)
+    win = signal.windows.hamming(455, sym=True)
+    kw = dict(fs=FS, window=win, nperseg=455, noverlap=227, nfft=512, detrend=False)
+    _, gxy = signal.csd(x, y, **kw)
+    _, gxx = signal.welch(x, **kw)
+    _, gyy = signal.welch(y, **kw)
+    np.testing.assert_allclose(frf.H, gxy / gxx, rtol=1e-12)
+    np.testing.assert_allclose(frf.coherence_sq, np.abs(gxy) ** 2 / (gxx * gyy), rtol=1e-12)
+    _, coh = signal.coherence(x, y, **kw)
+    np.testing.assert_allclose(frf.coherence_sq, coh, rtol=1e-10)
+    # H1 = G_yx/G_xx: a pure delay of y shows up as a phase lag (negative phase)
+    lagged = np.roll(x, 3)
+    frf_lag = sysid.frequency_response(x, lagged, FS)
+    assert frf_lag.phase_rad[20] < 0
+
+
+@pytest.mark.parametrize(
+    "bw, hi_index, hi_hz", [(15, 24, 15.609), (35, 55, 35.771), (90, 139, 90.404)]
+)
+def test_reference_band_indices(ws, bw, hi_index, hi_hz):
+    x, y, _ = spring_damper(ws, bw)
+    band = sysid.select_band(sysid.frequency_response(x, y, FS), 4.0, bw)
+    assert band.ok and band.reason == ""
+    assert band.lo_index == 5 and band.lo_hz == pytest.approx(3.252, abs=1e-3)
+    assert band.hi_index == hi_index and band.hi_hz == pytest.approx(hi_hz, abs=1e-3)
+    assert band.n_bins == hi_index - 4  # 20 / 51 / 135 bins
+    assert (band.search_lo_index, band.search_hi_index) == (5, hi_index)
+
+
+def _fake_frf(coh):
+    coh = np.asarray(coh, dtype=float)
+    f = np.arange(coh.size) * 0.650390625
+    return SimpleNamespace(freq_hz=f, coherence_sq=coh, H=np.ones(coh.size, complex))
+
+
+def test_reference_rule_keeps_interior_low_bins_and_paper_rule_drops_them():
+    coh = np.full(257, 0.9)
+    coh[:8] = 0.3  # below threshold up to k = 7 (4.55 Hz)
+    coh[12] = 0.1  # interior dip
+    coh[20:] = 0.2  # above 12.4 Hz incoherent
+    frf = _fake_frf(coh)
+    ref = sysid.select_band(frf, 4.0, 15.0)
+    assert (ref.lo_index, ref.hi_index) == (8, 19)
+    assert 12 in ref.indices and ref.n_bins == 12
+    paper = sysid.select_band(frf, 4.0, 15.0, rule="paper")
+    assert 12 not in paper.indices
+    assert paper.lo_index == 8 and paper.hi_index == 19
+    mask = ref.mask(257)
+    assert mask.sum() == 12 and mask[12]
+
+
+def test_paper_rule_starts_at_lo_hz(ws):
+    x, y, _ = spring_damper(ws, 15)
+    frf = sysid.frequency_response(x, y, FS)
+    band = sysid.select_band(frf, 4.0, 15.0, rule="paper")
+    assert band.ok
+    assert band.lo_hz >= 4.0 and band.hi_hz <= 15.0
+    assert band.lo_index == 7 and band.hi_index == 23
+
+
+def test_threshold_and_limits_are_parameters():
+    coh = np.linspace(0.0, 1.0, 257)
+    frf = _fake_frf(coh)
+    b1 = sysid.select_band(frf, 4.0, 150.0, threshold=0.5)
+    b2 = sysid.select_band(frf, 4.0, 150.0, threshold=0.8)
+    assert b1.lo_index < b2.lo_index
+    assert b1.threshold == 0.5 and b1.settings["threshold"] == 0.5
+
+
+def test_no_coherent_band_is_flagged_result():
+    frf = _fake_frf(np.full(257, 0.2))
+    band = sysid.select_band(frf, 4.0, 35.0)
+    assert not band.ok and band.n_bins == 0
+    assert "no coherent band" in band.reason and "0.67" in band.reason
+    one = np.full(257, 0.2)
+    one[30] = 0.9
+    narrow = sysid.select_band(_fake_frf(one), 4.0, 35.0)
+    assert not narrow.ok and narrow.n_bins == 1 and "too narrow" in narrow.reason
+    out = sysid.select_band(frf, 170.0, 200.0)
+    assert not out.ok and "no frequency bin" in out.reason
+
+
+def test_analyse_flags_incoherent_recording():
+    rng = np.random.default_rng(7)
+    x = pt.reference_waveforms(amplitudes_mm=(1.6,), bandwidths_hz=(35,)).waveforms[0].length_m
+    y = rng.standard_normal(x.size)  # unrelated to x
+    a = sysid.analyse(x, y, np.gradient(x, 1 / FS), FS, 35.0)
+    assert not a.ok and a.fit is None
+    assert "coherence" in a.reason
+    assert np.isnan(a.vaf_time)
+    d = a.to_dict()
+    assert d["ok"] is False and d["stiffness_N_per_m"] is None and d["reason"]
+
+
+# --- fits ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("bw", [15, 35, 90])
+def test_spring_damper_recovered_without_noise(ws, bw):
+    x, y, v = spring_damper(ws, bw)
+    a = sysid.analyse(x, y + 3.0, v, FS, bw)
+    assert a.ok
+    assert a.fit.stiffness_N_per_m == pytest.approx(K_FIG4, rel=1e-3)
+    # measured with seed 0: B error +0.048 % / +0.169 % / -0.002 % (15/35/90 Hz); the 35 Hz
+    # residual is the Welch estimator's own error (segment windowing of x' vs j omega X)
+    tol_b = 2e-3 if bw == 35 else 1e-3
+    assert a.fit.damping_Ns_per_m == pytest.approx(B_FIG4, rel=tol_b)
+    assert a.vaf_time > 0.9999
+    assert a.fit.stiffness_stderr_N_per_m > 0 and a.fit.damping_stderr_Ns_per_m > 0
+
+
+@pytest.mark.parametrize("bw", [15, 35, 90])
+def test_least_squares_objective_without_noise(ws, bw):
+    x, y, v = spring_damper(ws, bw)
+    a = sysid.analyse(x, y, v, FS, bw, objective="least-squares")
+    assert a.fit.objective == "least-squares"
+    assert a.fit.stiffness_N_per_m == pytest.approx(K_FIG4, rel=1e-3)
+    assert a.fit.damping_Ns_per_m == pytest.approx(B_FIG4, rel=1e-3)
+
+
+@pytest.mark.parametrize("bw", [35, 90])
+def test_spring_damper_recovered_with_20db_noise(ws, bw):
+    x, y, v = spring_damper(ws, bw)
+    ks, bs = [], []
+    for seed in range(8):
+        a = sysid.analyse(x, add_noise(y, 20.0, 100 + seed), v, FS, bw)
+        assert a.ok
+        ks.append(a.fit.stiffness_N_per_m)
+        bs.append(a.fit.damping_Ns_per_m)
+        assert a.fit.stiffness_N_per_m == pytest.approx(K_FIG4, rel=0.01)
+        assert 0.985 < a.vaf_time < 0.995  # 20 dB noise caps the VAF at 0.99
+    # single realisations of B scatter by ~1.4 % (35 Hz) / 0.8 % (90 Hz) rms at 20 dB
+    assert np.mean(ks) == pytest.approx(K_FIG4, rel=0.01)
+    assert np.mean(bs) == pytest.approx(B_FIG4, rel=0.01)
+
+
+def test_fit_standard_errors_scale_with_noise(ws):
+    x, y, v = spring_damper(ws, 90)
+    lo = sysid.analyse(x, add_noise(y, 40.0, 1), v, FS, 90).fit
+    hi = sysid.analyse(x, add_noise(y, 20.0, 1), v, FS, 90).fit
+    assert hi.damping_stderr_Ns_per_m > 5 * lo.damping_stderr_Ns_per_m
+    assert hi.covariance.shape == (2, 2)
+
+
+@pytest.mark.parametrize("objective", ["reference", "least-squares"])
+def test_mass_fit_recovers_k_b_m(ws, objective):
+    K, B, M = 4460.0, 8.9, 0.01
+    w = ws.get(1.6, 90)
+    x, v = w.length_m, w.velocity_m_per_s
+    acc = pt.spectral_derivative(v, FS)
+    y = K * x + B * v + M * acc
+    a = sysid.analyse(x, y, v, FS, 90, model="spring-damper-mass", objective=objective)
+    f = a.fit
+    assert f.model == "spring-damper-mass"
+    assert f.stiffness_N_per_m == pytest.approx(K, rel=1e-3)
+    assert f.damping_Ns_per_m == pytest.approx(B, rel=2e-3)
+    assert f.mass_kg == pytest.approx(M, rel=1e-2)
+    assert f.mass_stderr_kg > 0
+    assert a.vaf_time > 0.9999
+    d = a.to_dict()
+    assert "mass_kg" in d and "mass_kg_stderr" in d
+
+
+def test_fig4_example(ws):
+    """Paper Fig. 4: 4.46 N/mm spring || 0.0089 N s/mm damper."""
+    x, y, v = spring_damper(ws, 35)
+    a = sysid.analyse(x, y, v, FS, 35)
+    frf = a.frf
+    assert frf.gain[0] / 1000 == pytest.approx(4.46, abs=0.02)  # near 0 Hz
+    k35 = int(np.argmin(np.abs(frf.freq_hz - 35.0)))
+    assert frf.gain[k35] / 1000 == pytest.approx(4.9, abs=0.05)
+    assert frf.phase_deg[k35] == pytest.approx(24.0, abs=1.0)
+    fit = a.fit
+    assert fit.gain_N_per_m(0.0) / 1000 == pytest.approx(4.46, abs=0.01)
+    assert fit.gain_N_per_m(35.0) / 1000 == pytest.approx(4.9, abs=0.05)
+    assert np.degrees(fit.phase_rad(35.0)) == pytest.approx(24.0, abs=0.5)
+
+
+def test_fit_rejects_unusable_band():
+    frf = _fake_frf(np.full(257, 0.2))
+    band = sysid.select_band(frf, 4.0, 35.0)
+    with pytest.raises(SysIdInputError, match="band"):
+        sysid.fit_spring_damper(frf, band)
+    with pytest.raises(SysIdInputError, match="objective"):
+        sysid.fit_spring_damper(frf, [1, 2, 3], objective="quartic")
+    with pytest.raises(SysIdInputError, match="needs at least 3"):
+        sysid.fit_spring_damper(frf, [4, 5], model="spring-damper-mass")
+
+
+# --- VAF -------------------------------------------------------------------------------
+
+
+def test_vaf_definitions(ws):
+    y = np.array([1.0, 2.0, 3.0, 4.0])
+    assert sysid.vaf(y, y) == 1.0
+    assert sysid.vaf(y, y + 10.0) == 1.0  # offsets do not matter
+    assert sysid.vaf(y, np.full(4, 2.5)) == pytest.approx(0.0)
+    x, f, v = spring_damper(ws, 90)
+    a = sysid.analyse(x, f, v, FS, 90)
+    assert sysid.vaf_time(f, x, v, a.fit) == pytest.approx(a.vaf_time)
+    assert sysid.vaf_gain(a.frf, a.band, a.fit) == pytest.approx(a.vaf_gain)
+    assert a.vaf_gain > 0.99 and a.vaf_phase > 0.99
+    with pytest.raises(SysIdInputError, match="constant"):
+        sysid.vaf(np.ones(4), y)
+
+
+# --- rich objects ----------------------------------------------------------------------
+
+
+def test_confidence_bounds(ws):
+    x, y, v = spring_damper(ws, 90)
+    frf = sysid.frequency_response(x, add_noise(y, 10.0, 5), FS)
+    b = frf.bounds
+    assert b.level == 0.95 and b.n_d == 7
+    band = sysid.select_band(frf, 4.0, 90.0)
+    idx = band.indices
+    true = K_FIG4 + 1j * 2 * np.pi * frf.freq_hz[idx] * B_FIG4
+    assert np.all(b.gain_lo[idx] <= frf.gain[idx]) and np.all(frf.gain[idx] <= b.gain_hi[idx])
+    inside = (np.abs(true) >= b.gain_lo[idx]) & (np.abs(true) <= b.gain_hi[idx])
+    assert inside.mean() > 0.8
+    assert np.all(b.coherence_sq_lo <= b.coherence_sq_hi)
+    assert np.all((b.coherence_sq_lo >= 0) & (b.coherence_sq_hi <= 1))
+    assert np.all(b.phase_lo_rad[idx] <= frf.phase_rad[idx])
+    wider = frf.confidence(0.99)
+    assert np.all(wider.gain_hi[idx] >= b.gain_hi[idx])
+    # the error shrinks as the coherence rises
+    c = sysid.frf_confidence(np.ones(3), [0.5, 0.9, 0.99], 7)
+    assert c.gain_rel_error[0] > c.gain_rel_error[1] > c.gain_rel_error[2]
+    single = sysid.frf_confidence(np.ones(3), [1.0, 1.0, 1.0], 1)
+    assert np.all(np.isnan(single.gain_lo))
+
+
+def test_to_frd_dataframe_and_plot(ws, tmp_path):
+    import control
+
+    x, y, v = spring_damper(ws, 35)
+    a = sysid.analyse(x, y, v, FS, 35)
+    frd = a.frf.to_frd()
+    assert isinstance(frd, control.FrequencyResponseData)
+    np.testing.assert_allclose(np.ravel(frd.omega), 2 * np.pi * a.frf.freq_hz)
+    resp = np.squeeze(frd.frdata)
+    np.testing.assert_allclose(resp, a.frf.H)
+    df = a.to_dataframe()
+    for col in ("freq_hz", "gain_N_per_m", "phase_deg", "coherence_sq", "gain_lo_N_per_m",
+                "gain_hi_N_per_m", "in_band"):  # fmt: skip
+        assert col in df.columns
+    assert df["in_band"].sum() == a.band.n_bins
+    fig = a.plot()
+    assert len(fig.axes) == 3
+    fig.savefig(tmp_path / "bode.png")
+    fig2 = a.frf.plot()
+    assert len(fig2.axes) == 3
+    d = a.to_dict()
+    assert d["settings"]["band_rule"] == "reference" and d["settings"]["objective"] == "reference"
+    assert d["n_segments"] == 7 and d["band_hz"][0] == pytest.approx(3.252, abs=1e-3)
+
+
+def test_analyse_subtracts_reference_sample(ws):
+    x, y, v = spring_damper(ws, 35)
+    a = sysid.analyse(x, y + 7.5, v, FS, 35)
+    assert a.y_offset_N == pytest.approx(7.5)
+    b = sysid.analyse(x, y + 7.5, v, FS, 35, reference_index=None)
+    assert b.y_offset_N == 0.0
+
+
+def test_analyse_is_fast(ws):
+    x, y, v = spring_damper(ws, 90)
+    y = add_noise(y, 20.0, 0)
+    sysid.analyse(x, y, v, FS, 90)
+    times = []
+    for _ in range(7):
+        t0 = time.perf_counter()
+        sysid.analyse(x, y, v, FS, 90)
+        times.append(time.perf_counter() - t0)
+    assert np.median(times) < 0.05
+
+
+# --- bad input -------------------------------------------------------------------------
+
+
+def test_bad_input_short_record():
+    with pytest.raises(SysIdInputError, match="shorter than one Welch segment"):
+        sysid.frequency_response(np.arange(100.0), np.arange(100.0) ** 2, FS, nperseg=455)
+    with pytest.raises(SysIdInputError, match="x"):
+        sysid.frequency_response([1.0], [2.0], FS)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_bad_input_non_finite(bad):
+    x = np.sin(np.arange(2048.0))
+    y = x.copy()
+    y[10] = bad
+    with pytest.raises(SysIdInputError, match=r"y: 1 NaN/inf sample\(s\) \(first at index 10"):
+        sysid.frequency_response(x, y, FS)
+
+
+def test_bad_input_constant_signals():
+    x = np.sin(np.arange(2048.0))
+    with pytest.raises(SysIdInputError, match="x: constant"):
+        sysid.frequency_response(np.full(2048, 3.0), x, FS)
+    with pytest.raises(SysIdInputError, match="y: constant"):
+        sysid.frequency_response(x, np.zeros(2048), FS)
+    with pytest.raises(SysIdInputError, match="y: constant"):
+        sysid.analyse(x, np.zeros(2048), x, FS, 35.0)
+
+
+def test_bad_input_settings():
+    x = np.sin(np.arange(2048.0))
+    y = np.cos(np.arange(2048.0))
+    with pytest.raises(SysIdInputError, match="equal length"):
+        sysid.frequency_response(x, y[:-1], FS)
+    with pytest.raises(SysIdInputError, match="fs_hz"):
+        sysid.frequency_response(x, y, 0.0)
+    with pytest.raises(SysIdInputError, match="noverlap"):
+        sysid.frequency_response(x, y, FS, noverlap=455)
+    with pytest.raises(SysIdInputError, match="nfft"):
+        sysid.frequency_response(x, y, FS, nfft=256)
+    with pytest.raises(SysIdInputError, match="window"):
+        sysid.frequency_response(x, y, FS, window="no-such-window")
+    with pytest.raises(SysIdInputError, match="detrend"):
+        sysid.frequency_response(x, y, FS, detrend="quadratic")
+    with pytest.raises(SysIdInputError, match="band_rule"):
+        sysid.analyse(x, y, y, FS, 35.0, band_rule="kirsch")
+    with pytest.raises(SysIdInputError, match="reference_index"):
+        sysid.analyse(x, y, y, FS, 35.0, reference_index=5000)
+    with pytest.raises(SysIdInputError, match="threshold"):
+        sysid.select_band(sysid.frequency_response(x, y, FS), threshold=1.5)
+
+
+def test_fs_from_time():
+    t = np.arange(2048) * (2048 / 333) / 2047
+    assert sysid.fs_from_time(t) == pytest.approx(2047 / (2048 / 333))
+    bad = t.copy()
+    bad[100] = bad[99]
+    with pytest.raises(SysIdInputError, match="not strictly increasing at index 100"):
+        sysid.fs_from_time(bad)
+    jitter = t.copy()
+    jitter[500] += 0.3 * (t[1] - t[0])
+    with pytest.raises(SysIdInputError, match="non-uniform"):
+        sysid.fs_from_time(jitter)
+    rev = t[::-1]
+    with pytest.raises(SysIdInputError, match="increasing"):
+        sysid.fs_from_time(rev)

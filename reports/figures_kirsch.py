@@ -362,7 +362,7 @@ def fig8_vaf_bars(
                 err = np.vstack([mean - low, high - mean])
                 color = MODEL_COLOR[model]
                 ax.bar(
-                    xs, mean, width, yerr=np.where(np.isfinite(err), err, 0.0), capsize=2,
+                    xs, mean, width, yerr=np.clip(np.nan_to_num(err, nan=0.0), 0.0, None), capsize=2,
                     color=color, alpha=1.0 if tendon == "elastic" else 0.5,
                     label=_bar_label(model, tendon), error_kw={"lw": 0.7},
                 )  # fmt: skip

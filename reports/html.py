@@ -1,0 +1,243 @@
+"""``report.html`` for a Kirsch 1994 study directory (jinja2, self-contained).
+
+The report is one HTML file with inline CSS, no scripts and no network fetches. Figures and
+downloadable tables are written next to it and referenced by relative file name.
+
+Extra sections (hook for other experiments)
+-------------------------------------------
+Any ``DIR/<name>/section.html`` is appended as a section titled ``<name>`` (sorted by name).
+Such a fragment is plain HTML without ``<html>``/``<body>``; its relative ``src``/``href``
+links are taken relative to its own folder (they are rewritten to ``<name>/...``). Callers can
+also pass ``sections=[Section(title, html), ...]`` to :func:`build_report`.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib.metadata
+import json
+import math
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import jinja2
+import pandas as pd
+
+from reports import figures_kirsch as fk
+from reports import paper_values as pv
+from reports import tables as tb
+from reports._io import atomic_write_text
+from reports.summary import read_trials, summarise, write_summary
+
+REPORT_FILE = "report.html"
+SECTION_FILE = "section.html"
+FIGURE_CAPTIONS: dict[str, str] = {
+    "fig5": "Fig. 5: A, the 1.6 mm perturbation waveforms; B, their normalised amplitude spectra.",
+    "fig6": "Fig. 6: frequency response of the elastic-tendon models (Fig.-3 fits, 1.6 mm, 5 N).",
+    "fig16": "Fig. 16: frequency response of the rigid-tendon models (Fig.-3 fits, 1.6 mm, 5 N).",
+    "fig7": "Fig. 7: stiffness and damping vs force at 0.8 mm, 35 Hz (Kirsch Fig. 12 in grey).",
+    "fig8": "Fig. 8: norm. stiffness, norm. damping and VAF per waveform (mean, min-max).",
+}
+FAILED_COLUMNS: list[str] = [
+    "trial_id", "model", "tendon", "fit", "amplitude_mm", "bandwidth_hz", "target_force_N",
+    "status", "error",
+]  # fmt: skip
+_LINK = re.compile(r"""(?P<attr>\b(?:src|href))=(?P<q>["'])(?P<url>[^"']*)(?P=q)""", re.I)
+
+
+@dataclass(frozen=True)
+class Section:
+    """An extra report section: a title and an HTML fragment (inserted as is)."""
+
+    title: str
+    html: str
+
+
+def _rebase_links(fragment: str, folder: str) -> str:
+    """Prefix relative ``src``/``href`` URLs of ``fragment`` with ``folder/``."""
+
+    def fix(m: re.Match[str]) -> str:
+        url = m["url"]
+        if not url or re.match(r"^([a-z][a-z0-9+.-]*:|/|#)", url, re.I):
+            return m.group(0)
+        return f"{m['attr']}={m['q']}{folder}/{url}{m['q']}"
+
+    return _LINK.sub(fix, fragment)
+
+
+def discover_sections(study_dir: str | os.PathLike[str]) -> list[Section]:
+    """The ``DIR/*/section.html`` fragments, sorted by folder name (links rebased)."""
+    out = []
+    for path in sorted(Path(study_dir).glob(f"*/{SECTION_FILE}")):
+        folder = path.parent.name
+        out.append(Section(folder, _rebase_links(path.read_text(encoding="utf-8"), folder)))
+    return out
+
+
+def _fmt(value: Any, spec: str = "%.4g") -> str:
+    if isinstance(value, float):
+        return "" if math.isnan(value) else spec % value
+    return "" if value is None else str(value)
+
+
+def _flat(mapping: dict[str, Any], prefix: str = "") -> list[tuple[str, str]]:
+    """``(dotted.key, JSON value)`` pairs of a nested mapping, sorted by key."""
+    rows: list[tuple[str, str]] = []
+    for key in sorted(mapping):
+        value = mapping[key]
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and value:
+            rows.extend(_flat(value, f"{name}."))
+        else:
+            rows.append((name, json.dumps(value, sort_keys=True, default=str)))
+    return rows
+
+
+def _read_manifest(study: Path) -> dict[str, Any]:
+    path = study / "manifest.json"
+    if not path.is_file():
+        return {}
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from exc
+    return data if isinstance(data, dict) else {}
+
+
+def _comparison_context(comparison: pd.DataFrame) -> dict[str, Any]:
+    columns = [
+        "table", "model", "block", "amplitude_mm", "bandwidth_hz", "paper", "ours", "abs_diff",
+        "rel_diff_%", "tolerance", "within",
+    ]  # fmt: skip
+    rows = []
+    for r in comparison.itertuples(index=False):
+        rows.append(
+            {
+                "within": bool(r.within_tolerance),
+                "cells": [
+                    r.table, tb.COLUMN_TITLE[r.model], r.block, f"{r.amplitude_mm:g}",
+                    f"{r.bandwidth_hz:g}", r.paper_text, r.ours_text, _fmt(r.abs_diff),
+                    _fmt(100.0 * r.rel_diff, "%.1f"), r.tolerance,
+                    "yes" if r.within_tolerance else "NO",
+                ],
+            }
+        )  # fmt: skip
+    return {
+        "comparison_columns": columns,
+        "comparison_rows": rows,
+        "comparison_within": int(comparison["within_tolerance"].sum()),
+        "comparison_total": len(comparison),
+    }
+
+
+def _timing_rows(trials: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    columns = ["tendon", "model", "fit", "n_trials", "total_wall_s", "mean_wall_s", "max_wall_s"]
+    rows = []
+    for (tendon, model, fit), g in trials.groupby(["tendon", "model", "fit"], sort=True):
+        wall = g["wall_s"].astype(float)
+        rows.append(
+            [tendon, model, fit, str(len(g)), _fmt(wall.sum(), "%.1f"),
+             _fmt(wall.mean(), "%.2f"), _fmt(wall.max(), "%.2f")]
+        )  # fmt: skip
+    return columns, rows
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("vexatlab")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+        return "unknown"
+
+
+def render_report(context: dict[str, Any]) -> str:
+    """Render ``templates/report.html.j2`` with ``context`` (autoescaped)."""
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("reports", "templates"),
+        autoescape=jinja2.select_autoescape(default=True, default_for_string=True),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+    )
+    return env.get_template("report.html.j2").render(**context)
+
+
+def build_report(
+    study_dir: str | os.PathLike[str],
+    reference_data_dir: str | os.PathLike[str] | None = None,
+    sections: list[Section] | None = None,
+) -> Path:
+    """Rebuild ``summary.csv``, Tables 4/5, the paper comparison, the figures and
+    ``report.html`` of a study directory from ``trials.csv`` (and traces, waveforms,
+    manifest) on disk.
+
+    Parameters
+    ----------
+    study_dir : path-like
+        A study directory (``notes/study_schema.md``); must hold ``trials.csv``.
+    reference_data_dir : path-like, optional
+        Reference-data root (or its ``kirsch1994/``) for the Kirsch overlays in the figures.
+    sections : list of Section, optional
+        Extra sections appended after the discovered ``DIR/*/section.html`` ones.
+
+    Returns
+    -------
+    Path
+        ``study_dir/report.html``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``study_dir/trials.csv`` does not exist.
+    ValueError
+        If ``trials.csv`` lacks schema columns or ``manifest.json`` is not valid JSON.
+    """
+    study = Path(study_dir)
+    trials_path = study / "trials.csv"
+    if not trials_path.is_file():
+        raise FileNotFoundError(f"{trials_path}: no trials.csv (is this a study directory?)")
+    trials = read_trials(trials_path)
+    manifest = _read_manifest(study)
+    summary = summarise(trials)
+    write_summary(summary, study / "summary.csv")
+    table_files = [p.name for p in tb.write_paper_tables(summary, study)]
+    figure_paths = fk.write_kirsch_figures(study, summary, trials, reference_data_dir)
+    comparison = tb.paper_comparison(summary)
+    failed = trials[trials["status"] != "ok"].sort_values("trial_id", kind="mergesort")
+    timing_columns, timing_rows = _timing_rows(trials)
+    counts = manifest.get("counts") or {
+        "total": len(trials), "ok": int((trials["status"] == "ok").sum()),
+        "failed": len(failed),
+    }  # fmt: skip
+    context = {
+        "title": "Kirsch et al. (1994) impedance study",
+        "study_name": study.resolve().name,
+        "built_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%SZ"),
+        "vexatlab_version": _version(),
+        "manifest": manifest,
+        "options": _flat(manifest.get("options") or {}),
+        "presets": _flat(manifest.get("presets") or {}),
+        "versions": _flat(manifest.get("versions") or {}),
+        "tables": [
+            {
+                "title": tb.table_caption(tendon),
+                "html": tb.table_html(tb.table_cells(summary, tendon)),
+            }
+            for tendon in pv.TENDONS
+        ],
+        "table_files": [f for f in table_files if f.startswith("table")] + ["summary.csv"],
+        **_comparison_context(comparison),
+        "figures": [
+            {"file": path.name, "caption": FIGURE_CAPTIONS[key]}
+            for key, path in zip(fk.FIG_FILES, figure_paths, strict=True)
+        ],
+        "failed_columns": FAILED_COLUMNS,
+        "failed_rows": [[_fmt(v, "%g") for v in r] for r in failed[FAILED_COLUMNS].to_numpy()],
+        "study_wall": _fmt(manifest.get("wall_s"), "%.1f s") or "unknown",
+        "counts": ", ".join(f"{k} {v}" for k, v in counts.items()),
+        "timing_columns": timing_columns,
+        "timing_rows": timing_rows,
+        "sections": discover_sections(study) + list(sections or []),
+    }
+    return atomic_write_text(study / REPORT_FILE, render_report(context))

@@ -359,10 +359,10 @@ def fig8_vaf_bars(
                 if not np.isfinite(mean).any():
                     continue
                 xs = x_amp + (k - (len(BAR_SERIES) - 1) / 2) * width
-                err = np.vstack([mean - low, high - mean])
+                err = np.clip(np.nan_to_num(np.vstack([mean - low, high - mean])), 0.0, None)
                 color = MODEL_COLOR[model]
                 ax.bar(
-                    xs, mean, width, yerr=np.clip(np.nan_to_num(err, nan=0.0), 0.0, None), capsize=2,
+                    xs, mean, width, yerr=err, capsize=2,
                     color=color, alpha=1.0 if tendon == "elastic" else 0.5,
                     label=_bar_label(model, tendon), error_kw={"lw": 0.7},
                 )  # fmt: skip

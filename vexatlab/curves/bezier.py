@@ -171,23 +171,46 @@ def _find_segment(c, x):
 
 
 @njit(cache=True)
-def _solve_u(c, offx, x):
-    """u in [0, 1] with x(u) = x by Newton safeguarded with bisection (x(u) is monotone)."""
+def _local_x(c, offx, u):
+    """x(u) − P0.x, evaluated on control points shifted to the segment's own origin.
+
+    Working relative to P0.x keeps the rounding error proportional to the segment width rather
+    than to |x| (x(u) of a tendon segment over [1, 1.035] would otherwise lose ~5 digits of u).
+    """
     x0 = c[offx]
-    x5 = c[offx + 5]
-    if x5 == x0:
+    return _bernstein5(
+        0.0,
+        c[offx + 1] - x0,
+        c[offx + 2] - x0,
+        c[offx + 3] - x0,
+        c[offx + 4] - x0,
+        c[offx + 5] - x0,
+        u,
+    )
+
+
+@njit(cache=True)
+def _solve_u(c, offx, x):
+    """u in [0, 1] with x(u) = x: Newton safeguarded by bisection (x(u) is monotone).
+
+    Deterministic: a Newton step that leaves the current bracket is replaced by bisection
+    (the reference adds a random kick instead).
+    """
+    x0 = c[offx]
+    width = c[offx + 5] - x0
+    if width == 0.0:
         return 0.0
-    u = (x - x0) / (x5 - x0)
-    u = min(max(u, 0.0), 1.0)
+    target = x - x0
+    u = min(max(target / width, 0.0), 1.0)
     lo = 0.0
     hi = 1.0
-    increasing = x5 > x0
-    tol = 10.0 * _EPS * max(1.0, abs(x))
+    increasing = width > 0.0
+    tol = 2.0 * _EPS * abs(width)
     for _ in range(100):
-        f = _seg_value(c, offx, u) - x
+        f = _local_x(c, offx, u) - target
+        df = _seg_d1(c, offx, u)
         if abs(f) <= tol:
             # one Newton polish step: the derivatives are sensitive to the last bits of u
-            df = _seg_d1(c, offx, u)
             if df != 0.0:
                 un = u - f / df
                 if 0.0 <= un <= 1.0:
@@ -198,7 +221,6 @@ def _solve_u(c, offx, x):
             hi = u
         else:
             lo = u
-        df = _seg_d1(c, offx, u)
         un = u - f / df if df != 0.0 else -1.0
         if not (lo < un < hi):
             un = 0.5 * (lo + hi)
@@ -314,6 +336,9 @@ def _eval_numpy(curve: BezierCurve, x: np.ndarray, der: int) -> np.ndarray:
         seg[hit] = i
     sx = px[seg]
     sy = cp[seg, :, 1]
+    # solve in the segment's own origin (see _local_x): rounding ∝ segment width, not |x|
+    xi = xi - sx[:, 0]
+    sx = sx - sx[:, :1]
     # vectorised bisection to near machine precision, then two Newton polish steps
     lo = np.zeros_like(xi)
     hi = np.ones_like(xi)

@@ -1,5 +1,276 @@
-"""`vexatlab sysid` (not built yet)."""
+"""`vexatlab sysid`: frequency response, spring-damper fit and VAF of any x/y recording."""
 
-from vexatlab.commands._stub import not_built
+from __future__ import annotations
 
-command = not_built("sysid", 3)
+import io
+import json
+import math
+import platform
+import sys
+from pathlib import Path
+from typing import Any, NoReturn
+
+import click
+
+INPUT_SCALE_TO_M = {"m": 1.0, "mm": 1e-3}
+OUTPUT_SCALE_TO_N = {"N": 1.0, "mN": 1e-3}
+
+
+def _fail(ctx: click.Context, message: str) -> NoReturn:
+    click.echo(f"Error: {message}", err=True)
+    ctx.exit(2)
+    raise AssertionError  # pragma: no cover
+
+
+def _json_clean(obj: Any) -> Any:
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _json_clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_clean(v) for v in obj]
+    if hasattr(obj, "item"):  # numpy scalars
+        return _json_clean(obj.item())
+    return obj
+
+
+@click.command(name="sysid")
+@click.argument("recording", type=click.Path(dir_okay=False))
+@click.option("--input", "input_col", required=True, help="Column of the input x(t) (length).")
+@click.option("--output", "output_col", required=True, help="Column of the output y(t) (force).")
+@click.option(
+    "--time-col",
+    default=None,
+    help="Column of sample times in s (default: time_s, unless --fs is given).",
+)
+@click.option(
+    "--fs", "fs_hz", type=float, default=None, help="Sample rate in Hz (instead of a time column)."
+)
+@click.option(
+    "--input-unit",
+    type=click.Choice(sorted(INPUT_SCALE_TO_M)),
+    default="m",
+    show_default=True,
+    help="Unit of the input column.",
+)
+@click.option(
+    "--output-unit",
+    type=click.Choice(sorted(OUTPUT_SCALE_TO_N)),
+    default="N",
+    show_default=True,
+    help="Unit of the output column.",
+)
+@click.option(
+    "--velocity-col",
+    default=None,
+    help="Column of dx/dt in input-unit/s for the VAF (default: spectral derivative).",
+)
+@click.option(
+    "--derivative",
+    type=click.Choice(["correct", "reference"]),
+    default="correct",
+    show_default=True,
+    help="Spectral derivative variant used when no velocity column.",
+)
+@click.option(
+    "--band-rule",
+    type=click.Choice(["reference", "paper"]),
+    default="reference",
+    show_default=True,
+    help="Analysis-band rule.",
+)
+@click.option("--lo-hz", type=float, default=4.0, show_default=True, help="Lower band limit (Hz).")
+@click.option(
+    "--hi-hz",
+    type=float,
+    default=None,
+    help="Upper band limit in Hz, e.g. the perturbation bandwidth (default: Nyquist).",
+)
+@click.option(
+    "--threshold", type=float, default=0.67, show_default=True, help="Coherence-squared threshold."
+)
+@click.option(
+    "--fit",
+    "model",
+    type=click.Choice(["spring-damper", "spring-damper-mass"]),
+    default="spring-damper",
+    show_default=True,
+    help="Parametric model.",
+)
+@click.option(
+    "--objective",
+    type=click.Choice(["reference", "least-squares"]),
+    default="reference",
+    show_default=True,
+    help="Fit objective.",
+)
+@click.option(
+    "--offset-index",
+    type=int,
+    default=99,
+    show_default=True,
+    help="0-based sample subtracted from y (99 = MATLAB sample 100); -1: none.",
+)
+@click.option("--nperseg", type=int, default=None, help="Welch segment length (MATLAB default).")
+@click.option("--noverlap", type=int, default=None, help="Welch overlap (default nperseg // 2).")
+@click.option("--nfft", type=int, default=None, help="FFT length (MATLAB default).")
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False),
+    help="Output directory (created if missing).",
+)
+@click.pass_context
+def command(
+    ctx: click.Context,
+    recording: str,
+    input_col: str,
+    output_col: str,
+    time_col: str | None,
+    fs_hz: float | None,
+    input_unit: str,
+    output_unit: str,
+    velocity_col: str | None,
+    derivative: str,
+    band_rule: str,
+    lo_hz: float,
+    hi_hz: float | None,
+    threshold: float,
+    model: str,
+    objective: str,
+    offset_index: int,
+    nperseg: int | None,
+    noverlap: int | None,
+    nfft: int | None,
+    out_dir: str,
+) -> None:
+    """Frequency response (H1, coherence, confidence bounds), spring-damper fit and VAF of
+    RECORDING.csv: writes frf.csv, fit.json and bode.png to --out."""
+    import numpy as np
+    import pandas as pd
+
+    import perturbations
+    import sysid
+    from sysid._io import _atomic_write_bytes, _atomic_write_text
+    from sysid._validate import as_signal
+
+    if fs_hz is not None and time_col is not None:
+        _fail(ctx, "give either --time-col or --fs, not both")
+    path = Path(recording)
+    if not path.is_file():
+        _fail(ctx, f"RECORDING: file {recording!r} does not exist")
+    try:
+        df = pd.read_csv(path)
+    except (pd.errors.EmptyDataError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        _fail(
+            ctx, f"RECORDING: {recording!r} is not a readable CSV file ({str(exc).splitlines()[0]})"
+        )
+    except OSError as exc:
+        _fail(ctx, f"RECORDING: cannot read {recording!r} ({exc.strerror})")
+    columns = [str(c) for c in df.columns]
+
+    def column(name: str, option: str) -> np.ndarray:
+        if name not in df.columns:
+            shown = ", ".join(columns[:12]) + (", ..." if len(columns) > 12 else "")
+            _fail(ctx, f"{option}: unknown column {name!r}; available columns: {shown}")
+        values = pd.to_numeric(df[name], errors="coerce").to_numpy(dtype=float)
+        try:
+            return as_signal(f"column {name!r}", values)
+        except sysid.SysIdInputError as exc:
+            _fail(ctx, str(exc))
+
+    try:
+        if fs_hz is None:
+            tcol = time_col or "time_s"
+            if tcol not in df.columns and time_col is None:
+                _fail(ctx, "no time column 'time_s' in RECORDING; give --time-col COL or --fs HZ")
+            fs = sysid.fs_from_time(column(tcol, "--time-col"))
+            fs_source = f"time column {tcol!r}"
+        else:
+            if not (math.isfinite(fs_hz) and fs_hz > 0):
+                _fail(ctx, f"--fs: got {fs_hz!r}, must be a finite number > 0 Hz")
+            fs, fs_source = float(fs_hz), "--fs"
+        x = column(input_col, "--input") * INPUT_SCALE_TO_M[input_unit]
+        y = column(output_col, "--output") * OUTPUT_SCALE_TO_N[output_unit]
+        if velocity_col is not None:
+            xdot = column(velocity_col, "--velocity-col") * INPUT_SCALE_TO_M[input_unit]
+        else:
+            xdot = perturbations.spectral_derivative(x, fs, variant=derivative)
+        welch = {
+            k: v
+            for k, v in (("nperseg", nperseg), ("noverlap", noverlap), ("nfft", nfft))
+            if v is not None
+        }
+        result = sysid.analyse(
+            x,
+            y,
+            xdot,
+            fs,
+            hi_hz,
+            lo_hz=lo_hz,
+            band_rule=band_rule,
+            threshold=threshold,
+            objective=objective,
+            model=model,
+            reference_index=None if offset_index < 0 else offset_index,
+            **welch,
+        )
+    except (sysid.SysIdInputError, perturbations.PerturbationInputError) as exc:
+        _fail(ctx, str(exc))
+
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _fail(ctx, f"--out: cannot create directory {out_dir!r} ({exc.strerror})")
+
+    table = result.to_dataframe()
+    first = [
+        "freq_hz",
+        "gain_N_per_m",
+        "phase_deg",
+        "coherence_sq",
+        "gain_lo_N_per_m",
+        "gain_hi_N_per_m",
+        "in_band",
+    ]
+    table = table[first + [c for c in table.columns if c not in first]]
+    _atomic_write_text(out / "frf.csv", table.to_csv(index=False, float_format="%.10g"))
+
+    summary = result.to_dict()
+    summary["settings"].update(
+        recording=str(path),
+        input=input_col,
+        output=output_col,
+        input_unit=input_unit,
+        output_unit=output_unit,
+        fs_hz=fs,
+        fs_source=fs_source,
+        velocity=f"column {velocity_col!r}" if velocity_col else f"spectral ({derivative})",
+        derivative=None if velocity_col else derivative,
+        python=platform.python_version(),
+        argv=sys.argv[1:],
+    )
+    _atomic_write_text(out / "fit.json", json.dumps(_json_clean(summary), indent=2) + "\n")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = result.plot()
+    fig.suptitle(f"{path.name}: {output_col} / {input_col}", fontsize=9)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=150)
+    plt.close(fig)
+    _atomic_write_bytes(out / "bode.png", buf.getvalue())
+
+    if result.ok:
+        click.echo(
+            f"K = {result.stiffness_N_per_m:.6g} N/m, B = {result.damping_Ns_per_m:.6g} N s/m, "
+            f"VAF = {result.vaf_time:.4f}, band {result.band.lo_hz:.3f}-{result.band.hi_hz:.3f} Hz"
+            f"; wrote {out}"
+        )
+    else:
+        click.echo(f"Warning: no fit ({result.reason}); wrote {out}", err=True)

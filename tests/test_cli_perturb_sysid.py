@@ -1,0 +1,193 @@
+"""CLI tests of `vexatlab perturb` and `vexatlab sysid` (issue 3)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from vexatlab.cli import main
+
+FRF_COLUMNS = ["freq_hz", "gain_N_per_m", "phase_deg", "coherence_sq", "gain_lo_N_per_m",
+               "gain_hi_N_per_m", "in_band"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def waveform_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("perturb")
+    res = CliRunner().invoke(main, ["perturb", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    return out
+
+
+@pytest.fixture(scope="module")
+def recording(waveform_dir, tmp_path_factory):
+    df = pd.read_csv(waveform_dir / "waveforms.csv")
+    x = df["length_1.6mm_35hz_m"].to_numpy()
+    v = df["velocity_1.6mm_35hz_m_per_s"].to_numpy()
+    rec = pd.DataFrame({"time_s": df["time_s"], "length_m": x, "velocity_m_per_s": v,
+                        "force_N": 4460.0 * x + 8.9 * v + 2.0})  # fmt: skip
+    path = tmp_path_factory.mktemp("rec") / "rec.csv"
+    rec.to_csv(path, index=False)
+    return path
+
+
+def run(args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_perturb_outputs(waveform_dir):
+    df = pd.read_csv(waveform_dir / "waveforms.csv")
+    assert df.columns[0] == "time_s"
+    assert df.shape == (2048, 19)
+    assert "length_0.8mm_35hz_m" in df.columns and "velocity_1.6mm_90hz_m_per_s" in df.columns
+    assert np.all(df["length_1.6mm_15hz_m"].to_numpy()[:200] == 0)
+    assert df["length_1.6mm_15hz_m"].max() == pytest.approx(1.6e-3, rel=1e-9)
+    man = json.loads((waveform_dir / "manifest.json").read_text())
+    assert man["variant"] == "reference" and man["seed"] == 0
+    assert man["options"]["fs_hz"] == 333.0 and man["options"]["samples"] == 2048
+    assert "numpy" in man["versions"] and "scipy" in man["versions"]
+    assert (waveform_dir / "waveforms.png").stat().st_size > 10_000
+
+
+def test_perturb_options(tmp_path):
+    res = run(["perturb", "--out", tmp_path, "--seed", 3, "--samples", 1024, "--padding", 100,
+               "--amplitudes-mm", "1.0", "--bandwidths-hz", "20,40",
+               "--variant", "paper"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    df = pd.read_csv(tmp_path / "waveforms.csv")
+    assert list(df.columns) == ["time_s", "length_1mm_20hz_m", "velocity_1mm_20hz_m_per_s",
+                                "length_1mm_40hz_m", "velocity_1mm_40hz_m_per_s"]  # fmt: skip
+    assert df.shape[0] == 1024
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    assert man["variant"] == "paper" and man["settings"]["noise"] == "uniform"
+
+
+@pytest.mark.parametrize(
+    "args, text",
+    [
+        (["--amplitudes-mm", "0.4,abc"], "--amplitudes-mm"),
+        (["--bandwidths-hz", "200"], "bandwidths_hz"),
+        (["--samples", "100"], "n_samples"),
+        (["--fs", "-3"], "fs_hz"),
+        (["--variant", "matlab"], "--variant"),
+    ],
+)
+def test_perturb_bad_input(tmp_path, args, text):
+    res = run(["perturb", "--out", tmp_path / "o", *args])
+    assert res.exit_code == 2
+    assert text in res.output
+    assert "Traceback" not in res.output
+
+
+def test_sysid_outputs(recording, tmp_path):
+    res = run(["sysid", recording, "--input", "length_m", "--output", "force_N", "--fs", 333,
+               "--hi-hz", 35, "--out", tmp_path])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    frf = pd.read_csv(tmp_path / "frf.csv")
+    assert list(frf.columns[:7]) == FRF_COLUMNS
+    assert frf.shape[0] == 257
+    assert frf["in_band"].sum() == 51
+    fit = json.loads((tmp_path / "fit.json").read_text())
+    assert fit["stiffness_N_per_m"] == pytest.approx(4460.0, rel=1e-3)
+    assert fit["damping_Ns_per_m"] == pytest.approx(8.9, rel=2e-3)
+    for key in ("stiffness_N_per_m_stderr", "damping_Ns_per_m_stderr", "vaf", "band_hz",
+                "n_segments", "settings"):  # fmt: skip
+        assert key in fit
+    assert fit["n_segments"] == 7
+    assert fit["band_hz"] == pytest.approx([3.251953125, 35.771484375])
+    s = fit["settings"]
+    assert s["band_rule"] == "reference" and s["objective"] == "reference"
+    assert s["welch"]["nperseg"] == 455 and "versions" in s
+    assert (tmp_path / "bode.png").stat().st_size > 10_000
+
+
+def test_sysid_options_time_column_mm_mass_paper(recording, tmp_path):
+    df = pd.read_csv(recording)
+    df["length_mm"] = df["length_m"] * 1000
+    path = tmp_path / "mm.csv"
+    df.to_csv(path, index=False)
+    res = run(["sysid", path, "--input", "length_mm", "--input-unit", "mm", "--output",
+               "force_N", "--time-col", "time_s", "--band-rule", "paper", "--hi-hz", 35,
+               "--fit", "spring-damper-mass", "--objective", "least-squares",
+               "--out", tmp_path / "o"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    fit = json.loads((tmp_path / "o" / "fit.json").read_text())
+    assert "mass_kg" in fit and "mass_kg_stderr" in fit
+    assert fit["settings"]["band_rule"] == "paper"
+    assert fit["settings"]["objective"] == "least-squares"
+    assert fit["settings"]["fs_hz"] == pytest.approx(2047 / (2048 / 333))
+    assert fit["stiffness_N_per_m"] == pytest.approx(4460.0, rel=0.01)
+
+
+def test_sysid_no_coherent_band_is_a_flagged_result(recording, tmp_path):
+    df = pd.read_csv(recording)
+    # unrelated noise; with 7 segments a few random bins can still pass 0.67 (P ~ 0.33^6 per
+    # independent bin), so the seed is fixed to one whose band holds none
+    df["noise_N"] = np.random.default_rng(7).standard_normal(len(df))
+    path = tmp_path / "noise.csv"
+    df.to_csv(path, index=False)
+    res = run(["sysid", path, "--input", "length_m", "--output", "noise_N", "--fs", 333,
+               "--hi-hz", 35, "--out", tmp_path / "o"])  # fmt: skip
+    assert res.exit_code == 0
+    fit = json.loads((tmp_path / "o" / "fit.json").read_text())
+    assert fit["ok"] is False and "coherence" in fit["reason"]
+    assert fit["stiffness_N_per_m"] is None
+    assert (tmp_path / "o" / "frf.csv").exists()
+
+
+def _write(tmp_path, name, df):
+    p = tmp_path / name
+    df.to_csv(p, index=False)
+    return p
+
+
+def _bad_cases(recording, tmp_path):
+    base = pd.read_csv(recording)
+    nan = base.copy()
+    nan.loc[50, "force_N"] = np.nan
+    inf = base.copy()
+    inf.loc[60, "length_m"] = np.inf
+    nonuni = base.copy()
+    nonuni.loc[500, "time_s"] += 0.002
+    noninc = base.copy()
+    noninc.loc[700, "time_s"] = noninc.loc[699, "time_s"]
+    const = base.copy()
+    const["force_N"] = 5.0
+    text = base.copy()
+    text["force_N"] = text["force_N"].astype(str)
+    text.loc[3, "force_N"] = "oops"
+    short = base.iloc[:300]
+    garbage = tmp_path / "garbage.csv"
+    garbage.write_bytes(b"\xff\xfe\x00\x01\x02binary\x00")
+    common = ["--input", "length_m", "--output", "force_N"]
+    return [
+        ([tmp_path / "missing.csv", *common, "--fs", 333], "does not exist"),
+        ([recording, "--input", "nope", "--output", "force_N", "--fs", 333], "unknown column"),
+        ([recording, "--input", "length_m", "--output", "F", "--fs", 333], "unknown column"),
+        ([_write(tmp_path, "nan.csv", nan), *common, "--fs", 333], "NaN/inf"),
+        ([_write(tmp_path, "inf.csv", inf), *common, "--fs", 333], "NaN/inf"),
+        ([_write(tmp_path, "text.csv", text), *common, "--fs", 333], "NaN/inf"),
+        ([_write(tmp_path, "nonuni.csv", nonuni), *common], "non-uniform"),
+        ([_write(tmp_path, "noninc.csv", noninc), *common], "not strictly increasing"),
+        ([_write(tmp_path, "const.csv", const), *common, "--fs", 333], "constant"),
+        ([_write(tmp_path, "short.csv", short), *common, "--fs", 333, "--nperseg", 455],
+         "shorter than one Welch segment"),
+        ([recording, *common, "--fs", 333, "--time-col", "time_s"], "not both"),
+        ([recording, *common, "--fs", 0], "--fs"),
+        ([garbage, *common, "--fs", 333], "RECORDING"),
+        ([recording, *common, "--fs", 333, "--threshold", 2], "threshold"),
+    ]  # fmt: skip
+
+
+def test_sysid_bad_input(recording, tmp_path):
+    for args, text in _bad_cases(recording, tmp_path):
+        res = run(["sysid", *args, "--out", tmp_path / "o"])
+        assert res.exit_code == 2, (args, res.output)
+        assert text in res.output, (args, res.output)
+        assert "Traceback" not in res.output
+        lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1, (args, res.stderr)

@@ -1,5 +1,368 @@
-"""`vexatlab fit` (not built yet)."""
+"""`vexatlab fit ...`: the model-fitting chain of the paper's Appendix B (issue 6).
 
-from vexatlab.commands._stub import not_built
+Every subcommand reads the digitised reference data from ``--reference-data DIR`` (default:
+``$VEXATLAB_REFERENCE_DATA`` or ``<repo>/../shared/reference-data``; the project never copies
+the data), and writes into ``--out DIR``:
 
-command = not_built("fit", 6)
+* ``<fit>.toml`` — a complete parameter set (the base set with the fitted values applied),
+  loadable by ``MuscleParameters.from_toml`` and every ``--params`` option;
+* ``<fit>.json`` — inputs, data files (with SHA-256), fitted values, the expected values and
+  their relative errors, software versions;
+* ``<fit>.png`` — data vs fitted curve.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+_REF_HELP = (
+    "Folder laid out like shared/reference-data [default: $VEXATLAB_REFERENCE_DATA or "
+    "<repo>/../shared/reference-data]."
+)
+
+
+def _reference_option(f):
+    return click.option(
+        "--reference-data",
+        "reference_data",
+        type=click.Path(file_okay=False, path_type=Path),
+        default=None,
+        help=_REF_HELP,
+    )(f)
+
+
+def _out_option(f):
+    return click.option(
+        "--out",
+        "out_dir",
+        type=click.Path(file_okay=False, path_type=Path),
+        default=Path("fit-results"),
+        show_default=True,
+        help="Output folder (created).",
+    )(f)
+
+
+def _base_options(f):
+    f = click.option(
+        "--tendon",
+        type=click.Choice(["elastic", "rigid"]),
+        default="elastic",
+        show_default=True,
+        help="Tendon model of the base parameter set.",
+    )(f)
+    f = click.option(
+        "--params",
+        "params_file",
+        type=click.Path(dir_okay=False, path_type=Path),
+        default=None,
+        help="Base TOML parameter set the fitted values are applied to "
+        "[default: the cat soleus preset].",
+    )(f)
+    return f
+
+
+def _usage_errors(fn):
+    """Turn ValueError (bad input, bad data) into a one-line click error, exit status 2."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except click.ClickException:
+            raise
+        except (ValueError, FileNotFoundError) as exc:
+            raise click.UsageError(str(exc).splitlines()[0] if str(exc) else repr(exc)) from None
+
+    return wrapper
+
+
+def _base_params(params_file: Path | None, tendon: str):
+    from vexatlab.params import MuscleParameters
+    from vexatlab.presets import cat_soleus
+
+    if params_file is not None:
+        if not params_file.is_file():
+            raise ValueError(f"--params {str(params_file)!r}: no such file")
+        return MuscleParameters.from_toml(params_file), str(params_file)
+    return cat_soleus(tendon=tendon, fit="fig12", model="vexat"), f"cat_soleus({tendon!r}, 'fig12')"
+
+
+def _relative_errors(measured: dict[str, float], expected: dict[str, float]) -> dict[str, Any]:
+    out = {}
+    for k, e in expected.items():
+        if k in measured and e:
+            out[k] = {
+                "expected": e,
+                "measured": measured[k],
+                "relative_error": (measured[k] - e) / abs(e),
+            }
+    return out
+
+
+def write_fit_outputs(
+    name: str,
+    out_dir: Path,
+    *,
+    result: dict,
+    updates: dict[str, float],
+    base,
+    base_label: str,
+    inputs: dict,
+    files: list[dict],
+    figure,
+    expected: dict[str, float] | None = None,
+    reference_data: Path | None = None,
+) -> dict[str, Path]:
+    """Write ``<name>.toml``, ``<name>.json`` and ``<name>.png`` into ``out_dir``."""
+    from vexatlab.fitting._io import atomic_write_json, provenance, save_png
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {k: out_dir / f"{name}.{k}" for k in ("toml", "json", "png")}
+    params = base.replace(**updates) if updates else base
+    params = params.replace(notes=(params.notes + f"; fit {name}").lstrip("; "))
+    params.to_toml(paths["toml"])
+    save_png(figure, paths["png"])
+    measured = {k: v for k, v in result.items() if isinstance(v, int | float)}
+    payload = {
+        "fit": name,
+        "inputs": {
+            **inputs,
+            "base_parameters": base_label,
+            "reference_data": str(reference_data) if reference_data else None,
+        },
+        "data_files": files,
+        "result": result,
+        "parameter_updates": updates,
+        "expected": _relative_errors(measured, expected or {}),
+        "outputs": {k: str(p) for k, p in paths.items()},
+        "versions": provenance(),
+    }
+    atomic_write_json(paths["json"], payload)
+    return paths
+
+
+def _echo_summary(
+    name: str, paths: dict[str, Path], values: dict[str, float], expected: dict[str, float]
+) -> None:
+    parts = []
+    for k, v in values.items():
+        e = expected.get(k)
+        parts.append(f"{k} = {v:.6g}" + (f" (expected {e:g})" if e is not None else ""))
+    click.echo(f"fit {name}: " + ", ".join(parts) + f" -> {paths['toml']}")
+
+
+@click.group(name="fit")
+def command() -> None:
+    """Fit model parameters to the digitised experimental data (paper Appendix B)."""
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def run_tendon_damping(reference_data, out_dir, params_file, tendon) -> dict:
+    from vexatlab.fitting._data import resolve_reference_data
+    from vexatlab.fitting.tendon_damping import fit_tendon_damping, plot_tendon_damping
+
+    root = resolve_reference_data(reference_data)
+    fit = fit_tendon_damping(root)
+    base, label = _base_params(params_file, tendon)
+    expected = {"tendon_damping_linear_s": 0.05658}
+    paths = write_fit_outputs(
+        "tendon_damping",
+        out_dir,
+        result=fit.to_dict(),
+        updates=fit.parameter_updates(),
+        base=base,
+        base_label=label,
+        inputs={"loads_N": list(fit.loads_N), "frequencies_Hz": list(fit.frequencies_Hz)},
+        files=fit.files,
+        figure=plot_tendon_damping(fit),
+        expected=expected,
+        reference_data=root,
+    )
+    _echo_summary(
+        "tendon-damping", paths, {"tendon_damping_linear_s": fit.tendon_damping_linear_s}, expected
+    )
+    return {"fit": fit, "paths": paths}
+
+
+@command.command(name="tendon-damping")
+@_reference_option
+@_out_option
+@_base_options
+@_usage_errors
+def tendon_damping_cmd(reference_data, out_dir, params_file, tendon) -> None:
+    """Tendon damping U from Netti et al. 1996 (spec (d)); expected U = 0.05658 s."""
+    run_tendon_damping(reference_data, out_dir, params_file, tendon)
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def run_titin_geometry(reference_data, out_dir, params_file, tendon, animal="cat") -> dict:
+    from vexatlab.fitting._data import resolve_reference_data
+    from vexatlab.fitting.titin_geometry import fit_titin_geometry, plot_titin_geometry
+
+    root = resolve_reference_data(reference_data)
+    fit = fit_titin_geometry(root)
+    base, label = _base_params(params_file, tendon)
+    human = fit.table2()["human"]
+    result = fit.to_dict()
+    flat = {
+        "human_IgP_A": human["IgP"][0],
+        "human_IgP_b": human["IgP"][1],
+        "human_PEVK_A": human["PEVK"][0],
+        "human_PEVK_b": human["PEVK"][1],
+        "human_IgD_A": human["IgD"][0],
+        "human_IgD_b": human["IgD"][1],
+        "trombitas_a_slope": fit.line_a_um[0],
+        "trombitas_a_intercept_um": fit.line_a_um[1],
+        "trombitas_b_slope": fit.line_b_um[0],
+        "trombitas_b_intercept_um": fit.line_b_um[1],
+    }
+    for a, nm in (("cat", "cat"), ("rabbit", "rabbit")):
+        s = fit.animals[a].stretch_rates
+        flat.update(
+            {
+                f"{nm}_igp_stretch_rate": s[0],
+                f"{nm}_pevk_stretch_rate": s[1],
+                f"{nm}_igd_stretch_rate": s[2],
+            }
+        )
+    result.update(flat)
+    # Table 2 (human, 3 decimals) and the reference's scaled stretch rates (spec §5.1, §5.3)
+    expected = {
+        "human_IgP_A": 0.177,
+        "human_IgP_b": -0.101,
+        "human_PEVK_A": 0.266,
+        "human_PEVK_b": -0.197,
+        "human_IgD_A": 0.057,
+        "human_IgD_b": -0.033,
+        "trombitas_a_slope": 0.1564,
+        "trombitas_a_intercept_um": -0.1371,
+        "trombitas_b_slope": 0.4226,
+        "trombitas_b_intercept_um": -0.6737,
+        "cat_igp_stretch_rate": 0.176649547,
+        "cat_pevk_stretch_rate": 0.266199129,
+        "cat_igd_stretch_rate": 0.0571513239,
+        "rabbit_igp_stretch_rate": 0.259346,
+        "rabbit_pevk_stretch_rate": 0.114144,
+        "rabbit_igd_stretch_rate": 0.126510,
+    }
+    updates = fit.parameter_updates(animal) if animal == "cat" else {}
+    paths = write_fit_outputs(
+        "titin_geometry",
+        out_dir,
+        result=result,
+        updates=updates,
+        base=base,
+        base_label=label,
+        inputs={"animal_for_parameter_file": animal},
+        files=fit.files,
+        figure=plot_titin_geometry(fit),
+        expected=expected,
+        reference_data=root,
+    )
+    click.echo("fit titin-geometry: Table 2 (A, b normalised by the optimal sarcomere length)")
+    for a, segs in fit.table2().items():
+        click.echo(
+            "  "
+            + a.ljust(7)
+            + "  ".join(f"{seg} {v[0]:.4f}/{v[1]:+.4f}" for seg, v in segs.items())
+        )
+    click.echo(f"  -> {paths['toml']}")
+    return {"fit": fit, "paths": paths}
+
+
+@command.command(name="titin-geometry")
+@_reference_option
+@_out_option
+@_base_options
+@_usage_errors
+def titin_geometry_cmd(reference_data, out_dir, params_file, tendon) -> None:
+    """Trombitás 1998 line fits and Table 2 for human, cat and rabbit titin (spec (e) step 2)."""
+    run_titin_geometry(reference_data, out_dir, params_file, tendon)
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def _architecture_for_data(base) -> dict:
+    a = base.architecture
+    return {
+        "max_isometric_force_N": a.max_isometric_force_N,
+        "optimal_fiber_length_m": a.optimal_fiber_length_m,
+        "pennation_angle_rad": a.pennation_angle_rad,
+        "tendon_slack_length_m": a.tendon_slack_length_m,
+        "tendon_strain_at_one_norm_force": a.tendon_strain_at_one_norm_force,
+        "myosin_bare_half_length_norm": base.sarcomere.myosin_bare_half_length_norm,
+    }
+
+
+def run_passive_force_length(reference_data, out_dir, params_file, tendon) -> dict:
+    from vexatlab.fitting._data import resolve_reference_data
+    from vexatlab.fitting.passive_force_length import (
+        fit_passive_force_length,
+        plot_passive_force_length,
+    )
+
+    root = resolve_reference_data(reference_data)
+    base, label = _base_params(params_file, tendon)
+    fit = fit_passive_force_length(root, architecture=_architecture_for_data(base))
+    expected = {
+        "length_zero_norm": 0.871524586,
+        "length_toe_norm": 1.386577198,
+        "k_toe": 3.883098448,
+    }
+    updates = fit.parameter_updates()
+    if base.tendon == "rigid":
+        click.echo(
+            "note: the fitted f^PE is the elastic-tendon curve; the reference refits the "
+            "rigid-tendon f^PE separately (not done here, base RT f^PE kept)",
+            err=True,
+        )
+        updates = {}
+    paths = write_fit_outputs(
+        "passive_force_length",
+        out_dir,
+        result=fit.to_dict(),
+        updates=updates,
+        base=base,
+        base_label=label,
+        inputs={"architecture": fit.architecture, "optimizer": fit.optimizer},
+        files=fit.files,
+        figure=plot_passive_force_length(fit),
+        expected=expected,
+        reference_data=root,
+    )
+    _echo_summary(
+        "passive-force-length",
+        paths,
+        {
+            "length_zero_norm": fit.length_zero_norm,
+            "length_toe_norm": fit.length_toe_norm,
+            "k_toe": fit.k_toe,
+        },
+        expected,
+    )
+    return {"fit": fit, "paths": paths}
+
+
+@command.command(name="passive-force-length")
+@_reference_option
+@_out_option
+@_base_options
+@_usage_errors
+def passive_force_length_cmd(reference_data, out_dir, params_file, tendon) -> None:
+    """f^PE from the Herzog & Leonard 2002 passive stretch (Eq. 48); expected slack 0.8715,
+    toe 1.3866, k_toe 3.883."""
+    run_passive_force_length(reference_data, out_dir, params_file, tendon)
+
+
+def main_argv() -> list[str]:  # pragma: no cover - helper for the JSON "command" field
+    return ["vexatlab", *sys.argv[1:]]

@@ -26,7 +26,12 @@ Standard errors are ``sqrt(diag(s^2 (J^T J)^-1))`` with ``J`` the Jacobian of th
 residual vector (``[e_g, e_phi]`` for "reference", ``[Re, Im]`` for "least-squares") at the
 solution and ``s^2 = sum e^2 / (2 n - p)``. (The Jacobian of the reference's squared residual
 vanishes at a perfect fit and gives no usable covariance.) Band bins are correlated through
-the Welch window, so the errors are approximate.
+the Welch window, so the errors are approximate: with 7 Hamming segments and 20 dB white
+output noise the realised scatter of B over noise realisations was 1.5-2.3 times the reported
+standard error (K: 0.5-1.5 times).
+
+If the gain or phase of the highest band bin is zero (a pure spring has zero phase), the
+reference normalisation would divide by zero; 1 is used instead.
 
 Optimiser: :func:`scipy.optimize.least_squares` with ``method="lm"`` (MINPACK), analytic
 Jacobians, tolerances ``ftol = xtol = gtol = 1e-8`` (MATLAB ``lsqnonlin`` defaults are

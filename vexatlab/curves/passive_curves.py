@@ -19,6 +19,8 @@ __all__ = [
     "ecm_half_curve",
     "fiber_force_length_curve",
     "titin_curves",
+    "WlcExtension",
+    "wlc_extension",
     "wlc_force",
     "wlc_force_slope",
 ]
@@ -159,14 +161,44 @@ def wlc_force_slope(z: float, contour_length: float, scale: float) -> float:
     return scale * (1.0 / (2.0 * contour_length * t**3) + 1.0 / contour_length)
 
 
-def wlc_extension_points(
+@dataclass(frozen=True)
+class WlcExtension:
+    """The worm-like-chain extension segment of a titin curve and its WLC model.
+
+    Attributes
+    ----------
+    points : numpy.ndarray, shape (6, 2)
+        Control points of the segment (x_toe, f_toe) → (x_fail, f_fail).
+    offset_norm : float
+        x_o, the toe tangent's x-intercept (WLC zero), [ℓ_o].
+    contour_length_norm : float
+        L = L_contour − x_o, the WLC contour length measured from x_o, [ℓ_o].
+    scale : float
+        B, the WLC force scale with f_W(x_toe) = f_toe, [f_o^M].
+    x_fail, y_fail, k_fail : float
+        End knot (f_W = failure force), its force and the WLC slope there.
+    c : float
+        Corner parameter from the reference's search (used raw).
+    """
+
+    points: np.ndarray
+    offset_norm: float
+    contour_length_norm: float
+    scale: float
+    x_fail: float
+    y_fail: float
+    k_fail: float
+    c: float
+
+
+def wlc_extension(
     length_toe_norm: float,
     force_toe_norm: float,
     k_toe: float,
     contour_length_norm: float,
     failure_force_norm: float,
     n_iterations: int = 10,
-) -> tuple[np.ndarray, float, float, float]:
+) -> WlcExtension:
     """Second (WLC) segment of a titin curve (``createWLCForceLengthCurve2022``, spec §4.6).
 
     The WLC offset is the toe tangent's x-intercept x_o = x_toe − f_toe/k_toe (spec §8 item
@@ -175,11 +207,14 @@ def wlc_extension_points(
     (x_toe, f_toe, k_toe) → (x_fail, f_fail, f_W'(x_fail)) with a corner parameter from the
     reference's 10-step search (start 0.5, step 0.25) matching f_W at the segment midpoint.
 
-    Returns
-    -------
-    points : numpy.ndarray, shape (6, 2)
-    x_fail, y_fail, k_fail : float
-        End knot and the extrapolation slope beyond it.
+    Parameters
+    ----------
+    length_toe_norm, force_toe_norm, k_toe : float
+        End knot of the linear titin segment, [ℓ_o], [f_o^M], [f_o^M/ℓ_o].
+    contour_length_norm : float
+        Titin segment contour length L_contour, [ℓ_o].
+    failure_force_norm : float
+        Force at which the WLC segment ends (2 × 5.14), [f_o^M].
     """
     x_o = length_toe_norm - force_toe_norm / k_toe
     length = contour_length_norm - x_o
@@ -223,7 +258,16 @@ def wlc_extension_points(
         if e_right < e_left and e_right < e_best:
             c_best, e_best = c_right, e_right
         delta *= 0.5
-    return seg(c_best), float(x_fail), float(y_fail), float(k_fail)
+    return WlcExtension(
+        points=seg(c_best),
+        offset_norm=float(x_o),
+        contour_length_norm=float(length),
+        scale=float(scale),
+        x_fail=float(x_fail),
+        y_fail=float(y_fail),
+        k_fail=float(k_fail),
+        c=float(c_best),
+    )
 
 
 # ------------------------------------------------------------------------------------------
@@ -318,10 +362,9 @@ def titin_curves(
         k_zero = k * s.k_zero / s.k_toe
         seg1 = fiber_force_length_points(l_zero, l_ref_seg, f_ref, k_zero, k, c)
         if use_wlc:
-            seg2, x_end, y_end, k_end = wlc_extension_points(
-                l_ref_seg, f_ref, k, contour, 2.0 * failure_force_norm
-            )
-            cp = np.stack([seg1, seg2])
+            ext = wlc_extension(l_ref_seg, f_ref, k, contour, 2.0 * failure_force_norm)
+            cp = np.stack([seg1, ext.points])
+            x_end, y_end, k_end = ext.x_fail, ext.y_fail, ext.k_fail
         else:
             cp, x_end, y_end, k_end = seg1[None], l_ref_seg, f_ref, k
         out.append(

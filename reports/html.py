@@ -45,6 +45,12 @@ FAILED_COLUMNS: list[str] = [
     "trial_id", "model", "tendon", "fit", "amplitude_mm", "bandwidth_hz", "target_force_N",
     "status", "error",
 ]  # fmt: skip
+COMPARISON_FILE = "paper_comparison.csv"
+TABLE_FILES: list[str] = [
+    f"{stem}.{ext}" for stem in tb.TABLE_STEM.values() for ext in ("csv", "html", "tex")
+]
+#: manifest keys shown in their own report sections (the rest is listed under "Protocol").
+NOT_PROTOCOL = frozenset({"options", "presets", "versions", "counts", "files", "command"})
 _LINK = re.compile(r"""(?P<attr>\b(?:src|href))=(?P<q>["'])(?P<url>[^"']*)(?P=q)""", re.I)
 
 
@@ -152,6 +158,39 @@ def _version() -> str:
         return "unknown"
 
 
+def write_study_outputs(
+    study_dir: str | os.PathLike[str],
+    summary: pd.DataFrame | None = None,
+    reference_data: str | os.PathLike[str] | None = None,
+    trials: pd.DataFrame | None = None,
+) -> list[Path]:
+    """Write Tables 4/5, ``paper_comparison.csv`` and the figures of a study directory.
+
+    Parameters
+    ----------
+    study_dir : path-like
+        The study directory (outputs are written into it).
+    summary : pandas.DataFrame, optional
+        ``summary.csv`` contents; default :func:`reports.summarise` of ``trials``.
+    reference_data : path-like, optional
+        Reference-data root (or its ``kirsch1994/``) for the Kirsch overlays.
+    trials : pandas.DataFrame, optional
+        ``trials.csv`` contents; default read from ``study_dir/trials.csv``.
+
+    Returns
+    -------
+    list of Path
+        Every file written (tables first, then figures). ``summary.csv`` is not written here.
+    """
+    study = Path(study_dir)
+    if trials is None:
+        trials = read_trials(study / "trials.csv")
+    if summary is None:
+        summary = summarise(trials)
+    tables = tb.write_paper_tables(summary, study)
+    return tables + fk.write_kirsch_figures(study, summary, trials, reference_data)
+
+
 def render_report(context: dict[str, Any]) -> str:
     """Render ``templates/report.html.j2`` with ``context`` (autoescaped)."""
     env = jinja2.Environment(
@@ -167,6 +206,7 @@ def build_report(
     study_dir: str | os.PathLike[str],
     reference_data_dir: str | os.PathLike[str] | None = None,
     sections: list[Section] | None = None,
+    rebuild_outputs: bool = True,
 ) -> Path:
     """Rebuild ``summary.csv``, Tables 4/5, the paper comparison, the figures and
     ``report.html`` of a study directory from ``trials.csv`` (and traces, waveforms,
@@ -180,6 +220,9 @@ def build_report(
         Reference-data root (or its ``kirsch1994/``) for the Kirsch overlays in the figures.
     sections : list of Section, optional
         Extra sections appended after the discovered ``DIR/*/section.html`` ones.
+    rebuild_outputs : bool, default True
+        Rewrite ``summary.csv``, the tables and the figures first (:func:`write_study_outputs`).
+        False: only render ``report.html`` (for a caller that has just written them).
 
     Returns
     -------
@@ -200,9 +243,9 @@ def build_report(
     trials = read_trials(trials_path)
     manifest = _read_manifest(study)
     summary = summarise(trials)
-    write_summary(summary, study / "summary.csv")
-    table_files = [p.name for p in tb.write_paper_tables(summary, study)]
-    figure_paths = fk.write_kirsch_figures(study, summary, trials, reference_data_dir)
+    if rebuild_outputs:
+        write_summary(summary, study / "summary.csv")
+        write_study_outputs(study, summary, reference_data_dir, trials=trials)
     comparison = tb.paper_comparison(summary)
     failed = trials[trials["status"] != "ok"].sort_values("trial_id", kind="mergesort")
     timing_columns, timing_rows = _timing_rows(trials)
@@ -217,6 +260,7 @@ def build_report(
         "vexatlab_version": _version(),
         "manifest": manifest,
         "options": _flat(manifest.get("options") or {}),
+        "protocol": _flat({k: v for k, v in manifest.items() if k not in NOT_PROTOCOL}),
         "presets": _flat(manifest.get("presets") or {}),
         "versions": _flat(manifest.get("versions") or {}),
         "tables": [
@@ -226,11 +270,13 @@ def build_report(
             }
             for tendon in pv.TENDONS
         ],
-        "table_files": [f for f in table_files if f.startswith("table")] + ["summary.csv"],
+        "table_files": [f for f in [*TABLE_FILES, "summary.csv"] if (study / f).is_file()],
+        "comparison_file": (study / COMPARISON_FILE).is_file(),
         **_comparison_context(comparison),
         "figures": [
-            {"file": path.name, "caption": FIGURE_CAPTIONS[key]}
-            for key, path in zip(fk.FIG_FILES, figure_paths, strict=True)
+            {"file": name, "caption": FIGURE_CAPTIONS[key]}
+            for key, name in fk.FIG_FILES.items()
+            if (study / name).is_file()
         ],
         "failed_columns": FAILED_COLUMNS,
         "failed_rows": [[_fmt(v, "%g") for v in r] for r in failed[FAILED_COLUMNS].to_numpy()],

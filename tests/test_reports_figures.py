@@ -1,0 +1,75 @@
+"""The Kirsch 1994 figures: files, resolution, and no crash on missing data."""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from reports import figures_kirsch as fk
+from reports.summary import TRIAL_COLUMNS, read_trials, summarise
+from tests.test_reports_reference_data import REFERENCE, needs_reference
+from tests.test_reports_synthetic import make_study
+
+
+def png_size_and_dpi(path: Path) -> tuple[int, int, float]:
+    """Width, height (px) and dots per inch of a PNG, from its IHDR and pHYs chunks."""
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    width, height = struct.unpack(">II", data[16:24])
+    i = data.index(b"pHYs")
+    ppm_x = struct.unpack(">I", data[i + 4 : i + 8])[0]
+    return width, height, ppm_x * 0.0254
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return make_study(tmp_path_factory.mktemp("figs"))
+
+
+@needs_reference
+def test_all_figures_written_at_150_dpi(study: Path, tmp_path: Path) -> None:
+    trials = read_trials(study / "trials.csv")
+    written = fk.write_kirsch_figures(study, summarise(trials), trials, REFERENCE, out_dir=tmp_path)
+    assert [p.name for p in written] == list(fk.FIG_FILES.values())
+    for path in written:
+        width, height, dpi = png_size_and_dpi(path)
+        assert dpi == pytest.approx(150, abs=0.5)
+        assert width > 600 and height > 250  # real figures, not the small placeholder
+    width, height, _ = png_size_and_dpi(tmp_path / fk.FIG_FILES["fig8"])
+    assert (width, height) == (12 * 150, 8 * 150)
+
+
+def test_missing_data_gives_placeholders(tmp_path: Path) -> None:
+    study = make_study(tmp_path, with_fig3=False, with_waveforms=False)
+    trials = read_trials(study / "trials.csv")
+    bogus_reference = tmp_path / "nothing-here"
+    bogus_reference.mkdir()
+    written = fk.write_kirsch_figures(study, summarise(trials), trials, bogus_reference)
+    assert len(written) == 5 and all(p.is_file() for p in written)
+    small = {p.name for p in written if png_size_and_dpi(p)[1] <= 2 * 150}
+    assert small == {fk.FIG_FILES["fig5"], fk.FIG_FILES["fig6"], fk.FIG_FILES["fig16"]}
+
+
+def test_empty_study_does_not_crash(tmp_path: Path) -> None:
+    trials = pd.DataFrame(columns=list(TRIAL_COLUMNS))
+    written = fk.write_kirsch_figures(tmp_path, summarise(trials), trials)
+    assert [p.name for p in written] == list(fk.FIG_FILES.values())
+    assert all(p.stat().st_size > 0 for p in written)
+
+
+def test_missing_trace_is_noted_not_fatal(study: Path, tmp_path: Path) -> None:
+    trials = read_trials(study / "trials.csv")
+    out = fk.fig_frequency_response(trials, tmp_path / "no-traces", "elastic", tmp_path / "f6.png")
+    assert out.is_file()
+
+
+def test_amplitude_spectrum_peak() -> None:
+    import numpy as np
+
+    t = np.arange(512) / 256.0
+    f, p = fk.amplitude_spectrum(0.5 * np.sin(2 * np.pi * 16.0 * t), 256.0)
+    assert f[np.argmax(p)] == pytest.approx(16.0)
+    assert p.max() == pytest.approx(0.5)

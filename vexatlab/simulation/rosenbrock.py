@@ -1,0 +1,412 @@
+"""A compiled, adaptive, L-stable Rosenbrock (W-)method for stiff ODEs.
+
+The solver is the modified Rosenbrock triple of Shampine & Reichelt (1997), the method of
+MATLAB's ``ode23s``: a second-order L-stable W-method with a third-order error estimate, one LU
+factorisation of W = I − h d J per step (d = 1/(2 + √2)), three right-hand-side evaluations per
+step (the last is reused as the first of the next step), a forward-difference Jacobian and a
+forward-difference ∂f/∂t (the inputs are time-dependent). Because it is a W-method, an
+inexact Jacobian does not lower its order.
+
+The pieces are separate so they can be swapped (diffrax style):
+
+* the vector field is :func:`vexatlab.simulation.system.system_rhs` (model + inputs);
+* the stepper is :func:`_ros23_step`;
+* the step-size controller is :func:`_propose_step` (elementary controller, safety 0.8,
+  growth in [0.1, 5]) with the error norm :func:`_error_norm` (mixed absolute/relative,
+  per-component max norm, or MATLAB's ``NormControl`` 2-norm);
+* the driver :func:`integrate` clips steps to the output times and to input breakpoints so
+  every output sample is a step end (no interpolation error) and no step straddles an
+  excitation step.
+
+References
+----------
+Shampine, L. F., & Reichelt, M. W. (1997). The MATLAB ODE suite. SIAM J. Sci. Comput.
+18(1):1-22.
+Hairer, E., & Wanner, G. (1996). Solving Ordinary Differential Equations II, 2nd ed., §IV.7.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from vexatlab.simulation.system import system_rhs
+
+_D = 1.0 / (2.0 + math.sqrt(2.0))
+_E32 = 6.0 + math.sqrt(2.0)
+_SQRT_EPS = math.sqrt(2.220446049250313e-16)
+
+STATUS_OK = 0
+STATUS_STEP_TOO_SMALL = 1
+STATUS_NOT_FINITE = 2
+STATUS_MAX_STEPS = 3
+STATUS_SINGULAR = 4
+
+
+@njit(cache=True)
+def _lu_factor(A, piv):
+    """In-place LU factorisation with partial pivoting; returns False if singular."""
+    n = A.shape[0]
+    for k in range(n):
+        p = k
+        m = abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > m:
+                m = abs(A[i, k])
+                p = i
+        piv[k] = p
+        if m == 0.0 or not np.isfinite(m):
+            return False
+        if p != k:
+            for j in range(n):
+                tmp = A[k, j]
+                A[k, j] = A[p, j]
+                A[p, j] = tmp
+        inv = 1.0 / A[k, k]
+        for i in range(k + 1, n):
+            A[i, k] *= inv
+            f = A[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+    return True
+
+
+@njit(cache=True)
+def _lu_solve(A, piv, b):
+    """Solve LU x = b in place (b becomes x)."""
+    n = A.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= A[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= A[i, j] * b[j]
+        b[i] = s / A[i, i]
+
+
+@njit(cache=True)
+def _error_norm(err, y0, y1, rtol, atol, norm_control):
+    """Scaled error norm (≤ 1 accepts the step)."""
+    n = err.shape[0]
+    if norm_control:
+        # MATLAB NormControl: ||e|| ≤ max(rtol·max(||y0||, ||y1||), atol), 2-norms
+        e2 = 0.0
+        n0 = 0.0
+        n1 = 0.0
+        for i in range(n):
+            e2 += err[i] * err[i]
+            n0 += y0[i] * y0[i]
+            n1 += y1[i] * y1[i]
+        return math.sqrt(e2) / max(rtol * math.sqrt(max(n0, n1)), atol)
+    worst = 0.0
+    for i in range(n):
+        sc = atol + rtol * max(abs(y0[i]), abs(y1[i]))
+        r = abs(err[i]) / sc
+        if r > worst:
+            worst = r
+    return worst
+
+
+@njit(cache=True)
+def _propose_step(h, err_norm):
+    """Elementary step-size controller for a method whose error estimate is O(h³)."""
+    if err_norm == 0.0:
+        return 5.0 * h
+    fac = 0.8 * err_norm ** (-1.0 / 3.0)
+    return h * min(5.0, max(0.1, fac))
+
+
+@njit(cache=True)
+def _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out):
+    """Forward-difference Jacobian ∂f/∂y into J and ∂f/∂t into ft."""
+    n = y.shape[0]
+    for j in range(n):
+        yp[j] = y[j]
+    for j in range(n):
+        delta = _SQRT_EPS * max(abs(y[j]), 1e-5)
+        yp[j] = y[j] + delta
+        system_rhs(kind, t, yp, c, bank, tin, lpv, dlpv, ex, fp, out)
+        for i in range(n):
+            J[i, j] = (fp[i] - f0[i]) / delta
+        yp[j] = y[j]
+    dt = _SQRT_EPS * max(abs(t), 1e-3)
+    system_rhs(kind, t + dt, y, c, bank, tin, lpv, dlpv, ex, fp, out)
+    for i in range(n):
+        ft[i] = (fp[i] - f0[i]) / dt
+
+
+@njit(cache=True)
+def _ros23_step(
+    kind,
+    t,
+    h,
+    y,
+    f0,
+    J,
+    ft,
+    c,
+    bank,
+    tin,
+    lpv,
+    dlpv,
+    ex,
+    W,
+    piv,
+    k1,
+    k2,
+    k3,
+    f1,
+    f2,
+    ynew,
+    err,
+    tmp,
+    out,
+):
+    """One Shampine-Reichelt step from (t, y) with f0 = f(t, y); False if W is singular.
+
+    Fills ynew, f2 = f(t + h, ynew) and the error estimate err.
+    """
+    n = y.shape[0]
+    hd = h * _D
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = -hd * J[i, j]
+        W[i, i] += 1.0
+    if not _lu_factor(W, piv):
+        return False
+    for i in range(n):
+        k1[i] = f0[i] + hd * ft[i]
+    _lu_solve(W, piv, k1)
+    for i in range(n):
+        tmp[i] = y[i] + 0.5 * h * k1[i]
+    system_rhs(kind, t + 0.5 * h, tmp, c, bank, tin, lpv, dlpv, ex, f1, out)
+    for i in range(n):
+        k2[i] = f1[i] - k1[i]
+    _lu_solve(W, piv, k2)
+    for i in range(n):
+        k2[i] += k1[i]
+        ynew[i] = y[i] + h * k2[i]
+    system_rhs(kind, t + h, ynew, c, bank, tin, lpv, dlpv, ex, f2, out)
+    for i in range(n):
+        k3[i] = f2[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + hd * ft[i]
+    _lu_solve(W, piv, k3)
+    for i in range(n):
+        err[i] = h / 6.0 * (k1[i] - 2.0 * k2[i] + k3[i])
+    return True
+
+
+@njit(cache=True)
+def integrate(
+    kind,
+    y0,
+    t_out,
+    breaks,
+    c,
+    bank,
+    tin,
+    lpv,
+    dlpv,
+    ex,
+    rtol,
+    atol,
+    max_step,
+    norm_control,
+    max_steps,
+    n_out_scratch,
+    y_out,
+    stats,
+):
+    """Integrate from t_out[0] to t_out[-1], writing the state at every t_out into y_out.
+
+    Parameters
+    ----------
+    kind : int
+        Model kind (see :mod:`vexatlab.simulation.system`).
+    y0 : float64[n]
+    t_out : float64[m]
+        Increasing output times; the integration starts at t_out[0].
+    breaks : float64[k]
+        Extra times at which a step must end (input discontinuities), increasing.
+    rtol, atol, max_step : float
+    norm_control : bool
+    max_steps : int
+    n_out_scratch : int
+        Size of the model-output scratch buffer.
+    y_out : float64[m, n]
+    stats : int64[4]
+        Receives [accepted steps, rejected steps, rhs evaluations, jacobian evaluations].
+
+    Returns
+    -------
+    (status, t_reached)
+    """
+    n = y0.shape[0]
+    out = np.empty(n_out_scratch)
+    y = y0.copy()
+    f0 = np.empty(n)
+    J = np.empty((n, n))
+    W = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    ft = np.empty(n)
+    yp = np.empty(n)
+    fp = np.empty(n)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    f1 = np.empty(n)
+    f2 = np.empty(n)
+    ynew = np.empty(n)
+    err = np.empty(n)
+    tmp = np.empty(n)
+    naccept = 0
+    nreject = 0
+    nrhs = 0
+    njac = 0
+
+    t = t_out[0]
+    for i in range(n):
+        y_out[0, i] = y[i]
+    system_rhs(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out)
+    nrhs += 1
+    h = min(max_step, 1e-5)
+    iout = 1
+    ibrk = 0
+    nb = breaks.shape[0]
+    while ibrk < nb and breaks[ibrk] <= t:
+        ibrk += 1
+    m = t_out.shape[0]
+    while iout < m:
+        t_target = t_out[iout]
+        if ibrk < nb and breaks[ibrk] < t_target:
+            t_target = breaks[ibrk]
+        _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out)
+        njac += 1
+        nrhs += n + 1
+        en = 0.0
+        hit = False
+        while True:
+            h = min(h, max_step)
+            hit = False
+            if t + h >= t_target - 1e-12 * max(1.0, abs(t_target)):
+                h = t_target - t
+                hit = True
+            elif t + 2.0 * h > t_target:
+                # avoid a sliver step before the target: split the remainder evenly
+                h = 0.5 * (t_target - t)
+            if h <= 1e-14 * max(1.0, abs(t)):
+                stats[0] = naccept
+                stats[1] = nreject
+                stats[2] = nrhs
+                stats[3] = njac
+                return STATUS_STEP_TOO_SMALL, t
+            ok = _ros23_step(
+                kind,
+                t,
+                h,
+                y,
+                f0,
+                J,
+                ft,
+                c,
+                bank,
+                tin,
+                lpv,
+                dlpv,
+                ex,
+                W,
+                piv,
+                k1,
+                k2,
+                k3,
+                f1,
+                f2,
+                ynew,
+                err,
+                tmp,
+                out,
+            )
+            nrhs += 2
+            if not ok:
+                h *= 0.25
+                nreject += 1
+                continue
+            finite = True
+            for i in range(n):
+                if not np.isfinite(ynew[i]) or not np.isfinite(err[i]):
+                    finite = False
+            if not finite:
+                h *= 0.25
+                nreject += 1
+                continue
+            en = _error_norm(err, y, ynew, rtol, atol, norm_control)
+            if en <= 1.0:
+                break
+            nreject += 1
+            h = _propose_step(h, en)
+            if naccept + nreject > max_steps:
+                stats[0] = naccept
+                stats[1] = nreject
+                stats[2] = nrhs
+                stats[3] = njac
+                return STATUS_MAX_STEPS, t
+        # accept
+        naccept += 1
+        h_used = h
+        t = t_target if hit else t + h_used
+        for i in range(n):
+            y[i] = ynew[i]
+            f0[i] = f2[i]
+        h = _propose_step(h_used, en)
+        if hit:
+            if ibrk < nb and t >= breaks[ibrk]:
+                ibrk += 1
+                # the vector field may jump at a breakpoint: restart from a fresh derivative
+                system_rhs(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out)
+                nrhs += 1
+            if t >= t_out[iout]:
+                for i in range(n):
+                    y_out[iout, i] = y[i]
+                iout += 1
+        if naccept + nreject > max_steps:
+            stats[0] = naccept
+            stats[1] = nreject
+            stats[2] = nrhs
+            stats[3] = njac
+            return STATUS_MAX_STEPS, t
+    stats[0] = naccept
+    stats[1] = nreject
+    stats[2] = nrhs
+    stats[3] = njac
+    return STATUS_OK, t
+
+
+@njit(cache=True)
+def evaluate_outputs(kind, t_out, y_out, c, bank, tin, lpv, dlpv, ex, n_out, table, extra):
+    """Model outputs at every output sample: table[m, n_out]; extra[m, 4] = (a, u, ℓ^P, ℓ̇^P)."""
+    m = t_out.shape[0]
+    n = y_out.shape[1]
+    dy = np.empty(n)
+    out = np.empty(n_out)
+    y = np.empty(n)
+    for k in range(m):
+        for i in range(n):
+            y[i] = y_out[k, i]
+        ac, u, lp, dlp = system_rhs(kind, t_out[k], y, c, bank, tin, lpv, dlpv, ex, dy, out)
+        for j in range(n_out):
+            table[k, j] = out[j]
+        extra[k, 0] = ac
+        extra[k, 1] = u
+        extra[k, 2] = lp
+        extra[k, 3] = dlp

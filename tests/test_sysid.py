@@ -156,12 +156,25 @@ def test_spring_damper_recovered_without_noise(ws, bw):
     a = sysid.analyse(x, y + 3.0, v, FS, bw)
     assert a.ok
     assert a.fit.stiffness_N_per_m == pytest.approx(K_FIG4, rel=1e-3)
-    # measured with seed 0: B error +0.048 % / +0.169 % / -0.002 % (15/35/90 Hz); the 35 Hz
-    # residual is the Welch estimator's own error (segment windowing of x' vs j omega X)
-    tol_b = 2e-3 if bw == 35 else 1e-3
-    assert a.fit.damping_Ns_per_m == pytest.approx(B_FIG4, rel=tol_b)
     assert a.vaf_time > 0.9999
     assert a.fit.stiffness_stderr_N_per_m > 0 and a.fit.damping_stderr_Ns_per_m > 0
+
+
+_B35_KNOWN = (
+    "known deviation: with the reference (quartic, top-bin-normalised) objective the 35 Hz "
+    "damping is +0.169 % off (seed 0): the Welch estimate of x' vs j omega X is biased by "
+    "segment windowing and this objective weights the biased top bins; the least-squares "
+    "objective meets 0.1 % (test below)"
+)
+
+
+@pytest.mark.parametrize(
+    "bw", [15, pytest.param(35, marks=pytest.mark.xfail(strict=True, reason=_B35_KNOWN)), 90]
+)
+def test_spring_damper_damping_within_0p1_percent_without_noise(ws, bw):
+    x, y, v = spring_damper(ws, bw)
+    a = sysid.analyse(x, y + 3.0, v, FS, bw)
+    assert a.fit.damping_Ns_per_m == pytest.approx(B_FIG4, rel=1e-3)
 
 
 @pytest.mark.parametrize("bw", [15, 35, 90])

@@ -199,7 +199,7 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
 
 def _trial_result(force_N, activation, wave, time_s, analysis) -> TrialResult:
     frf, band, fit = analysis.frf, analysis.band, analysis.fit
-    ok = bool(band.ok) and fit is not None
+    ok = bool(analysis.ok) and fit is not None
     stiffness = fit.stiffness_N_per_m if ok else float("nan")
     damping = fit.damping_Ns_per_m if ok else float("nan")
     row = {
@@ -207,11 +207,11 @@ def _trial_result(force_N, activation, wave, time_s, analysis) -> TrialResult:
         "activation": float(activation),
         "stiffness_N_per_m": float(stiffness),
         "damping_Ns_per_m": float(damping),
-        "vaf": float(analysis.vaf) if ok else float("nan"),
+        "vaf": float(analysis.vaf_time) if ok else float("nan"),
         "band_lo_hz": float(band.lo_hz) if ok else float("nan"),
         "band_hi_hz": float(band.hi_hz) if ok else float("nan"),
         "status": "ok" if ok else "no-band",
-        "error": "" if ok else str(band.reason),
+        "error": "" if ok else str(analysis.reason),
     }
     arrays = {
         "time_s": np.asarray(time_s, dtype=float),
@@ -229,5 +229,5 @@ def _trial_result(force_N, activation, wave, time_s, analysis) -> TrialResult:
             + damping * arrays["velocity_m_per_s"]
             + force_N[-1]
         )
-        arrays["band_index"] = np.array([band.lo_index, band.hi_index], dtype=int)
+        arrays["band_index"] = np.array([band.indices[0], band.indices[-1]], dtype=int)
     return TrialResult(row=row, arrays=arrays)

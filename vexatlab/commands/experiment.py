@@ -1,5 +1,158 @@
-"""`vexatlab experiment` (not built yet)."""
+"""``vexatlab experiment NAME --out DIR``: run one benchmark experiment of the paper.
 
-from vexatlab.commands._stub import not_built
+Each run writes into DIR one CSV per simulation (``simulations/``), ``metrics.csv``,
+``manifest.json``, PNG figures and ``section.html`` (picked up by ``vexatlab report``).
+Finished simulations are cached in ``DIR/cache``; rerunning resumes.
+"""
 
-command = not_built("experiment", 5)
+from __future__ import annotations
+
+import importlib
+import os
+import shlex
+import sys
+from pathlib import Path
+
+import click
+
+#: experiment name -> module
+EXPERIMENTS: dict[str, str] = {
+    "herzog-leonard-2002": "vexatlab.experiments.herzog_leonard_2002",
+    "leonard-2010": "vexatlab.experiments.leonard_2010",
+    "force-length": "vexatlab.experiments.force_length",
+    "force-velocity": "vexatlab.experiments.force_velocity",
+}
+MODELS = ("vexat", "hill")
+TENDONS = ("elastic", "rigid")
+
+
+def _split(value: str, allowed: tuple[str, ...], param: str) -> list[str]:
+    items = [s.strip() for s in value.split(",") if s.strip()]
+    bad = [s for s in items if s not in allowed]
+    if bad or not items:
+        raise click.BadParameter(
+            f"{value!r}; allowed a comma-separated subset of {','.join(allowed)}",
+            param_hint=param,
+        )
+    return list(dict.fromkeys(items))
+
+
+def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[int] | None:
+    if value is None:
+        return None
+    try:
+        items = [int(s) for s in value.split(",") if s.strip()]
+    except ValueError:
+        items = []
+    if not items or any(i not in allowed for i in items):
+        raise click.BadParameter(
+            f"{value!r}; allowed a comma-separated subset of {','.join(map(str, allowed))}",
+            param_hint=param,
+        )
+    return list(dict.fromkeys(items))
+
+
+@click.command(name="experiment")
+@click.argument("name", type=click.Choice(list(EXPERIMENTS)))
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Output folder (created; reruns resume from its cache).",
+)
+@click.option(
+    "--models",
+    default="vexat,hill",
+    show_default=True,
+    help="Comma-separated subset of vexat,hill.",
+)
+@click.option(
+    "--tendons",
+    default="elastic,rigid",
+    show_default=True,
+    help="Comma-separated subset of elastic,rigid (leonard-2010: rigid only).",
+)
+@click.option(
+    "--reference-data",
+    type=click.Path(exists=True, file_okay=False, path_type=Path),
+    default=None,
+    help="Reference-data folder: overlay the experimental traces.",
+)
+@click.option(
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Worker processes [default: number of CPUs].",
+)
+@click.option("--quick", is_flag=True, help="Coarse variant (fewer lengths/speeds/trials).")
+@click.option(
+    "--speeds",
+    default=None,
+    help="herzog-leonard-2002: nominal ramp speeds, subset of 3,9,27 (mm/s).",
+)
+@click.option(
+    "--trials", default=None, help="herzog-leonard-2002: trials, subset of 1,2,3 (3 = 0->9 mm)."
+)
+@click.option(
+    "--rt-prestretch",
+    type=click.Choice(["reference", "none"]),
+    default="reference",
+    show_default=True,
+    help="herzog-leonard-2002 rigid tendon: add the elastic-tendon stretch at the "
+    "nominal force to the path (reference code) or not (spec Discrepancy 1).",
+)
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+def command(
+    name: str,
+    out_dir: Path,
+    models: str,
+    tendons: str,
+    reference_data: Path | None,
+    jobs: int | None,
+    quick: bool,
+    speeds: str | None,
+    trials: str | None,
+    rt_prestretch: str,
+    no_progress: bool,
+) -> None:
+    """Run the benchmark experiment NAME into --out DIR.
+
+    NAME is one of herzog-leonard-2002 (paper Figs 9, 17, 18), leonard-2010 (Fig. 10),
+    force-length (Fig. 12) or force-velocity (Fig. 11).
+    """
+    from vexatlab.experiments import common
+
+    model_list = _split(models, MODELS, "--models")
+    tendon_list = _split(tendons, TENDONS, "--tendons")
+    options: dict[str, object] = {"quick": quick}
+    if name == "herzog-leonard-2002":
+        options["speeds"] = _int_list(speeds, (3, 9, 27), "--speeds")
+        options["trials"] = _int_list(trials, (1, 2, 3), "--trials")
+        options["rt_prestretch"] = rt_prestretch
+    elif speeds is not None or trials is not None:
+        raise click.UsageError("--speeds and --trials apply to herzog-leonard-2002 only")
+    if name == "leonard-2010":
+        if "elastic" in tendon_list and tendons != "elastic,rigid":
+            raise click.BadParameter("leonard-2010 has a rigid tendon only", param_hint="--tendons")
+        tendon_list = ["rigid"]
+    experiment = importlib.import_module(EXPERIMENTS[name])
+    manifest = common.run_experiment(
+        experiment,
+        out_dir,
+        models=model_list,
+        tendons=tendon_list,
+        reference_data=reference_data,
+        jobs=jobs or os.cpu_count() or 1,
+        progress=not no_progress,
+        options=options,
+        command=shlex.join(["vexatlab", *sys.argv[1:]]) if sys.argv else "",
+    )
+    counts = manifest["counts"]
+    click.echo(
+        f"{name}: {counts['ok']}/{counts['total']} simulations ok "
+        f"({counts['cached']} cached, {counts['failed']} failed) in {manifest['wall_s']:.1f} s "
+        f"-> {out_dir}"
+    )
+    for note in manifest.get("notes", []):
+        click.echo(f"  {note}")

@@ -1,0 +1,622 @@
+"""Shared machinery of the benchmark experiments (Herzog & Leonard 2002, Leonard et al. 2010,
+classic force-length and force-velocity): input functions, the simulator adapter, and the
+output pipeline (per-simulation CSVs, ``metrics.csv``, ``manifest.json``, figures and the
+``section.html`` fragment of the HTML report).
+
+Input functions follow spec experiments.md §0: a sharp length ramp (``calcRampStateSharp``,
+no smoothing, velocity discontinuous) and an excitation step (``calcStepFunction``, inclusive
+on both ends).
+
+An experiment module provides
+
+* ``NAME`` (the CLI name) and ``TITLE``;
+* ``trial_specs(models, tendons, **options) -> list[dict]`` (JSON-able; each with a unique
+  ``name`` used for its CSV file);
+* ``run_trial(spec) -> vexatlab.study.TrialResult`` (module-level; runs in worker processes);
+* ``finalize(ctx: ExperimentContext) -> Finalized`` (metrics table, figures, notes);
+* ``protocol(options) -> dict`` (settings written to the manifest).
+
+References
+----------
+Millard M, Franklin DW, Herzog W (2023). A three filament mechanistic model of musculotendon
+force and impedance. eLife 12:RP88344, §3.2-3.4, Appendix G and H.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import functools
+import html
+import inspect
+import io
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from vexatlab.study import TrialCache, atomic_write_bytes, atomic_write_text
+
+MODELS: tuple[str, ...] = ("vexat", "hill")
+TENDONS: tuple[str, ...] = ("elastic", "rigid")
+FIGURE_DPI = 150
+#: Bumped when a change to the protocol code must invalidate cached trials.
+PROTOCOL_VERSION = 1
+
+
+# ---- input functions ----------------------------------------------------------------------------
+
+
+def ramp(
+    time_s: NDArray[np.float64] | float,
+    t_start_s: float,
+    t_end_s: float,
+    value_start: float,
+    value_end: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Sharp ramp (reference ``calcRampStateSharp``): value and its exact time derivative.
+
+    Parameters
+    ----------
+    time_s : array_like
+        Sample times (s).
+    t_start_s, t_end_s : float
+        Ramp start and end (s), ``t_end_s >= t_start_s``.
+    value_start, value_end : float
+        Held value before and after the ramp (any unit, e.g. m).
+
+    Returns
+    -------
+    value, rate : ndarray
+        The ramp and its derivative (unit/s): the slope on ``[t_start_s, t_end_s]`` (both
+        ends inclusive, as the reference), 0 elsewhere.
+    """
+    t = np.asarray(time_s, dtype=float)
+    if t_end_s < t_start_s:
+        raise ValueError(f"ramp end {t_end_s!r} s is before its start {t_start_s!r} s")
+    duration = t_end_s - t_start_s
+    slope = (value_end - value_start) / duration if duration > 0 else 0.0
+    value = np.where(
+        t < t_start_s,
+        value_start,
+        np.where(t > t_end_s, value_end, value_start + slope * (t - t_start_s)),
+    )
+    rate = np.where((t >= t_start_s) & (t <= t_end_s), slope, 0.0)
+    return value.astype(float), rate.astype(float)
+
+
+@dataclass(frozen=True)
+class StepExcitation:
+    """Excitation step (reference ``calcStepFunction``): ``magnitude`` on [t_on, t_off].
+
+    Parameters
+    ----------
+    magnitude : float
+        Excitation during the step (0..1).
+    t_on_s, t_off_s : float
+        Step start and end (s), both inclusive.
+    """
+
+    magnitude: float
+    t_on_s: float
+    t_off_s: float = math.inf
+
+    def __call__(self, t_s: float) -> float:
+        return self.magnitude if self.t_on_s <= t_s <= self.t_off_s else 0.0
+
+    def sample(self, time_s: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The excitation at an array of times (s)."""
+        t = np.asarray(time_s, dtype=float)
+        return np.where((t >= self.t_on_s) & (t <= self.t_off_s), self.magnitude, 0.0)
+
+
+def time_grid(t0_s: float, t1_s: float, n: int, key_times_s: Sequence[float] = ()) -> NDArray:
+    """``linspace(t0, t1, n)`` with the key times (ramp corners, steps) inserted exactly.
+
+    Inserting the corners makes the sampled path, which the simulator interpolates between
+    samples, reproduce the sharp ramp exactly.
+    """
+    base = np.linspace(t0_s, t1_s, int(n))
+    keys = [float(k) for k in key_times_s if t0_s < k < t1_s]
+    grid = np.unique(np.concatenate([base, keys]))
+    # drop base samples closer than 1e-9 s to a key time (duplicates up to round-off)
+    if keys:
+        keep = np.ones(grid.size, dtype=bool)
+        for k in keys:
+            close = np.abs(grid - k) < 1e-9
+            close[np.argmin(np.abs(grid - k))] = False
+            keep &= ~close
+        grid = grid[keep]
+    return grid
+
+
+# ---- parameters and simulator adapter -------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=32)
+def cat_soleus(model: str, tendon: str, calibrated: bool = True, beta_a: float | None = None):
+    """A cat-soleus preset (Fig-12 fit) with the experiment's variations.
+
+    Parameters
+    ----------
+    model : {"vexat", "hill"}
+    tendon : {"elastic", "rigid"}
+    calibrated : bool
+        VEXAT only: whether the calibrated f^L / f^V are used (model.md §7).
+    beta_a : float, optional
+        VEXAT only: active titin-actin damping β_A^PEVK (f_o/(ℓ_o/s)) to impose.
+    """
+    from vexatlab.presets import cat_soleus as preset
+
+    p = preset(tendon=tendon, fit="fig12", model=model)
+    if model == "vexat":
+        changes: dict[str, Any] = {}
+        if not calibrated:
+            changes["use_calibrated_curves"] = False
+        if beta_a is not None:
+            changes["titin_actin_damping_active_max"] = float(beta_a)
+        if changes:
+            p = p.replace(**changes)
+    return p
+
+
+class SimulationError(RuntimeError):
+    """A simulation did not produce a usable result (the message says why)."""
+
+
+def simulate_arrays(
+    model: str,
+    params: Any,
+    time_s: NDArray[np.float64],
+    path_length_m: NDArray[np.float64],
+    path_velocity_m_per_s: NDArray[np.float64],
+    excitation: float | Callable[[float], float],
+    **settings: Any,
+) -> dict[str, NDArray[np.float64]]:
+    """Run :func:`vexatlab.simulate.simulate` and return its table as named arrays.
+
+    Settings the installed simulator does not accept (e.g. ``initial_activation``) are
+    dropped silently, so protocols stay runnable while the simulator's API grows; the dropped
+    names are returned in the ``"_dropped"`` entry of the manifest via :func:`simulator_keywords`.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``time_s`` first, then every column of ``SimulationResult.to_dataframe()``.
+
+    Raises
+    ------
+    SimulationError
+        If the tendon force contains NaN or inf.
+    """
+    from vexatlab import simulate as _simulate
+
+    simulate = _simulate.simulate
+    if isinstance(excitation, StepExcitation):
+        excitation = _simulate.StepExcitation(
+            float(excitation.magnitude), float(excitation.t_on_s), float(excitation.t_off_s)
+        )
+    accepted = simulator_keywords()
+    kwargs = {k: v for k, v in settings.items() if accepted is None or k in accepted}
+    result = simulate(
+        model,
+        params,
+        np.asarray(time_s, dtype=float),
+        np.asarray(path_length_m, dtype=float),
+        np.asarray(path_velocity_m_per_s, dtype=float),
+        excitation=excitation,
+        **kwargs,
+    )
+    if hasattr(result, "to_dataframe"):
+        df = result.to_dataframe()
+        arrays = {str(c): df[c].to_numpy() for c in df.columns}
+    else:  # pragma: no cover - older result objects
+        arrays = {"time_s": np.asarray(result.time_s, dtype=float)}
+        arrays["tendon_force_N"] = np.asarray(result.tendon_force_N, dtype=float)
+        arrays.update({k: np.asarray(v) for k, v in dict(result.outputs).items()})
+    arrays = {k: np.asarray(v) for k, v in arrays.items() if np.ndim(v) == 1}
+    if "time_s" not in arrays:
+        arrays = {"time_s": np.asarray(result.time_s, dtype=float)} | arrays
+    force = np.asarray(arrays.get("tendon_force_N", result.tendon_force_N), dtype=float)
+    if force.size == 0 or not np.all(np.isfinite(force)):
+        raise SimulationError("the simulated tendon force contains NaN or inf")
+    numeric = {k: v.astype(float) for k, v in arrays.items() if np.issubdtype(v.dtype, np.number)}
+    return {"time_s": numeric.pop("time_s")} | numeric
+
+
+@functools.lru_cache(maxsize=1)
+def simulator_keywords() -> frozenset[str] | None:
+    """Keyword arguments of the installed ``simulate`` (None if it takes ``**kwargs``)."""
+    from vexatlab.simulate import simulate
+
+    sig = inspect.signature(simulate)
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values()):
+        return None
+    return frozenset(sig.parameters)
+
+
+# ---- model configurations -----------------------------------------------------------------------
+
+
+def parse_list(text: str | Sequence[str], allowed: Sequence[str], what: str) -> list[str]:
+    """Split a comma-separated option and check every item against ``allowed``."""
+    items = [s.strip() for s in text.split(",")] if isinstance(text, str) else list(text)
+    items = [s for s in items if s]
+    bad = [s for s in items if s not in allowed]
+    if bad or not items:
+        raise ValueError(f"{what} = {','.join(items)!r}; allowed a subset of {','.join(allowed)}")
+    return list(dict.fromkeys(items))
+
+
+# ---- outputs ------------------------------------------------------------------------------------
+
+
+def write_csv(df: pd.DataFrame, path: Path) -> Path:
+    """Write a table atomically (no index, 10 significant digits)."""
+    atomic_write_text(path, df.to_csv(index=False, float_format="%.10g", lineterminator="\n"))
+    return path
+
+
+def save_figure(fig: Any, path: Path) -> Path:
+    """Save a matplotlib figure as PNG (150 dpi) atomically and close it."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=FIGURE_DPI, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+    return path
+
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def versions() -> dict[str, str]:
+    """Versions of vexatlab and the libraries whose numbers end up in the results."""
+    import importlib.metadata as md
+    import platform
+
+    out = {"python": platform.python_version()}
+    for name in ("vexatlab", "numpy", "scipy", "pandas", "numba", "matplotlib"):
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:  # pragma: no cover
+            out[name] = "not installed"
+    return out
+
+
+@dataclass
+class ExperimentContext:
+    """What an experiment's ``finalize`` receives.
+
+    Attributes
+    ----------
+    out_dir : Path
+        Output folder.
+    rows : list of dict
+        One row per trial (spec fields + trial row + ``status``/``error``/``trial_id``).
+    cache : TrialCache
+        Trial cache; :meth:`arrays` loads a trial's table.
+    reference_data : Path or None
+        Reference-data root, when given.
+    options : dict
+        The experiment options.
+    """
+
+    out_dir: Path
+    rows: list[dict[str, Any]]
+    cache: TrialCache
+    reference_data: Path | None
+    options: dict[str, Any]
+    _arrays: dict[str, dict[str, NDArray]] = field(default_factory=dict, repr=False)
+
+    def arrays(self, row: Mapping[str, Any]) -> dict[str, NDArray] | None:
+        """The simulation table of a trial row (None for a failed trial)."""
+        tid = str(row["trial_id"])
+        if tid not in self._arrays:
+            data = self.cache.load_arrays(tid) if row.get("status") == "ok" else None
+            if data is None:
+                return None
+            self._arrays[tid] = data
+        return self._arrays[tid]
+
+    def ok_rows(self) -> list[dict[str, Any]]:
+        return [r for r in self.rows if r.get("status") == "ok"]
+
+
+@dataclass
+class Finalized:
+    """What an experiment's ``finalize`` returns.
+
+    Attributes
+    ----------
+    metrics : pandas.DataFrame
+        One row per simulation.
+    figures : list of (Path, str)
+        Figure files and their captions.
+    notes : list of str
+        Sentences for the report section (findings, deviations from the paper).
+    summary : dict
+        Headline numbers written to the manifest.
+    """
+
+    metrics: pd.DataFrame
+    figures: list[tuple[Path, str]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+SIMULATIONS_DIR = "simulations"
+
+
+def write_simulation_tables(ctx: ExperimentContext) -> list[Path]:
+    """One CSV per successful simulation, ``simulations/<name>.csv`` (the simulator's table)."""
+    paths = []
+    for row in ctx.ok_rows():
+        arrays = ctx.arrays(row)
+        if not arrays:
+            continue
+        df = pd.DataFrame({k: v for k, v in arrays.items() if np.ndim(v) == 1})
+        paths.append(write_csv(df, ctx.out_dir / SIMULATIONS_DIR / f"{row['name']}.csv"))
+    return paths
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float | np.floating):
+        if not np.isfinite(value):
+            return ""
+        return f"{value:.4g}"
+    return html.escape(str(value))
+
+
+def section_html(
+    title: str,
+    description: str,
+    metrics: pd.DataFrame,
+    figures: Sequence[tuple[Path, str]],
+    notes: Sequence[str],
+    out_dir: Path,
+    metric_columns: Sequence[str] | None = None,
+) -> str:
+    """Plain-HTML report fragment: heading, description, notes, figures, metrics table.
+
+    Image links are relative to ``out_dir`` (the fragment lives in that folder).
+    """
+    parts = [f'<section class="experiment">\n<h2>{html.escape(title)}</h2>']
+    parts.append(f"<p>{html.escape(description)}</p>")
+    if notes:
+        parts.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+    for path, caption in figures:
+        rel = os.path.relpath(path, out_dir).replace(os.sep, "/")
+        parts.append(
+            f'<figure><img src="{html.escape(rel)}" alt="{html.escape(caption)}" '
+            f'style="max-width:100%"><figcaption>{html.escape(caption)}</figcaption></figure>'
+        )
+    cols = [c for c in (metric_columns or metrics.columns) if c in metrics.columns]
+    if len(metrics) and cols:
+        head = "".join(f"<th>{html.escape(c)}</th>" for c in cols)
+        body = "".join(
+            "<tr>" + "".join(f"<td>{_fmt(r[c])}</td>" for c in cols) + "</tr>"
+            for _, r in metrics.iterrows()
+        )
+        parts.append(
+            '<table class="metrics"><caption>metrics.csv (selected columns)</caption>'
+            f"<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+        )
+    parts.append("</section>\n")
+    return "\n".join(parts)
+
+
+def run_experiment(
+    experiment: ModuleType,
+    out_dir: Path,
+    *,
+    models: Sequence[str] = MODELS,
+    tendons: Sequence[str] = TENDONS,
+    reference_data: Path | None = None,
+    jobs: int = 1,
+    progress: bool = True,
+    options: Mapping[str, Any] | None = None,
+    command: str = "",
+) -> dict[str, Any]:
+    """Run (or resume) one experiment into ``out_dir`` and write every output.
+
+    Trials are cached in ``out_dir/cache``; a rerun computes only what is missing. A failing
+    simulation is recorded (``status = "failed"``, ``error``) and the rest completes.
+
+    Returns
+    -------
+    dict
+        The manifest (also written to ``manifest.json``).
+    """
+    from vexatlab.study import run_trials
+
+    started = time.perf_counter()
+    started_utc = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    opts = dict(options or {})
+    specs = experiment.trial_specs(models=list(models), tendons=list(tendons), **opts)
+    rows, counts = run_trials(
+        specs,
+        experiment.run_trial,
+        out_dir / "cache",
+        jobs=max(1, int(jobs)),
+        progress=progress,
+        label=experiment.NAME,
+    )
+    ctx = ExperimentContext(
+        out_dir=out_dir,
+        rows=rows,
+        cache=TrialCache(out_dir / "cache"),
+        reference_data=Path(reference_data) if reference_data else None,
+        options=opts | {"models": list(models), "tendons": list(tendons)},
+    )
+    files = write_simulation_tables(ctx)
+    fin: Finalized = experiment.finalize(ctx)
+    metrics = fin.metrics.copy()
+    for col in ("status", "error"):
+        if col in metrics:
+            metrics[col] = metrics[col].fillna("")
+    files.append(write_csv(metrics, out_dir / "metrics.csv"))
+    files.extend(p for p, _ in fin.figures)
+    section = section_html(
+        experiment.TITLE,
+        experiment.DESCRIPTION,
+        metrics,
+        fin.figures,
+        fin.notes,
+        out_dir,
+        getattr(experiment, "SECTION_COLUMNS", None),
+    )
+    atomic_write_text(out_dir / "section.html", section)
+    files.append(out_dir / "section.html")
+    manifest: dict[str, Any] = {
+        "command": command,
+        "experiment": experiment.NAME,
+        "title": experiment.TITLE,
+        "options": ctx.options | {"jobs": int(jobs)},
+        "reference_data": str(reference_data) if reference_data else None,
+        "protocol": experiment.protocol(ctx.options),
+        "protocol_version": PROTOCOL_VERSION,
+        "simulator_keywords": sorted(simulator_keywords() or []) if _has_simulator() else None,
+        "counts": counts,
+        "summary": fin.summary,
+        "notes": fin.notes,
+        "failed": [
+            {"name": r.get("name"), "error": r.get("error")}
+            for r in rows
+            if r.get("status") == "failed"
+        ],
+        "versions": versions(),
+        "started_utc": started_utc,
+        "finished_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "wall_s": time.perf_counter() - started,
+        "section": "section.html",
+    }
+    manifest["files"] = sorted(os.path.relpath(p, out_dir) for p in files) + ["manifest.json"]
+    atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=_json))
+    return manifest
+
+
+def _has_simulator() -> bool:
+    try:
+        simulator_keywords()
+    except Exception:  # noqa: BLE001 - the simulator may not be importable yet
+        return False
+    return True
+
+
+def _json(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    return str(value)
+
+
+def rows_frame(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> pd.DataFrame:
+    """Rows as a table with the given leading columns (missing ones filled with NaN/"")."""
+    df = pd.DataFrame(list(rows))
+    for col in columns:
+        if col not in df:
+            df[col] = "" if col in ("status", "error") else np.nan
+    rest = [c for c in df.columns if c not in columns]
+    return df[list(columns) + rest]
+
+
+def interp_crossing(x: NDArray, y: NDArray, level: float, rising: bool = True) -> float:
+    """First x at which ``y`` crosses ``level`` in the given direction (linear interpolation);
+    NaN if it never does."""
+    y = np.asarray(y, dtype=float) - level
+    x = np.asarray(x, dtype=float)
+    if rising:
+        idx = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
+    else:
+        idx = np.nonzero((y[:-1] > 0) & (y[1:] <= 0))[0]
+    if idx.size == 0:
+        return float("nan")
+    i = int(idx[0])
+    if y[i + 1] == y[i]:
+        return float(x[i + 1])
+    return float(x[i] + (x[i + 1] - x[i]) * (-y[i]) / (y[i + 1] - y[i]))
+
+
+# ---- musculotendon geometry ---------------------------------------------------------------------
+
+
+def fiber_geometry(params: Any, fiber_length_norm: float) -> tuple[float, float]:
+    """Fixed-width pennation: (fiber length along the tendon ℓ^M cos α [m], cos α).
+
+    Parameters
+    ----------
+    params : MuscleParameters
+    fiber_length_norm : float
+        ℓ^M/ℓ_o.
+    """
+    arch = params.architecture
+    lce_m = fiber_length_norm * arch.optimal_fiber_length_m
+    h_m = arch.optimal_fiber_length_m * math.sin(arch.pennation_angle_rad)
+    lat_m = math.sqrt(max(lce_m**2 - h_m**2, 0.0))
+    return lat_m, (lat_m / lce_m if lce_m > 0 else 1.0)
+
+
+def tendon_length_m(params: Any, tendon_force_norm: float, elastic: bool) -> float:
+    """Tendon length (m) carrying ``tendon_force_norm`` (f/f_o): ℓ_s^T ℓ̃^T(f) with
+    ℓ̃^T ≥ 1 (elastic), or ℓ_s^T (rigid)."""
+    lst = params.architecture.tendon_slack_length_m
+    if not elastic or tendon_force_norm <= 0.0:
+        return lst
+    lt_norm = params.curves["tendon_force_length"].x_given_y(float(tendon_force_norm))
+    return lst * max(1.0, lt_norm)
+
+
+def isometric_path_length_m(params: Any, fiber_length_norm: float, elastic: bool) -> float:
+    """Path length putting the CE at ``fiber_length_norm`` when fully active and isometric:
+    ℓ^M cos α + ℓ̃^T((f^L + f^PE) cos α) ℓ_s^T (spec experiments.md (c)), with the
+    uncalibrated f^L."""
+    lat_m, cos_a = fiber_geometry(params, fiber_length_norm)
+    f_norm = params.curves["active_force_length"](fiber_length_norm)
+    f_norm += params.curves["fiber_force_length"](fiber_length_norm)
+    return lat_m + tendon_length_m(params, f_norm * cos_a, elastic)
+
+
+def sarcomere_zero_force_lengths_norm(params: Any) -> tuple[float, float]:
+    """Ends of the active force-length domain from the filament geometry (ℓ/ℓ_o):
+    the zero-force length and 2(L^A + L^M + z)."""
+    s = params.sarcomere
+    upper = 2.0 * (s.actin_length_norm + s.myosin_half_length_norm + s.z_line_length_norm)
+    return float(s.zero_force_length_norm), float(upper)
+
+
+def model_settings(model: str, tendon: str, experiment: str) -> dict[str, Any]:
+    """Solver settings and Hill fibre damping of spec experiments.md per experiment."""
+    if experiment == "herzog-leonard-2002":
+        if model == "vexat":
+            tol = (1e-5, 1e-6) if tendon == "elastic" else (1e-6, 1e-7)
+        else:
+            tol = (1e-6, 1e-6)
+        damping = 0.1
+    elif experiment == "leonard-2010":
+        tol, damping = (1e-6, 1e-6), 0.01
+    else:  # classic force-length / force-velocity
+        tol = (1e-8, 1e-10) if model == "vexat" else (1e-6, 1e-6)
+        damping = 0.01
+    return {"rtol": tol[0], "atol": tol[1], "max_step_s": 1e-3, "hill_fiber_damping": damping}

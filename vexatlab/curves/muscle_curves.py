@@ -10,6 +10,7 @@ the tendon curves), all forces by the maximum isometric force f_o^M, velocities 
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -147,6 +148,7 @@ def _hill_slope(a: float, b: float, w: float) -> float:
     return (-a * (b + w) - (b - a * w)) / ((b + w) * (b + w))
 
 
+@functools.lru_cache(maxsize=64)
 def force_velocity_concentric_curviness(
     fv_at_half_vmax: float, n_iterations: int = 10, n_samples: int = 10
 ) -> float:
@@ -172,9 +174,12 @@ def force_velocity_concentric_curviness(
         return BezierCurve.from_knots([(x_near, y_near, dydx_near), (x_iso, 1.0, dydx_iso)], c)
 
     def error(c: float, denominator: int) -> float:
-        w = -np.arange(n_samples, dtype=float) / denominator
-        hill = (b - a * w) / (b + w)
-        return float(np.sum(np.abs(segment(c)(w) - hill)))
+        curve = segment(c)
+        total = 0.0
+        for j in range(n_samples):
+            w = -j / denominator
+            total += abs(curve(w) - (b - a * w) / (b + w))
+        return total
 
     c_best = 0.5
     f_best = error(c_best, n_samples)

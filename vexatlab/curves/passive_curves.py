@@ -6,6 +6,7 @@ f_o^M.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -191,6 +192,7 @@ class WlcExtension:
     c: float
 
 
+@functools.lru_cache(maxsize=64)
 def wlc_extension(
     length_toe_norm: float,
     force_toe_norm: float,
@@ -244,8 +246,7 @@ def wlc_extension(
         )
 
     def err(c: float) -> float:
-        curve = BezierCurve(seg(c)[None])
-        return abs(float(curve(np.array([x_mid]))[0]) - f_mid)
+        return abs(BezierCurve(seg(c)[None])(x_mid) - f_mid)
 
     c_best = 0.5
     e_best = err(c_best)
@@ -258,8 +259,10 @@ def wlc_extension(
         if e_right < e_left and e_right < e_best:
             c_best, e_best = c_right, e_right
         delta *= 0.5
+    points = seg(c_best)
+    points.setflags(write=False)  # shared through the lru_cache
     return WlcExtension(
-        points=seg(c_best),
+        points=points,
         offset_norm=float(x_o),
         contour_length_norm=float(length),
         scale=float(scale),

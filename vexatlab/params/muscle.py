@@ -49,8 +49,9 @@ class MuscleParameters:
 
     Notes
     -----
-    :attr:`curves` is built on first access and cached; it is a read-only mapping from the
-    names in :data:`vexatlab.params.curves.CURVE_NAMES` to :class:`BezierCurve` objects.
+    :attr:`curves` is built (and thereby validated) at construction and cached; it is a
+    read-only mapping from the names in :data:`vexatlab.params.curves.CURVE_NAMES` to
+    :class:`BezierCurve` objects.
     """
 
     name: str
@@ -85,6 +86,16 @@ class MuscleParameters:
                 f"{self.architecture.tendon_slack_length_m!r} is outside the allowed range "
                 "(0.0, inf) for an elastic tendon"
             )
+        for attr in ("name", "fit", "notes"):
+            if not isinstance(getattr(self, attr), str):
+                raise ValueError(
+                    f"MuscleParameters.{attr} = {getattr(self, attr)!r}; allowed: a string"
+                )
+        for attr in ("use_calibrated_curves", "use_wlc_titin"):
+            if not isinstance(getattr(self, attr), bool):
+                raise ValueError(
+                    f"MuscleParameters.{attr} = {getattr(self, attr)!r}; allowed: true or false"
+                )
         s = self.curve_settings
         m = self.sarcomere
         if not m.titin_fixed_length_norm < 0.5 * s.passive_length_zero_norm:
@@ -93,13 +104,21 @@ class MuscleParameters:
                 f"must be below half the passive slack length "
                 f"{0.5 * s.passive_length_zero_norm!r}"
             )
+        # build (and so validate) every curve now: a bad geometry fails at construction
+        _ = self.curves
 
     @cached_property
     def curves(self) -> Mapping[str, BezierCurve]:
-        """Read-only mapping curve name -> :class:`BezierCurve` (built once, then cached)."""
+        """Read-only mapping curve name -> :class:`BezierCurve` (built once, then cached).
+
+        A construction failure (e.g. knots that are not increasing) is re-raised as a
+        ``ValueError`` naming the parameter set."""
         from vexatlab.params.curves import build_curves
 
-        return build_curves(self)
+        try:
+            return build_curves(self)
+        except ValueError as exc:
+            raise ValueError(f"{self.name}: cannot build the curves: {exc}") from exc
 
     def replace(self, **changes: Any) -> MuscleParameters:
         """A copy with top-level fields replaced; a nested change goes through

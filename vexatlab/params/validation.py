@@ -7,6 +7,8 @@ from typing import Any
 
 
 def _fmt(low: float, high: float, low_open: bool, high_open: bool) -> str:
+    low_open = low_open or low == -math.inf
+    high_open = high_open or high == math.inf
     return f"{'(' if low_open else '['}{low!r}, {high!r}{')' if high_open else ']'}"
 
 

@@ -1,5 +1,233 @@
-"""`vexatlab muscle` (not built yet)."""
+"""`vexatlab muscle ...`: build a parameter set for your own muscle (issue 6).
 
-from vexatlab.commands._stub import not_built
+* ``muscle new`` — from the five architectural numbers and the paper's normalised defaults;
+* ``muscle from-opensim`` — from a Millard2012EquilibriumMuscle or Thelen2003Muscle in an
+  OpenSim ``.osim`` file.
 
-command = not_built("muscle", 6)
+Both write a TOML file that ``MuscleParameters.from_toml`` and every ``--params`` option load,
+plus a JSON record (``<out>.json``) of the inputs, what was mapped and what was not.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+
+import click
+
+
+def _usage_errors(fn):
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except click.ClickException:
+            raise
+        except ValueError as exc:
+            raise click.UsageError(str(exc).splitlines()[0]) from None
+
+    return wrapper
+
+
+def _write(params, out: Path, record: dict) -> Path:
+    from vexatlab.fitting._io import atomic_write_json, provenance
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    params.to_toml(out)
+    json_path = out.with_suffix(".json")
+    atomic_write_json(json_path, {**record, "output": str(out), "versions": provenance()})
+    return json_path
+
+
+@click.group(name="muscle")
+def command() -> None:
+    """Build a VEXAT + Hill parameter set for your own muscle."""
+
+
+@command.command(name="new")
+@click.option(
+    "--max-isometric-force-N",
+    "force_N",
+    type=float,
+    required=True,
+    help="Maximum isometric force f_o^M [N].",
+)
+@click.option(
+    "--optimal-fiber-length-m",
+    "fiber_m",
+    type=float,
+    required=True,
+    help="Optimal fibre length l_o^M [m].",
+)
+@click.option(
+    "--pennation-deg",
+    "pennation_deg",
+    type=float,
+    required=True,
+    help="Pennation angle at the optimal fibre length [deg], in [0, 90).",
+)
+@click.option(
+    "--max-contraction-velocity",
+    "vmax",
+    type=float,
+    required=True,
+    help="Maximum shortening velocity [optimal fibre lengths/s].",
+)
+@click.option(
+    "--tendon-slack-length-m",
+    "tendon_m",
+    type=float,
+    required=True,
+    help="Tendon slack length l_s^T [m].",
+)
+@click.option(
+    "--tendon",
+    type=click.Choice(["elastic", "rigid"]),
+    default="elastic",
+    show_default=True,
+    help="Tendon model.",
+)
+@click.option(
+    "--model",
+    type=click.Choice(["vexat", "hill"]),
+    default="vexat",
+    show_default=True,
+    help="Normalised defaults of the fitted VEXAT set or of the Hill model's set.",
+)
+@click.option(
+    "--activation-time-constant-s",
+    type=float,
+    default=None,
+    help="tau_A [s] (default: cat soleus 0.113).",
+)
+@click.option(
+    "--deactivation-time-constant-s",
+    type=float,
+    default=None,
+    help="tau_D [s] (default: cat soleus 0.142).",
+)
+@click.option("--name", default="muscle", show_default=True, help="Name stored in the file.")
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="Output TOML file.",
+)
+@_usage_errors
+def new_cmd(
+    force_N,
+    fiber_m,
+    pennation_deg,
+    vmax,
+    tendon_m,
+    tendon,
+    model,
+    activation_time_constant_s,
+    deactivation_time_constant_s,
+    name,
+    out,
+) -> None:
+    """A complete parameter set from the five architectural parameters and the paper's
+    normalised cat soleus defaults (Table 1 F-I)."""
+    from vexatlab.fitting.architecture import muscle_from_architecture
+
+    if not (math.isfinite(pennation_deg) and 0.0 <= pennation_deg < 90.0):
+        raise click.BadParameter(
+            f"{pennation_deg!r} is outside the allowed range [0, 90) deg",
+            param_hint="--pennation-deg",
+        )
+    params = muscle_from_architecture(
+        force_N,
+        fiber_m,
+        math.radians(pennation_deg),
+        vmax,
+        tendon_m,
+        tendon=tendon,
+        model=model,
+        name=name,
+        activation_time_constant_s=activation_time_constant_s,
+        deactivation_time_constant_s=deactivation_time_constant_s,
+    )
+    record = {
+        "command": "muscle new",
+        "inputs": {
+            "max_isometric_force_N": force_N,
+            "optimal_fiber_length_m": fiber_m,
+            "pennation_deg": pennation_deg,
+            "max_contraction_velocity_lo_per_s": vmax,
+            "tendon_slack_length_m": tendon_m,
+            "tendon": tendon,
+            "model": model,
+            "activation_time_constant_s": activation_time_constant_s,
+            "deactivation_time_constant_s": deactivation_time_constant_s,
+        },
+        "defaults": f"cat soleus {model} {tendon}-tendon normalised parameters",
+    }
+    json_path = _write(params, out, record)
+    click.echo(f"muscle new: {name} ({model}, {tendon} tendon) -> {out} ({json_path.name})")
+
+
+@command.command(name="from-opensim")
+@click.argument("model_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--muscle", "muscle", required=True, help="Name of the muscle in the model.")
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="Output TOML file.",
+)
+@click.option(
+    "--tendon",
+    type=click.Choice(["elastic", "rigid"]),
+    default=None,
+    help="Tendon model [default: rigid if ignore_tendon_compliance is true, else elastic].",
+)
+@click.option(
+    "--model",
+    type=click.Choice(["vexat", "hill"]),
+    default="vexat",
+    show_default=True,
+    help="Normalised defaults of the VEXAT or the Hill set.",
+)
+@click.option(
+    "--use-opensim-defaults",
+    is_flag=True,
+    help="Fill architectural properties the file omits with OpenSim's class defaults.",
+)
+@_usage_errors
+def from_opensim_cmd(model_file, muscle, out, tendon, model, use_opensim_defaults) -> None:
+    """Read a Millard2012EquilibriumMuscle or Thelen2003Muscle from MODEL_FILE (.osim, plain
+    XML; no OpenSim needed) and map its properties onto a vexatlab parameter set."""
+    from vexatlab.fitting._data import file_record
+    from vexatlab.muscle_io import muscle_parameters_from_osim
+
+    params, m = muscle_parameters_from_osim(
+        model_file, muscle, tendon=tendon, model=model, use_opensim_defaults=use_opensim_defaults
+    )
+    record = {
+        "command": "muscle from-opensim",
+        "inputs": {
+            "model_file": file_record(model_file),
+            "muscle": muscle,
+            "tendon": params.tendon,
+            "model": model,
+            "use_opensim_defaults": use_opensim_defaults,
+        },
+        "mapping": m.to_dict(),
+    }
+    json_path = _write(params, out, record)
+    click.echo(
+        f"muscle from-opensim: {muscle} ({m.type}, OpenSim document {m.opensim_version}) "
+        f"-> {out} ({json_path.name})"
+    )
+    for k, v in m.values.items():
+        click.echo(f"  mapped   {k} = {v!r}")
+    for k, v in m.defaults_used.items():
+        click.echo(f"  default  {k} = {v!r} (not in the file; OpenSim class default)")
+    for k, v in m.unmapped.items():
+        click.echo(f"  unmapped {k} = {v}")
+    for note in m.notes:
+        click.echo(f"  note: {note}")

@@ -52,6 +52,12 @@ def _note(ax: Axes, message: str) -> None:
     ax.set_yticks([])
 
 
+def _legend(ax: Axes, loc: str) -> None:
+    """A small frameless legend, only if something in ``ax`` is labelled."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(frameon=False, fontsize=6, loc=loc)
+
+
 def placeholder(out_path: str | os.PathLike[str], title: str, message: str) -> Path:
     """Write a small PNG saying that a figure could not be drawn, and why."""
     fig = _figure(6.0, 2.0)
@@ -302,11 +308,13 @@ def fig7_stiffness_damping(
                 )  # fmt: skip
                 vaf = 100.0 * rows["vaf"].astype(float)
                 notes.append(f"{MODEL_LABEL[model]} VAF {vaf.min():.0f}-{vaf.max():.0f}%")
+            if not notes:
+                notes.append(f"no {tendon}-tendon model trials")
             ax.text(0.02, 0.97, "\n".join(notes), transform=ax.transAxes, va="top", fontsize=7)
             ax.set(xlabel="Force F_end (N)", ylabel=ylabel, xlim=(0.0, 12.5))
             ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
             ax.set_title(f"{next(letters)}. {tendon} tendon", loc="left", fontsize=9)
-            ax.legend(frameon=False, fontsize=6, loc="lower right")
+            _legend(ax, loc="lower right")
     return atomic_savefig(out_path, fig, dpi=DPI)
 
 
@@ -373,7 +381,7 @@ def fig8_vaf_bars(
                 ax.set_ylim(0.0, 100.0)
             if i == 0:
                 ax.set_title(f"{'ABC'[j]}. {bw:g} Hz", loc="left", fontsize=9)
-    axes[2, 2].legend(frameon=False, fontsize=6, loc="lower right")
+    _legend(axes[2, 2], loc="lower right")
     return atomic_savefig(out_path, fig, dpi=DPI)
 
 

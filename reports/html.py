@@ -84,7 +84,8 @@ def discover_sections(study_dir: str | os.PathLike[str]) -> list[Section]:
 
 
 def _fmt(value: Any, spec: str = "%.4g") -> str:
-    if isinstance(value, float):
+    """``spec % value`` for a real number ("" for NaN/None), ``str(value)`` otherwise."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
         return "" if math.isnan(value) else spec % value
     return "" if value is None else str(value)
 

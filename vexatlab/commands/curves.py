@@ -1,5 +1,109 @@
-"""`vexatlab curves` (not built yet)."""
+"""``vexatlab curves``: tabulate (``curves.csv``) and plot (``curves.png``) a set's curves."""
 
-from vexatlab.commands._stub import not_built
+from __future__ import annotations
 
-command = not_built("curves", 2)
+import json
+import platform
+import sys
+from pathlib import Path
+
+import click
+
+PRESETS = ("cat-soleus-elastic", "cat-soleus-rigid", "rabbit-psoas-linear", "rabbit-psoas-wlc")
+
+
+@click.command(name="curves")
+@click.option(
+    "--preset",
+    type=click.Choice(PRESETS),
+    default=None,
+    help="Built-in parameter set (default: cat-soleus-elastic).",
+)
+@click.option(
+    "--params",
+    "params_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Parameter set written as TOML (MuscleParameters.to_toml); excludes --preset.",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Output directory (created if missing).",
+)
+@click.option(
+    "--points",
+    "n_points",
+    default=401,
+    show_default=True,
+    type=click.IntRange(min=400, max=100000),
+    help="Samples per curve (over its domain and 10 % beyond each end).",
+)
+def command(preset: str | None, params_file: Path | None, out_dir: Path, n_points: int) -> None:
+    """Tabulate and plot a parameter set's curves.
+
+    Writes OUT/curves.csv (long format: curve, x, value, slope), OUT/curves.png (force-length
+    with passive, force-velocity, titin + ECM decomposition, tendon, compressive),
+    OUT/params.toml (the set used) and OUT/curves_manifest.json (source, units, versions).
+    """
+    from vexatlab.curves.plot import curves_figure_png
+    from vexatlab.curves.tabulate import CURVE_AXES, tabulate_curves
+    from vexatlab.params._io import atomic_write_bytes, atomic_write_text
+    from vexatlab.params.muscle import MuscleParameters
+    from vexatlab.presets import by_name
+
+    if preset is not None and params_file is not None:
+        raise click.UsageError("give either --preset or --params, not both")
+    if params_file is not None:
+        if not params_file.is_file():
+            raise click.BadParameter(f"file {str(params_file)!r} does not exist",
+                                     param_hint="--params")
+        try:
+            p = MuscleParameters.from_toml(params_file)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc).splitlines()[0], param_hint="--params") from None
+        source = {"params_file": str(params_file)}
+    else:
+        preset = preset or "cat-soleus-elastic"
+        p = by_name(preset)
+        source = {"preset": preset}
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise click.BadParameter(f"cannot create {str(out_dir)!r}: {exc.strerror}",
+                                 param_hint="--out") from None
+
+    table = tabulate_curves(p, n_points)
+    atomic_write_text(out_dir / "curves.csv", table.to_csv(index=False, float_format="%.17g"))
+    atomic_write_bytes(out_dir / "curves.png", curves_figure_png(p))
+    p.to_toml(out_dir / "params.toml")
+    manifest = {
+        "command": "vexatlab curves",
+        **source,
+        "parameter_set": p.name,
+        "points_per_curve": n_points,
+        "domain": "knot range [x_end] widened by 10 % of its width on each side",
+        "columns": {"curve": "curve name", "x": "curve argument (see units)",
+                    "value": "curve value", "slope": "d value / d x"},
+        "units": {name: {"x": ax[0], "value": ax[1]} for name, ax in CURVE_AXES.items()},
+        "curves": {name: {"x_end": list(c.x_end), "n_segments": c.n_segments}
+                   for name, c in p.curves.items()},
+        "versions": _versions(),
+    }
+    atomic_write_text(out_dir / "curves_manifest.json",
+                      json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")
+    click.echo(f"wrote {out_dir / 'curves.csv'} ({len(table)} rows), {out_dir / 'curves.png'}")
+
+
+def _versions() -> dict[str, str]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": sys.version.split()[0], "platform": platform.platform()}
+    for pkg in ("vexatlab", "numpy", "scipy", "pandas", "matplotlib", "numba"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = "unknown"
+    return out

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import os
-import tempfile
 import tomllib
 from os import PathLike
 from pathlib import Path
@@ -12,6 +10,7 @@ from typing import Any
 
 import tomli_w
 
+from vexatlab.params._io import atomic_write_text
 from vexatlab.params.architecture import Architecture
 from vexatlab.params.muscle import MuscleParameters
 from vexatlab.params.sarcomere import ActivationParameters, CurveSettings, SarcomereParameters
@@ -84,17 +83,7 @@ def from_dict(data: dict[str, Any], source: str = "parameters") -> MuscleParamet
 def save_toml(p: MuscleParameters, path: str | PathLike[str]) -> None:
     """Write ``p`` to ``path`` atomically (temporary file in the same folder + ``os.replace``).
     tomli_w writes floats with ``repr``, so reading back gives bit-identical values."""
-    path = Path(path)
-    text = tomli_w.dumps(to_dict(p))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_text(path, tomli_w.dumps(to_dict(p)))
 
 
 def load_toml(path: str | PathLike[str]) -> MuscleParameters:

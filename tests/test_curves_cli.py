@@ -1,0 +1,103 @@
+"""``vexatlab curves``: outputs, formats and the one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from vexatlab.cli import main
+from vexatlab.params import CURVE_NAMES, MuscleParameters
+from vexatlab.presets import cat_soleus
+
+
+def _run(*args: str):
+    return CliRunner().invoke(main, ["curves", *args], catch_exceptions=False)
+
+
+@pytest.mark.parametrize("preset", ["cat-soleus-elastic", "rabbit-psoas-wlc"])
+def test_curves_writes_csv_png_manifest(tmp_path, preset):
+    out = tmp_path / "out"
+    r = _run("--preset", preset, "--out", str(out))
+    assert r.exit_code == 0, r.output
+    df = pd.read_csv(out / "curves.csv")
+    assert list(df.columns) == ["curve", "x", "value", "slope"]
+    assert tuple(df.curve.unique()) == CURVE_NAMES
+    p = MuscleParameters.from_toml(out / "params.toml")
+    for name, g in df.groupby("curve"):
+        assert len(g) >= 400
+        lo, hi = sorted(p.curves[name].x_end)
+        w = hi - lo
+        assert g.x.min() == pytest.approx(lo - 0.1 * w) and g.x.max() == pytest.approx(hi + 0.1 * w)
+        np.testing.assert_allclose(g.value, p.curves[name](g.x.to_numpy()), rtol=1e-15)
+        np.testing.assert_allclose(g.slope, p.curves[name](g.x.to_numpy(), der=1), rtol=1e-15)
+    png = (out / "curves.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20000
+    manifest = json.loads((out / "curves_manifest.json").read_text())
+    assert manifest["preset"] == preset and manifest["points_per_curve"] == 401
+    assert set(manifest["units"]) >= set(CURVE_NAMES)
+    assert not list(out.glob(".*.tmp"))
+
+
+def test_curves_from_params_file(tmp_path):
+    p = cat_soleus("rigid").replace(name="my set")
+    path = tmp_path / "p.toml"
+    p.to_toml(path)
+    r = _run("--params", str(path), "--out", str(tmp_path / "o"), "--points", "500")
+    assert r.exit_code == 0, r.output
+    df = pd.read_csv(tmp_path / "o" / "curves.csv")
+    assert (df.groupby("curve").size() == 500).all()
+    assert MuscleParameters.from_toml(tmp_path / "o" / "params.toml") == p
+
+
+def _one_line_error(r) -> str:
+    assert r.exit_code == 2, r.output
+    lines = [ln for ln in r.output.splitlines() if ln.startswith("Error")]
+    assert len(lines) == 1
+    return lines[0]
+
+
+def test_bad_preset(tmp_path):
+    line = _one_line_error(_run("--preset", "frog", "--out", str(tmp_path)))
+    assert "frog" in line and "cat-soleus-elastic" in line
+
+
+def test_preset_and_params_exclusive(tmp_path):
+    path = tmp_path / "p.toml"
+    cat_soleus().to_toml(path)
+    line = _one_line_error(_run("--preset", "cat-soleus-rigid", "--params", str(path),
+                                "--out", str(tmp_path)))
+    assert "either --preset or --params" in line
+
+
+def test_missing_params_file(tmp_path):
+    line = _one_line_error(_run("--params", str(tmp_path / "nope.toml"), "--out", str(tmp_path)))
+    assert "nope.toml" in line and "does not exist" in line
+
+
+def test_invalid_params_file(tmp_path):
+    path = tmp_path / "bad.toml"
+    cat_soleus().to_toml(path)
+    content = path.read_text().replace("pennation_angle_rad = 0.12217304763960307",
+                                       "pennation_angle_rad = 2.0")
+    path.write_text(content)
+    line = _one_line_error(_run("--params", str(path), "--out", str(tmp_path / "o")))
+    assert "pennation_angle_rad = 2.0 is outside the allowed range" in line
+    path.write_text("not [toml")
+    line = _one_line_error(_run("--params", str(path), "--out", str(tmp_path / "o")))
+    assert "not valid TOML" in line
+
+
+def test_too_few_points_and_missing_out(tmp_path):
+    _one_line_error(_run("--points", "10", "--out", str(tmp_path)))
+    line = _one_line_error(_run("--preset", "cat-soleus-elastic"))
+    assert "--out" in line
+
+
+def test_out_is_a_file(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    _one_line_error(_run("--out", str(f)))

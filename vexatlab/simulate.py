@@ -199,7 +199,14 @@ def kirsch_activation(params, path_length_m: float, target_force_N: float) -> fl
     cv = params.curves
     num = ft1 / cos_a - cv["fiber_force_length"](lceN)
     den = cv["active_force_length"](lceN) * cv["force_velocity"](0.0)
-    return max(num / den, 0.0)
+    if num <= 0.0:
+        return 0.0
+    if not den > 0.0:
+        raise ModelError(
+            f"target_force_N = {target_force_N!r}: at path length {path_length_m!r} m the fiber "
+            f"({lceN:.4g} ℓo) develops no active force, so no activation reaches the target"
+        )
+    return num / den
 
 
 # ---- inputs -------------------------------------------------------------------------------------

@@ -73,3 +73,13 @@ def test_amplitude_spectrum_peak() -> None:
     f, p = fk.amplitude_spectrum(0.5 * np.sin(2 * np.pi * 16.0 * t), 256.0)
     assert f[np.argmax(p)] == pytest.approx(16.0)
     assert p.max() == pytest.approx(0.5)
+
+
+def test_rmse_against_digitised_curve_inside_its_range() -> None:
+    import numpy as np
+
+    ref = np.array([[4.0, 1.0], [10.0, 1.0]])
+    x = np.array([3.0, 5.0, 9.0, 12.0])
+    y = np.array([100.0, 2.0, 0.0, 100.0])  # bins outside 4..10 Hz are ignored
+    assert fk._rmse(x, y, ref) == pytest.approx(1.0)
+    assert np.isnan(fk._rmse(np.array([20.0]), np.array([1.0]), ref))

@@ -117,3 +117,11 @@ def test_build_report_bad_manifest(tmp_path: Path) -> None:
     (study / "manifest.json").write_text("{not json")
     with pytest.raises(ValueError, match="manifest.json"):
         reports.build_report(study)
+
+
+def test_render_only_links_existing_outputs(tmp_path: Path) -> None:
+    study = make_study(tmp_path, with_fig3=False, with_waveforms=False)
+    path = reports.build_report(study, rebuild_outputs=False)
+    html = path.read_text()
+    assert LINK.findall(html) == []  # nothing written yet, so nothing linked
+    assert "Table 4 (elastic tendon)" in html and not (study / "summary.csv").exists()

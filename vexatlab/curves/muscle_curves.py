@@ -23,11 +23,13 @@ SMALL_NONZERO = float(np.finfo(float).eps) ** 0.25
 __all__ = [
     "SMALL_NONZERO",
     "active_force_length_curve",
+    "active_force_length_knots",
     "calibrated_force_velocity_curve",
     "compressive_curve",
     "force_velocity_curve",
     "force_velocity_concentric_curviness",
     "force_velocity_hill_coefficients",
+    "segment_second_derivative",
 ]
 
 
@@ -306,15 +308,11 @@ def compressive_curve(
     return BezierCurve.from_knots([(x_left, 1.0, slope), (x_right, 0.0, 0.0)], curviness_c, name)
 
 
-def _segment_points(curve: BezierCurve) -> np.ndarray:
-    return np.asarray(curve.control_points)
-
-
 def segment_second_derivative(curve: BezierCurve, segment: int, u: float) -> float:
     """d²y/dx² of one segment of ``curve`` at the Bézier parameter u (no extrapolation)."""
     from math import comb
 
-    p = _segment_points(curve)[segment]
+    p = np.asarray(curve.control_points)[segment]
 
     def bern(pts: np.ndarray, t: float) -> float:
         n = len(pts) - 1

@@ -1,0 +1,425 @@
+"""Leonard, Joumaa & Herzog (2010): rabbit psoas myofibrils actively stretched to failure
+(paper §3.3, Fig. 10, Appendix H).
+
+Protocol (spec experiments.md (b), ``runLeonardJoumaaHerzog2010Simulations*.m``):
+
+* Fibril model, rigid tendon (ℓ_o = 1 mm, f_o = 1 N, α = 0, ℓ_s^T = 0, v_max = 4.5 ℓ_o/s).
+* Path ramp 1.0 -> 3.3786 ℓ_o (the mean active failure length) at 0.045455 ℓ_o/s
+  (0.1 µm/s per 2.2 µm sarcomere), from 0.1 s to 52.430 s; time span [0, 54.33] s, 5400
+  output samples (≈10 ms).
+* Active run: u = 1 on [0, 52.330] s (off 0.1 s before the ramp ends); passive run: u = 0.
+  Initial activation 0 (the excitation step starts at 1 µs, so that the simulator, which
+  starts at a = u(t₀), starts at 0; with τ_A = 10 ms activation is complete long before the
+  ramp).
+* Solver rtol = atol = 1e-6, max step 1 ms; Hill fibre damping 0.01.
+
+Models: VEXAT with linear titin (``tunedRabbitPsoasFibril``, β_A = 975) and WLC titin
+(``rabbitPsoasFibrilWLC``, β_A = 65), both with the ECM switched off (``scale_ecm = 0``); the
+Hill model with the fibril's f^PE scaled in force so that f^PE(2.86) = 1.31 (the passive
+failure point; spec (b)).
+
+Metrics (spec (b) annotations):
+
+* titin-actin bond slip-off: the first sample where L̃^A - (ℓ̃^1 + L̃^T12) ≤ 0, taken 10
+  samples earlier; its CE length and force;
+* WLC titin: the CE length where the titin contour length is reached,
+  2(L_C^IgP + L_C^PEVK + L_C^IgD + L̃^T12 + L̃^IgD), and the force there;
+* Hill: the longest CE length at which the active force exceeds 1e-3 f_o.
+
+References
+----------
+Leonard TR, Joumaa V, Herzog W (2010). J Biomech 43:3063-3066.
+Millard M, Franklin DW, Herzog W (2023). eLife 12:RP88344, §3.3, Fig. 10, Table 6.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from vexatlab.experiments import common
+from vexatlab.study import TrialResult
+
+NAME = "leonard-2010"
+TITLE = "Leonard, Joumaa & Herzog 2010: myofibril stretched to failure (paper Fig. 10)"
+DESCRIPTION = (
+    "Rabbit psoas myofibril stretched from 1.0 to 3.38 lo at 0.045 lo/s, active and passive. "
+    "VEXAT with linear titin (beta_A 975) and WLC titin (beta_A 65), and the Hill model with "
+    "the refitted passive curve. Forces and lengths normalised by fo and lo (data: 2.2 um, "
+    "200 kPa)."
+)
+#: variant -> (model, titin curve type or None)
+VARIANTS: dict[str, tuple[str, str | None]] = {
+    "vexat-linear": ("vexat", "linear"),
+    "vexat-wlc": ("vexat", "wlc"),
+    "hill": ("hill", None),
+}
+START_NORM = 1.0
+END_NORM = 3.3786  # mean active failure length, 7.433 µm / 2.2 µm
+SPEED_NORM_PER_S = 0.1 / 2.2  # 0.045455 lo/s
+RAMP_START_S = 0.1
+STRETCH_S = (END_NORM - START_NORM) / SPEED_NORM_PER_S  # 52.330 s
+RAMP_END_S = RAMP_START_S + STRETCH_S
+EXCITATION_OFF_S = STRETCH_S
+T_END_S = STRETCH_S + 2.0  # 54.33 s
+N_POINTS = 5400
+QUICK_N_POINTS = 1400
+SLIP_OFF_LOOKBACK_SAMPLES = 10
+#: The fibril has ℓ_s^T = 0, which the compiled models divide by (ℓ̃^T = ℓ^T/ℓ_s^T, even with a
+#: rigid tendon). A rigid "tendon" of 1e-9 m (1e-6 ℓ_o) is used instead and added to the path;
+#: with a rigid tendon this changes nothing but the tendon-length outputs.
+TENDON_SLACK_WORKAROUND_M = 1e-9
+#: Hill active force levels (f/f_o) below which the force counts as gone; the rabbit f^L
+#: Bézier tail is positive (tiny) up to its end knot 1.6997, so the level matters
+HILL_ACTIVE_THRESHOLD_NORM = 1e-2
+HILL_ACTIVE_FINE_THRESHOLD_NORM = 1e-3
+#: passive failure point used to rescale the Hill f^PE (Leonard et al. 2010, Fig. 2)
+PASSIVE_FAILURE = (2.86, 1.31)
+#: the paper's values (§3.3 / Fig. 10): slip-off (length, force), contour length, Hill end
+PAPER = {
+    "vexat-linear": {"slip_off_length_norm": 3.38, "slip_off_force_norm": 5.14},
+    "vexat-wlc": {"slip_off_length_norm": 1.99, "contour_length_norm": 2.32},
+    "hill": {"hill_active_end_length_norm": 1.62},
+}
+#: failure points of the data (spec (b), means of the digitised bar ends)
+FAILURE_MEANS = {"active": (3.3786, 5.14), "passive": (2.86, 1.31)}
+SECTION_COLUMNS = [
+    "name", "variant", "kind", "slip_off_length_norm", "paper_slip_off_length_norm",
+    "slip_off_force_norm", "paper_slip_off_force_norm", "contour_length_norm",
+    "paper_contour_length_norm", "contour_force_norm", "hill_active_end_length_norm",
+    "paper_hill_active_end_length_norm", "max_force_norm", "force_at_passive_failure_norm",
+    "status",
+]  # fmt: skip
+
+
+@functools.lru_cache(maxsize=8)
+def parameters(variant: str):
+    """The parameter set of a variant (see the module docstring)."""
+    from vexatlab.curves.bezier import BezierCurve
+    from vexatlab.presets import rabbit_psoas_fibril
+
+    model, titin = VARIANTS[variant]
+    if model == "vexat":
+        return rabbit_psoas_fibril(titin).replace(
+            scale_ecm=0.0, tendon_slack_length_m=TENDON_SLACK_WORKAROUND_M
+        )
+    base = rabbit_psoas_fibril("wlc").replace(
+        model="hill", tendon_slack_length_m=TENDON_SLACK_WORKAROUND_M
+    )
+    fpe = base.curves["fiber_force_length"]
+    scale = PASSIVE_FAILURE[1] / float(fpe(PASSIVE_FAILURE[0]))
+    cp = np.array(fpe.control_points, dtype=float)
+    cp[:, :, 1] *= scale
+    scaled = BezierCurve(
+        cp,
+        name="fiber_force_length",
+        x_end=fpe.x_end,
+        y_end=tuple(scale * y for y in fpe.y_end),
+        dydx_end=tuple(scale * d for d in fpe.dydx_end),
+    )
+    curves = dict(base.curves) | {"fiber_force_length": scaled}
+    # no preset carries the rescaled Hill fibril f^PE (its curve settings would also reshape
+    # the titin curves), so the scaled curve is set on this instance's cached curve mapping
+    base.__dict__["curves"] = MappingProxyType(curves)
+    return base
+
+
+def hill_passive_scale() -> float:
+    """Force scale applied to the fibril f^PE for the Hill model (Table 6: 0.31)."""
+    from vexatlab.presets import rabbit_psoas_fibril
+
+    fpe = rabbit_psoas_fibril("wlc").curves["fiber_force_length"]
+    return PASSIVE_FAILURE[1] / float(fpe(PASSIVE_FAILURE[0]))
+
+
+def trial_specs(
+    *,
+    models: Sequence[str] = common.MODELS,
+    tendons: Sequence[str] = ("rigid",),
+    quick: bool = False,
+    **_: Any,
+) -> list[dict[str, Any]]:
+    """Active and passive runs of every variant of the requested models (rigid tendon)."""
+    n = QUICK_N_POINTS if quick else N_POINTS
+    specs = []
+    for variant, (model, titin) in VARIANTS.items():
+        if model not in models:
+            continue
+        for kind in ("active", "passive"):
+            specs.append({
+                "experiment": NAME, "version": common.PROTOCOL_VERSION,
+                "name": f"ljh2010_{variant}_{kind}", "variant": variant, "model": model,
+                "titin": titin, "tendon": "rigid", "kind": kind, "n_points": n,
+            })  # fmt: skip
+    return specs
+
+
+def inputs(lo_m: float, n_points: int):
+    """Output grid (s), path length (m) and velocity (m/s) of the stretch."""
+    time_s = common.time_grid(0.0, T_END_S, n_points, [RAMP_START_S, RAMP_END_S, EXCITATION_OFF_S])
+    path, vel = common.ramp(time_s, RAMP_START_S, RAMP_END_S, START_NORM * lo_m, END_NORM * lo_m)
+    return time_s, path + TENDON_SLACK_WORKAROUND_M, vel
+
+
+def run_trial(spec: Mapping[str, Any]) -> TrialResult:
+    """Simulate one stretch and compute its annotations."""
+    p = parameters(spec["variant"])
+    lo_m = p.architecture.optimal_fiber_length_m
+    time_s, path, vel = inputs(lo_m, int(spec["n_points"]))
+    exc = common.StepExcitation(1.0, 1e-6, EXCITATION_OFF_S) if spec["kind"] == "active" else 0.0
+    settings = common.model_settings(spec["model"], "rigid", NAME)
+    arrays = common.simulate_arrays(spec["model"], p, time_s, path, vel, exc, **settings)
+    return TrialResult(row=annotations(spec, p, arrays), arrays=arrays)
+
+
+def slip_off_index(actin_norm: float, t12_norm: float, titin1_norm: np.ndarray,
+                   lookback: int = SLIP_OFF_LOOKBACK_SAMPLES) -> int | None:  # fmt: skip
+    """Sample of the titin-actin bond slip-off (spec (b)): the first sample where
+    L̃^A - (ℓ̃^1 + L̃^T12) ≤ 0, minus ``lookback`` samples; None if it never happens."""
+    gap = actin_norm - (np.asarray(titin1_norm, dtype=float) + t12_norm)
+    idx = np.nonzero(gap <= 0.0)[0]
+    if idx.size == 0:
+        return None
+    return max(int(idx[0]) - lookback, 0)
+
+
+def contour_length_norm(p: Any) -> float:
+    """CE length (ℓ/ℓ_o) at which titin reaches its contour length:
+    2 (L_C^IgP + L_C^PEVK + L_C^IgD + L̃^T12 + L̃^IgD)."""
+    s = p.sarcomere
+    free = s.igp_contour_length_norm + s.pevk_contour_length_norm + s.igd_free_contour_length_norm
+    return 2.0 * (free + s.titin_fixed_length_norm)
+
+
+def annotations(spec: Mapping[str, Any], p: Any, arrays: Mapping[str, np.ndarray]) -> dict:
+    """Per-run metrics (module docstring)."""
+    lo_m = p.architecture.optimal_fiber_length_m
+    fo_N = p.architecture.max_isometric_force_N
+    lce = np.asarray(arrays["fiber_length_m"], dtype=float) / lo_m
+    force = np.asarray(arrays["fiber_force_N"], dtype=float) / fo_N
+    nan = float("nan")
+    row: dict[str, Any] = {
+        "max_force_norm": float(np.max(force)),
+        "length_at_max_force_norm": float(lce[int(np.argmax(force))]),
+        "force_end_of_ramp_norm": float(np.interp(RAMP_END_S, arrays["time_s"], force)),
+        "force_at_passive_failure_norm": float(np.interp(PASSIVE_FAILURE[0], lce, force)),
+        "slip_off_length_norm": nan,
+        "slip_off_force_norm": nan,
+        "contour_length_norm": nan,
+        "contour_force_norm": nan,
+        "hill_active_end_length_norm": nan,
+        "hill_active_end_fine_length_norm": nan,
+        "slip_off_time_s": nan,
+    }
+    if spec["model"] == "vexat":
+        key = "state_titin1_length_half_m"
+        if key not in arrays:
+            raise common.SimulationError(f"the simulator table has no {key!r} column")
+        l1 = np.asarray(arrays[key], dtype=float) / lo_m
+        s = p.sarcomere
+        i = slip_off_index(s.actin_length_norm, s.t12_length_norm, l1)
+        if i is not None:
+            row["slip_off_length_norm"] = float(lce[i])
+            row["slip_off_force_norm"] = float(force[i])
+            row["slip_off_time_s"] = float(arrays["time_s"][i])
+        if spec["titin"] == "wlc":
+            lc = contour_length_norm(p)
+            row["contour_length_norm"] = lc
+            if lce.max() >= lc:
+                row["contour_force_norm"] = float(np.interp(lc, lce, force))
+    elif spec["kind"] == "active":
+        active = np.asarray(arrays["active_force_N"], dtype=float) / fo_N
+        for key, level in (
+            ("hill_active_end_length_norm", HILL_ACTIVE_THRESHOLD_NORM),
+            ("hill_active_end_fine_length_norm", HILL_ACTIVE_FINE_THRESHOLD_NORM),
+        ):
+            on = np.nonzero(active > level)[0]
+            if on.size:
+                row[key] = float(lce[int(on[-1])])
+    return row
+
+
+def compute_metrics(ctx: common.ExperimentContext) -> pd.DataFrame:
+    """One row per run, with the paper's values beside ours (and the data's failure points)."""
+    failure = None
+    if ctx.reference_data is not None:
+        from vexatlab.experiments import reference_data_io as rdio
+
+        failure = rdio.ljh2010_failure_points(ctx.reference_data)
+    rows = []
+    for r in ctx.rows:
+        r = dict(r)
+        paper = PAPER.get(r["variant"], {}) if r["kind"] == "active" else {}
+        for key in ("slip_off_length_norm", "slip_off_force_norm", "contour_length_norm",
+                    "hill_active_end_length_norm"):  # fmt: skip
+            r[f"paper_{key}"] = paper.get(key, float("nan"))
+        mean = FAILURE_MEANS[r["kind"]]
+        r["failure_length_norm"], r["failure_force_norm"] = mean
+        if failure is not None:
+            fp = failure[r["kind"]]
+            r |= {
+                "data_failure_length_norm": fp.length_norm,
+                "data_failure_length_sd_norm": fp.length_sd_norm,
+                "data_failure_force_norm": fp.force_norm,
+                "data_failure_force_sd_norm": fp.force_sd_norm,
+            }
+        rows.append(r)
+    columns = [
+        "name", "variant", "model", "titin", "kind", "slip_off_length_norm",
+        "paper_slip_off_length_norm", "slip_off_force_norm", "paper_slip_off_force_norm",
+        "contour_length_norm", "paper_contour_length_norm", "contour_force_norm",
+        "hill_active_end_length_norm", "paper_hill_active_end_length_norm",
+        "hill_active_end_fine_length_norm", "slip_off_time_s", "max_force_norm",
+        "length_at_max_force_norm", "force_end_of_ramp_norm", "force_at_passive_failure_norm",
+        "failure_length_norm", "failure_force_norm", "status", "error", "wall_s", "trial_id",
+    ]  # fmt: skip
+    return common.rows_frame(rows, columns)
+
+
+_COLOR = {"vexat-linear": "tab:blue", "vexat-wlc": "tab:green", "hill": "tab:red"}
+_LABEL = {"vexat-linear": "VEXAT linear titin", "vexat-wlc": "VEXAT WLC titin", "hill": "Hill"}
+
+
+def plot(ctx: common.ExperimentContext, metrics: pd.DataFrame):
+    """Fig. 10: force vs length with failure points and annotations; titin segment lengths."""
+    plt = common.pyplot()
+    fig, (ax, axt) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [3, 2]})
+    if ctx.reference_data is not None:
+        from vexatlab.experiments import reference_data_io as rdio
+
+        env = rdio.ljh2010_envelopes(ctx.reference_data)
+        for kind, color in (("active", "0.6"), ("passive", "0.8")):
+            lo_, hi_ = env[f"{kind}_lower"], env[f"{kind}_upper"]
+            x = np.linspace(max(lo_[0, 0], hi_[0, 0]), min(lo_[-1, 0], hi_[-1, 0]), 200)
+            ax.fill_between(x, np.interp(x, lo_[:, 0], lo_[:, 1]),
+                            np.interp(x, hi_[:, 0], hi_[:, 1]), color=color, alpha=0.5,
+                            lw=0, label=f"data {kind} ±SD (inset)")  # fmt: skip
+        fps = rdio.ljh2010_failure_points(ctx.reference_data)
+        for kind, fp in fps.items():
+            ax.errorbar([fp.length_norm], [fp.force_norm], xerr=[fp.length_sd_norm],
+                        yerr=[fp.force_sd_norm], color="k", capsize=3, lw=1,
+                        marker="+" if kind == "active" else "x", ms=9,
+                        label=f"data {kind} failure (mean ± SD)")  # fmt: skip
+    else:
+        for kind, (x, y) in FAILURE_MEANS.items():
+            ax.plot([x], [y], "k+" if kind == "active" else "kx", ms=10,
+                    label=f"{kind} failure (mean)")  # fmt: skip
+    for r in ctx.ok_rows():
+        arr = ctx.arrays(r)
+        p = parameters(r["variant"])
+        lo_m = p.architecture.optimal_fiber_length_m
+        fo_N = p.architecture.max_isometric_force_N
+        x = arr["fiber_length_m"] / lo_m
+        y = arr["fiber_force_N"] / fo_N
+        ls = "-" if r["kind"] == "active" else "--"
+        ax.plot(x, y, ls=ls, color=_COLOR[r["variant"]], lw=1.1,
+                label=f"{_LABEL[r['variant']]} ({r['kind']})")  # fmt: skip
+        if np.isfinite(r.get("slip_off_length_norm", np.nan)) and r["kind"] == "active":
+            ax.plot([r["slip_off_length_norm"]], [r["slip_off_force_norm"]], "*",
+                    color=_COLOR[r["variant"]], ms=12, mec="k")  # fmt: skip
+            ax.annotate(f"slip-off {r['slip_off_length_norm']:.2f} lo",
+                        (r["slip_off_length_norm"], r["slip_off_force_norm"]),
+                        textcoords="offset points", xytext=(-70, 8), fontsize=7)  # fmt: skip
+        if np.isfinite(r.get("contour_force_norm", np.nan)) and r["kind"] == "active":
+            ax.plot([r["contour_length_norm"]], [r["contour_force_norm"]], "o",
+                    color=_COLOR[r["variant"]], mfc="none", ms=9)  # fmt: skip
+            ax.annotate(f"contour length {r['contour_length_norm']:.2f} lo",
+                        (r["contour_length_norm"], r["contour_force_norm"]),
+                        textcoords="offset points", xytext=(5, -12), fontsize=7)  # fmt: skip
+        if np.isfinite(r.get("hill_active_end_length_norm", np.nan)):
+            ax.axvline(r["hill_active_end_length_norm"], color=_COLOR["hill"], lw=0.6, ls=":")
+            ax.annotate(f"Hill f^L = 0 beyond {r['hill_active_end_length_norm']:.2f} lo",
+                        (r["hill_active_end_length_norm"], 4.0), fontsize=7,
+                        color=_COLOR["hill"])  # fmt: skip
+        if r["model"] == "vexat" and r["kind"] == "active":
+            l1 = arr["state_titin1_length_half_m"] / lo_m
+            l2 = 0.5 * x - l1 - p.sarcomere.titin_fixed_length_norm
+            axt.plot(
+                x,
+                l1,
+                color=_COLOR[r["variant"]],
+                lw=1.1,
+                label=f"{_LABEL[r['variant']]}: " + r"$\ell^1$ (Z-line to PEVK bond)",
+            )
+            axt.plot(x, l2, color=_COLOR[r["variant"]], lw=1.1, ls="--",
+                     label=f"{_LABEL[r['variant']]}: " + r"$\ell^2$ (bond to IgD)")  # fmt: skip
+            limit = p.sarcomere.actin_length_norm - p.sarcomere.t12_length_norm
+    if any(r["model"] == "vexat" for r in ctx.ok_rows()):
+        axt.axhline(limit, color="k", lw=0.7, ls=":", label=r"$L^A - L^{T12}$ (actin end)")
+    ax.set_xlabel(r"CE length $\ell^M/\ell_o$ (–)  [data: SL / 2.2 µm]")
+    ax.set_ylabel(r"CE force $f/f_o$ (–)  [data: stress / 200 kPa]")
+    ax.set_xlim(0.9, 3.6)
+    ax.set_ylim(-0.1, 7.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6, loc="upper left")
+    axt.set_xlabel(r"CE length $\ell^M/\ell_o$ (–)")
+    axt.set_ylabel(r"titin segment length (half sarcomere) $/\ell_o$ (–)")
+    axt.set_title("active runs: titin segment lengths", fontsize=9)
+    axt.grid(alpha=0.3)
+    axt.legend(fontsize=6)
+    fig.tight_layout()
+    return common.save_figure(fig, ctx.out_dir / "leonard_2010.png")
+
+
+def finalize(ctx: common.ExperimentContext) -> common.Finalized:
+    """Metrics, the figure and the acceptance notes."""
+    metrics = compute_metrics(ctx)
+    figures = []
+    if ctx.ok_rows():
+        figures.append((plot(ctx, metrics), "Normalised CE force vs length (solid: active, "
+                        "dashed: passive; *: bond slip-off, o: WLC contour length) and the "
+                        "titin segment lengths of the active runs."))  # fmt: skip
+    notes, summary = [], {}
+    act = metrics[metrics["kind"] == "active"].set_index("variant")
+    if "vexat-linear" in act.index:
+        r = act.loc["vexat-linear"]
+        summary["linear_slip_off"] = [float(r.slip_off_length_norm), float(r.slip_off_force_norm)]
+        notes.append(
+            f"VEXAT linear titin: bond slip-off at {r.slip_off_length_norm:.3f} lo "
+            f"with {r.slip_off_force_norm:.3f} fo at t = {r.slip_off_time_s:.2f} s (paper 3.38 lo, "
+            f"5.14 fo; excitation off at {EXCITATION_OFF_S:.2f} s)."
+        )
+    if "vexat-wlc" in act.index:
+        r = act.loc["vexat-wlc"]
+        summary["wlc_slip_off_length_norm"] = float(r.slip_off_length_norm)
+        summary["wlc_contour_length_norm"] = float(r.contour_length_norm)
+        notes.append(f"VEXAT WLC titin: bond slip-off at {r.slip_off_length_norm:.3f} lo "
+                     f"(paper 1.99), contour length at {r.contour_length_norm:.3f} lo "
+                     "(paper 2.32).")  # fmt: skip
+    if "hill" in act.index:
+        r = act.loc["hill"]
+        summary["hill_active_end_length_norm"] = float(r.hill_active_end_length_norm)
+        notes.append(
+            f"Hill: no active force (> {HILL_ACTIVE_THRESHOLD_NORM:g} fo) beyond "
+            f"{r.hill_active_end_length_norm:.3f} lo (> {HILL_ACTIVE_FINE_THRESHOLD_NORM:g} fo: "
+            f"{r.hill_active_end_fine_length_norm:.3f} lo; paper 1.62; the f^L Bezier tail is "
+            "positive up to its end knot 1.700 lo)."
+        )
+    return common.Finalized(metrics=metrics, figures=figures, notes=notes, summary=summary)
+
+
+def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
+    """Protocol settings for the manifest."""
+    return {
+        "ramp": {
+            "start_norm": START_NORM,
+            "end_norm": END_NORM,
+            "speed_lo_per_s": SPEED_NORM_PER_S,
+            "t_start_s": RAMP_START_S,
+            "t_end_s": RAMP_END_S,
+        },  # fmt: skip
+        "excitation_active": f"1 on [1e-6, {EXCITATION_OFF_S:.3f}] s (initial activation 0)",
+        "t_end_s": T_END_S,
+        "n_points": QUICK_N_POINTS if options.get("quick") else N_POINTS,
+        "solver": {v: common.model_settings(m, "rigid", NAME) for v, (m, _) in VARIANTS.items()},
+        "vexat": "rabbit_psoas_fibril(titin).replace(scale_ecm=0.0)",
+        "hill": f"rabbit_psoas_fibril('wlc') as Hill, f^PE x {hill_passive_scale():.6f} "
+        "(f^PE(2.86) = 1.31)",
+        "slip_off_rule": "first sample with L^A - (l^1 + L^T12) <= 0, minus 10 samples",
+        "hill_active_threshold_norm": [HILL_ACTIVE_THRESHOLD_NORM, HILL_ACTIVE_FINE_THRESHOLD_NORM],
+    }

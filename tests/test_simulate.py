@@ -1,0 +1,227 @@
+"""The simulator: Kirsch operating point, compiled integrator vs the scipy Radau oracle, inputs,
+result object and the ``vexatlab simulate`` command."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import perturbations
+from tests.test_models_fixtures import cat_soleus, spec_cat_soleus
+from vexatlab.models import ModelError
+from vexatlab.simulate import (
+    StepExcitation,
+    kirsch_activation,
+    kirsch_operating_point,
+    ramp,
+    simulate,
+)
+
+
+@pytest.fixture(scope="module")
+def waves():
+    return perturbations.reference_waveforms()
+
+
+def test_kirsch_operating_point_and_activation_match_spec():
+    et = spec_cat_soleus("elastic", "vexat")
+    lp0 = kirsch_operating_point(et)
+    # spec §9 ET-A: ℓP = 0.0731411260 m, Hill-computed excitation 0.2283117981 at 5 N
+    assert lp0 == pytest.approx(0.0731411260, rel=1e-9)
+    assert kirsch_activation(et, lp0, 5.0) == pytest.approx(0.2283117981, rel=1e-8)
+    rt = spec_cat_soleus("rigid", "vexat")
+    lo, a_o, lts = 0.0428571429, 7 * math.pi / 180, 0.0304511278
+    assert kirsch_operating_point(rt) == pytest.approx(lo * math.cos(a_o) + lts, rel=1e-9)
+
+
+def test_isometric_hold_from_equilibrium_has_no_transient():
+    p = cat_soleus("elastic", "vexat")
+    lp0 = kirsch_operating_point(p)
+    a = kirsch_activation(p, lp0, 5.0)
+    t = np.linspace(0.0, 0.3, 101)
+    r = simulate("vexat", p, t, np.full_like(t, lp0), np.zeros_like(t), a)
+    f = r.tendon_force_N
+    assert np.all(np.abs(f - f[0]) < 1e-9)
+    assert np.all(np.abs(r.activation - a) < 1e-15)
+
+
+@pytest.mark.parametrize(
+    ("model", "tendon"),
+    [("vexat", "elastic"), ("vexat", "rigid"), ("hill", "elastic"), ("hill", "rigid")],
+)
+def test_compiled_path_matches_scipy_radau_oracle(waves, model, tendon):
+    """Kirsch 1.6 mm / 90 Hz trial, first 0.81 s (0.21 s of perturbation).
+
+    Both integrators run the same vector field; the oracle at rtol 1e-10 / atol 1e-12, the fast
+    path at rtol = atol = 1e-10 so that the comparison measures the method, not the reference's
+    (deliberately loose) 1e-6 tolerances.
+    """
+    p = cat_soleus(tendon, model)
+    lp0 = kirsch_operating_point(p)
+    a = kirsch_activation(p, lp0, 5.0)
+    w = waves.get(1.6, 90)
+    n = 270
+    args = (model, p, waves.time_s[:n], lp0 + w.length_m[:n], w.velocity_m_per_s[:n], a)
+    damping = 0.1 if tendon == "elastic" else 0.0
+    oracle = simulate(*args, hill_fiber_damping=damping, method="scipy", rtol=1e-10, atol=1e-12)
+    fast = simulate(*args, hill_fiber_damping=damping, rtol=1e-10, atol=1e-10)
+    f0, f1 = oracle.tendon_force_N, fast.tendon_force_N
+    assert np.ptp(f0) > 1.0  # the perturbation really excites the muscle
+    assert np.max(np.abs(f1 - f0)) / np.max(np.abs(f0)) < 1e-5
+    k0 = oracle.outputs["musculotendon_stiffness_N_per_m"]
+    k1 = fast.outputs["musculotendon_stiffness_N_per_m"]
+    assert np.max(np.abs(k1 - k0)) / np.max(np.abs(k0)) < 1e-4
+
+
+def test_full_kirsch_trial_at_reference_settings(waves):
+    p = cat_soleus("elastic", "vexat")
+    lp0 = kirsch_operating_point(p)
+    a = kirsch_activation(p, lp0, 5.0)
+    w = waves.get(0.8, 35)
+    r = simulate("vexat", p, waves.time_s, lp0 + w.length_m, w.velocity_m_per_s, a)
+    assert r.time_s.shape == (2048,)
+    assert np.all(np.isfinite(r.tendon_force_N))
+    assert r.tendon_force_N[0] == pytest.approx(4.9437, abs=2e-3)
+    assert r.solver["max_step_s"] == 1e-3 and r.solver["rtol"] == 1e-6
+    df = r.to_dataframe()
+    assert len(df) == 2048
+    for col in (
+        "time_s",
+        "path_length_m",
+        "path_velocity_m_per_s",
+        "activation",
+        "state_fiber_length_m",
+        "tendon_force_N",
+        "fiber_force_along_tendon_N",
+        "active_force_N",
+        "passive_force_N",
+        "fiber_length_m",
+        "fiber_velocity_m_per_s",
+        "pennation_angle_rad",
+        "musculotendon_stiffness_N_per_m",
+        "musculotendon_damping_Ns_per_m",
+    ):
+        assert col in df.columns
+    # the inputs are echoed back exactly on the sample grid
+    np.testing.assert_allclose(r.path_length_m, lp0 + w.length_m, rtol=0, atol=1e-15)
+
+
+def test_step_excitation_compiled_matches_scipy_callable():
+    p = cat_soleus("rigid", "hill")
+    lp0 = kirsch_operating_point(p)
+    t = np.linspace(0.0, 0.5, 51)
+    lp = np.full_like(t, lp0)
+    step = StepExcitation(0.4, t_on_s=0.1, t_off_s=0.3, baseline=0.05)
+    fast = simulate(
+        "hill", p, t, lp, np.zeros_like(t), step, hill_fiber_damping=0.0, rtol=1e-10, atol=1e-10
+    )
+    slow = simulate(
+        "hill",
+        p,
+        t,
+        lp,
+        np.zeros_like(t),
+        lambda s: step(s),
+        hill_fiber_damping=0.0,
+        method="scipy",
+        rtol=1e-10,
+        atol=1e-12,
+    )
+    assert fast.activation[0] == pytest.approx(0.05)
+    assert 0.25 < fast.activation[20] < 0.4  # rising toward 0.4 with τ = τ_A(0.5 + 1.5a)
+    assert fast.activation[-1] < fast.activation[30]
+    np.testing.assert_allclose(fast.activation, slow.activation, rtol=0, atol=1e-6)
+    with pytest.raises(ModelError, match="callable"):
+        simulate("hill", p, t, lp, np.zeros_like(t), lambda s: 0.2)
+
+
+def test_ramp_input_and_velocity():
+    t = np.linspace(0.0, 1.0, 11)
+    length, vel = ramp(t, 0.0, 0.002, 0.2, 0.6)
+    np.testing.assert_allclose(length[[0, 2, 4, 6, 10]], [0, 0, 0.001, 0.002, 0.002], atol=1e-15)
+    assert vel[3] == pytest.approx(0.005) and vel[0] == 0 and vel[8] == 0
+    p = cat_soleus("elastic", "hill")
+    lp0 = kirsch_operating_point(p)
+    r = simulate("hill", p, t, lp0 + length, vel, 0.3)
+    assert r.tendon_force_N[-1] > r.tendon_force_N[0]
+
+
+def test_bad_inputs_name_the_field():
+    p = cat_soleus("elastic", "vexat")
+    t = np.linspace(0.0, 0.1, 11)
+    lp = np.full_like(t, 0.073)
+    v = np.zeros_like(t)
+    with pytest.raises(ModelError, match="model"):
+        simulate("huxley", p, t, lp, v, 0.2)
+    with pytest.raises(ModelError, match="excitation = 1.5"):
+        simulate("vexat", p, t, lp, v, 1.5)
+    with pytest.raises(ModelError, match="path_length_m has shape"):
+        simulate("vexat", p, t, lp[:5], v, 0.2)
+    with pytest.raises(ModelError, match="time_s"):
+        simulate("vexat", p, t[::-1], lp, v, 0.2)
+    with pytest.raises(ModelError, match="rtol"):
+        simulate("vexat", p, t, lp, v, 0.2, rtol=-1.0)
+    with pytest.raises(ModelError, match="target_force_N"):
+        kirsch_activation(p, 0.073, -1.0)
+
+
+# ---- CLI ---------------------------------------------------------------------------------
+
+
+def _cli(args):
+    from vexatlab.cli import main
+
+    return CliRunner().invoke(main, ["simulate", *args])
+
+
+def test_cli_waveform_trial_writes_csv_and_manifest(tmp_path, waves):
+    wf = tmp_path / "waveforms.csv"
+    waves.to_dataframe().to_csv(wf, index=False)
+    out = tmp_path / "out"
+    res = _cli(
+        [
+            "--model",
+            "vexat",
+            "--tendon",
+            "rigid",
+            "--waveform",
+            str(wf),
+            "--column",
+            "length_1.6mm_90hz_m",
+            "--t-end",
+            "0.9",
+            "--out",
+            str(out),
+        ]
+    )
+    assert res.exit_code == 0, res.output
+    import pandas as pd
+
+    df = pd.read_csv(out / "trial.csv")
+    assert df["time_s"].iloc[-1] <= 0.9 and len(df) == 300
+    assert {"tendon_force_N", "musculotendon_stiffness_N_per_m"} <= set(df.columns)
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["path_velocity_source"] == "column velocity_1.6mm_90hz_m_per_s"
+    assert man["options"]["column"] == "length_1.6mm_90hz_m"
+    assert man["solver"]["rtol"] == 1e-6 and man["solver"]["max_step_s"] == 1e-3
+    assert "numpy" in man["versions"] and man["excitation"] > 0.2
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--model", "vexa"], "--model = 'vexa' is not allowed"),
+        (["--model", "hill", "--activation", "2"], "--activation = 2 is outside the allowed range"),
+        (["--model", "hill", "--rtol", "abc"], "--rtol = 'abc' is not a number"),
+        (["--model", "hill", "--tendon", "stiff"], "--tendon = 'stiff' is not allowed"),
+    ],
+)
+def test_cli_bad_input_one_line_error(tmp_path, args, message):
+    res = _cli([*args, "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and message in lines[0]

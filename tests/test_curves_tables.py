@@ -27,6 +27,7 @@ from vexatlab.curves.passive_curves import (
     ecm_half_curve,
     fiber_force_length_curve,
     titin_curves,
+    titin_domain_curves,
 )
 from vexatlab.params.curves import passive_settings, titin_geometry
 from vexatlab.presets import cat_soleus, rabbit_psoas_fibril
@@ -40,13 +41,12 @@ PRESETS = {
     "rabbit_linear": lambda: rabbit_psoas_fibril("linear"),
     "rabbit_wlc": lambda: rabbit_psoas_fibril("wlc"),
 }
-#: IgP / PEVK / IgD three-segment titin curves: built by the reference, unused by the model.
-UNUSED = {"titin_igp", "titin_pevk", "titin_igd"}
-CAT_PASSIVE = {"fiber_force_length", "ecm_half", "titin_proximal", "titin_distal"}
+#: IgP / PEVK / IgD titin curves: built by the reference, unused by the model, so not in
+#: ``p.curves``; built here with :func:`titin_domain_curves`.
+UNUSED = ("titin_igp", "titin_pevk", "titin_igd")
+CAT_PASSIVE = {"fiber_force_length", "ecm_half", "titin_proximal", "titin_distal", *UNUSED}
 
-CASES = [
-    (s, c) for s, curves in TABLES.items() for c in curves if c not in UNUSED
-]
+CASES = [(s, c) for s, curves in TABLES.items() for c in curves]
 
 
 def _flatten(cp, x_end, y_end, dydx_end) -> np.ndarray:
@@ -71,7 +71,14 @@ def presets():
 @pytest.mark.parametrize(("set_name", "curve_name"), CASES)
 def test_control_point_table(presets, set_name, curve_name):
     table = TABLES[set_name][curve_name]
-    curve = presets[set_name].curves[curve_name]
+    p = presets[set_name]
+    if curve_name in UNUSED:
+        c = p.curves
+        domains = titin_domain_curves(c["fiber_force_length"], passive_settings(p),
+                                      c["ecm_half"], p.sarcomere.ecm_fraction, titin_geometry(p))
+        curve = domains[UNUSED.index(curve_name)]
+    else:
+        curve = p.curves[curve_name]
     assert curve.n_segments == table["n_segments"]
     assert curve.control_points.shape == (table["n_segments"], 6, 2)
     ours = _flatten(curve.control_points, curve.x_end, curve.y_end, curve.dydx_end)

@@ -19,7 +19,10 @@ __all__ = [
     "TitinGeometry",
     "ecm_half_curve",
     "fiber_force_length_curve",
+    "TitinReference",
     "titin_curves",
+    "titin_domain_curves",
+    "titin_reference",
     "WlcExtension",
     "wlc_extension",
     "wlc_force",
@@ -306,6 +309,91 @@ class TitinGeometry:
     attachment_point: float
 
 
+@dataclass(frozen=True)
+class TitinReference:
+    """Reference point of the titin curves (``createTitinCurves2022``, spec §4.5 steps 1–2, 5–6).
+
+    Attributes
+    ----------
+    fiber_length_norm : float
+        ℓ_ref with f^PE(ℓ_ref) = ½ f_toe, [ℓ_o].
+    passive_stiffness : float
+        k^PE(ℓ_ref), [f_o^M/ℓ_o].
+    titin_stiffness : float
+        Half-fiber titin stiffness k_Ti = 2 k^PE(ℓ_ref) − f^ECM_H'(ℓ_ref/2), [f_o^M/ℓ_o].
+    titin_length_norm : float
+        Elastic titin length ℓ_Ti,ref = ℓ_ref/2 − (L^IgD,fixed + L^T12), [ℓ_o].
+    force_norm : float
+        Titin force at the reference point, ½ f_toe (1 − P), [f_o^M].
+    low_strain_width : float
+        (w − 1/k_toe)/(1/k_toe) of the f^PE curve (w its toe width), [-].
+    """
+
+    fiber_length_norm: float
+    passive_stiffness: float
+    titin_stiffness: float
+    titin_length_norm: float
+    force_norm: float
+    low_strain_width: float
+
+
+def titin_reference(
+    fiber_force_length: BezierCurve,
+    settings: PassiveCurveSettings,
+    ecm_half: BezierCurve,
+    ecm_fraction: float,
+    geometry: TitinGeometry,
+    reference_force_fraction: float = 0.5,
+) -> TitinReference:
+    """The titin reference point shared by all titin segment curves (see :func:`titin_curves`)."""
+    s = settings
+    g = geometry
+    l_ref = fiber_force_length.x_given_y(reference_force_fraction * s.force_toe_norm)
+    k_pe = fiber_force_length(l_ref, der=1)
+    width = s.length_toe_norm - s.length_zero_norm
+    return TitinReference(
+        fiber_length_norm=l_ref,
+        passive_stiffness=k_pe,
+        titin_stiffness=2.0 * k_pe - ecm_half(0.5 * l_ref, der=1),
+        titin_length_norm=0.5 * l_ref - (g.igd_fixed_length_norm + g.t12_length_norm),
+        force_norm=reference_force_fraction * s.force_toe_norm * (1.0 - ecm_fraction),
+        low_strain_width=(width - 1.0 / s.k_toe) / (1.0 / s.k_toe),
+    )
+
+
+def _titin_segment(
+    name: str,
+    stiffness: float,
+    length_ref_norm: float,
+    ref: TitinReference,
+    settings: PassiveCurveSettings,
+    wlc_contour_length_norm: float | None = None,
+    failure_force_norm: float = 5.14,
+) -> BezierCurve:
+    s = settings
+    f_ref = ref.force_norm
+    l_zero = length_ref_norm - (f_ref / stiffness) * (1.0 + ref.low_strain_width)
+    k_zero = stiffness * s.k_zero / s.k_toe
+    seg1 = fiber_force_length_points(
+        l_zero, length_ref_norm, f_ref, k_zero, stiffness, curviness_to_c(s.curviness)
+    )
+    if wlc_contour_length_norm is not None:
+        ext = wlc_extension(
+            length_ref_norm, f_ref, stiffness, wlc_contour_length_norm, 2.0 * failure_force_norm
+        )
+        cp = np.stack([seg1, ext.points])
+        x_end, y_end, k_end = ext.x_fail, ext.y_fail, ext.k_fail
+    else:
+        cp, x_end, y_end, k_end = seg1[None], length_ref_norm, f_ref, stiffness
+    return BezierCurve(
+        cp,
+        name=name,
+        x_end=(l_zero, x_end),
+        y_end=(k_zero * l_zero, y_end),
+        dydx_end=(k_zero, k_end),
+    )
+
+
 def titin_curves(
     fiber_force_length: BezierCurve,
     settings: PassiveCurveSettings,
@@ -334,49 +422,52 @@ def titin_curves(
     (BezierCurve, BezierCurve)
         f1(ℓ̃_1) and f2(ℓ̃_2) over half-fiber segment lengths, [ℓ_o] → [f_o^M].
     """
-    s = settings
     g = geometry
-    p = ecm_fraction
-    f_ref_pe = reference_force_fraction * s.force_toe_norm
-    l_ref = fiber_force_length.x_given_y(f_ref_pe)
-    k_pe = fiber_force_length(l_ref, der=1)
-    k_titin = 2.0 * k_pe - ecm_half(0.5 * l_ref, der=1)
+    ref = titin_reference(
+        fiber_force_length, settings, ecm_half, ecm_fraction, g, reference_force_fraction
+    )
     q = g.attachment_point
     rate_p = g.igp_stretch_rate + q * g.pevk_stretch_rate
     rate_d = (1.0 - q) * g.pevk_stretch_rate + g.igd_free_stretch_rate
     contour_p = g.igp_contour_length_norm + q * g.pevk_contour_length_norm
     contour_d = (1.0 - q) * g.pevk_contour_length_norm + g.igd_free_contour_length_norm
     ratio = rate_d / rate_p
-    k_d = k_titin * (ratio + 1.0) / ratio
+    k_d = ref.titin_stiffness * (ratio + 1.0) / ratio
     k_p = ratio * k_d
-    l_titin_ref = 0.5 * l_ref - (g.igd_fixed_length_norm + g.t12_length_norm)
-    l_p_ref = l_titin_ref / (1.0 + k_p / k_d)
-    l_d_ref = l_titin_ref / (1.0 + k_d / k_p)
-    width = s.length_toe_norm - s.length_zero_norm
-    low_strain_width = (width - 1.0 / s.k_toe) / (1.0 / s.k_toe)
-    f_ref = reference_force_fraction * s.force_toe_norm * (1.0 - p)
-    c = curviness_to_c(s.curviness)
-    out = []
-    for which, k, l_ref_seg, contour in (
-        ("titin_proximal", k_p, l_p_ref, contour_p),
-        ("titin_distal", k_d, l_d_ref, contour_d),
-    ):
-        l_zero = l_ref_seg - (f_ref / k) * (1.0 + low_strain_width)
-        k_zero = k * s.k_zero / s.k_toe
-        seg1 = fiber_force_length_points(l_zero, l_ref_seg, f_ref, k_zero, k, c)
-        if use_wlc:
-            ext = wlc_extension(l_ref_seg, f_ref, k, contour, 2.0 * failure_force_norm)
-            cp = np.stack([seg1, ext.points])
-            x_end, y_end, k_end = ext.x_fail, ext.y_fail, ext.k_fail
-        else:
-            cp, x_end, y_end, k_end = seg1[None], l_ref_seg, f_ref, k
-        out.append(
-            BezierCurve(
-                cp,
-                name=which,
-                x_end=(l_zero, x_end),
-                y_end=(k_zero * l_zero, y_end),
-                dydx_end=(k_zero, k_end),
-            )
+    l_p_ref = ref.titin_length_norm / (1.0 + k_p / k_d)
+    l_d_ref = ref.titin_length_norm / (1.0 + k_d / k_p)
+    return (
+        _titin_segment("titin_proximal", k_p, l_p_ref, ref, settings,
+                       contour_p if use_wlc else None, failure_force_norm),
+        _titin_segment("titin_distal", k_d, l_d_ref, ref, settings,
+                       contour_d if use_wlc else None, failure_force_norm),
+    )
+
+
+def titin_domain_curves(
+    fiber_force_length: BezierCurve,
+    settings: PassiveCurveSettings,
+    ecm_half: BezierCurve,
+    ecm_fraction: float,
+    geometry: TitinGeometry,
+    reference_force_fraction: float = 0.5,
+) -> tuple[BezierCurve, BezierCurve, BezierCurve]:
+    """IgP, PEVK and free-IgD titin curves (built by the reference, unused by the model).
+
+    The half-fiber titin stiffness is split over the three series segments in inverse
+    proportion to their stretch rates: k_i = k_Ti·Σs/s_i and ℓ_i,ref = ℓ_Ti,ref·s_i/Σs; each
+    curve then follows the same construction as :func:`titin_curves` (linear beyond the toe).
+    """
+    g = geometry
+    ref = titin_reference(
+        fiber_force_length, settings, ecm_half, ecm_fraction, g, reference_force_fraction
+    )
+    rates = (g.igp_stretch_rate, g.pevk_stretch_rate, g.igd_free_stretch_rate)
+    total = sum(rates)
+    return tuple(  # type: ignore[return-value]
+        _titin_segment(
+            name, ref.titin_stiffness * total / rate, ref.titin_length_norm * rate / total,
+            ref, settings,
         )
-    return out[0], out[1]
+        for name, rate in zip(("titin_igp", "titin_pevk", "titin_igd"), rates, strict=True)
+    )

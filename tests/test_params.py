@@ -128,6 +128,19 @@ def test_every_preset_has_every_curve(factory, kwargs):
         p.name = "x"
 
 
+@pytest.mark.parametrize(("factory", "kwargs"), ALL_PRESETS[::3])
+def test_pickle_and_deepcopy(factory, kwargs):
+    """Parameter sets travel to worker processes (pickle) and survive deepcopy."""
+    import copy
+    import pickle
+
+    p = _make(factory, kwargs)
+    for q in (pickle.loads(pickle.dumps(p)), copy.deepcopy(p)):
+        assert q == p
+        for name in CURVE_NAMES:
+            assert q.curves[name].packed.tobytes() == p.curves[name].packed.tobytes()
+
+
 def test_by_name():
     assert set(PRESET_NAMES) == {"cat-soleus-elastic", "cat-soleus-rigid",
                                  "rabbit-psoas-linear", "rabbit-psoas-wlc"}

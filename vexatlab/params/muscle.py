@@ -120,6 +120,15 @@ class MuscleParameters:
         except ValueError as exc:
             raise ValueError(f"{self.name}: cannot build the curves: {exc}") from exc
 
+    def __getstate__(self) -> dict[str, Any]:
+        # the cached curve mapping (a mappingproxy) is not picklable; it is rebuilt on access
+        state = dict(self.__dict__)
+        state.pop("curves", None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+
     def replace(self, **changes: Any) -> MuscleParameters:
         """A copy with top-level fields replaced; a nested change goes through
         ``dataclasses.replace`` on the sub-object (e.g. ``sarcomere=replace(p.sarcomere, ...)``).

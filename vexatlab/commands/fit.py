@@ -124,6 +124,7 @@ def write_fit_outputs(
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {k: out_dir / f"{name}.{k}" for k in ("toml", "json", "png")}
     params = base.replace(**updates) if updates else base
+    updates = {k: v for k, v in updates.items() if isinstance(v, int | float)}
     params = params.replace(notes=(params.notes + f"; fit {name}").lstrip("; "))
     params.to_toml(paths["toml"])
     save_png(figure, paths["png"])
@@ -366,3 +367,69 @@ def passive_force_length_cmd(reference_data, out_dir, params_file, tendon) -> No
 
 def main_argv() -> list[str]:  # pragma: no cover - helper for the JSON "command" field
     return ["vexatlab", *sys.argv[1:]]
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def run_crossbridge(reference_data, out_dir, params_file, tendon, figure, prefit: bool = True):
+    from vexatlab.fitting._data import resolve_reference_data
+    from vexatlab.fitting.crossbridge import EXPECTED, fit_crossbridge, plot_crossbridge
+
+    root = resolve_reference_data(reference_data)
+    base, label = _base_params(params_file, tendon)
+    # the impedance is matched with the reference's pre-fit model unless a file is given
+    model_params = base if params_file is not None or not prefit else None
+    fit = fit_crossbridge(root, tendon=base.tendon, figure=figure, params=model_params)
+    ek, eb = EXPECTED[(base.tendon, figure)]
+    expected = {"crossbridge_stiffness_norm": ek, "crossbridge_damping_norm": eb}
+    name = f"crossbridge_{figure}_{'ET' if base.tendon == 'elastic' else 'RT'}"
+    fit_label = figure
+    paths = write_fit_outputs(
+        name,
+        out_dir,
+        result=fit.to_dict(),
+        updates={**fit.parameter_updates(), "fit": fit_label},
+        base=base,
+        base_label=label,
+        inputs={
+            "tendon": base.tendon,
+            "figure": figure,
+            "nominal_force_N": 5.0,
+            "impedance_model": "base parameter file"
+            if model_params is not None
+            else "defaultFelineSoleus (reference pre-fit set, calibrated curves)",
+        },
+        files=fit.files,
+        figure=plot_crossbridge(fit),
+        expected=expected,
+        reference_data=root,
+    )
+    _echo_summary(
+        f"crossbridge ({figure}, {base.tendon} tendon)",
+        paths,
+        {
+            "crossbridge_stiffness_norm": fit.crossbridge_stiffness_norm,
+            "crossbridge_damping_norm": fit.crossbridge_damping_norm,
+        },
+        expected,
+    )
+    return {"fit": fit, "paths": paths}
+
+
+@command.command(name="crossbridge")
+@_reference_option
+@_out_option
+@_base_options
+@click.option(
+    "--figure",
+    type=click.Choice(["fig12", "fig3"]),
+    default="fig12",
+    show_default=True,
+    help="Kirsch et al. 1994 target: Fig. 12 lines or Fig. 3 gain/phase.",
+)
+@_usage_errors
+def crossbridge_cmd(reference_data, out_dir, params_file, tendon, figure) -> None:
+    """XE stiffness and damping from Kirsch et al. 1994 at 5 N (spec (e) step 4); expected
+    49.11 / 0.3466 (elastic, Fig. 12), 41.80 / 0.3382 (rigid, Fig. 12)."""
+    run_crossbridge(reference_data, out_dir, params_file, tendon, figure)

@@ -96,7 +96,7 @@ def run_study(
     rows, counts = run_trials(
         specs,
         k94.run_trial,
-        out_dir / "cache",
+        out_dir,
         jobs=jobs,
         progress=progress,
         label="kirsch1994",
@@ -186,5 +186,5 @@ def write_outputs(
     manifest["wall_s"] = time.perf_counter() - started
     manifest["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=str))
-    reports.build_report(out_dir, reference_data_dir=reference_data)
+    reports.build_report(out_dir, reference_data_dir=reference_data, rebuild_outputs=False)
     return manifest

@@ -1,0 +1,92 @@
+"""End-to-end tests of `vexatlab study kirsch1994` on reduced trial sets."""
+
+import json
+import re
+
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from vexatlab.cli import main
+from vexatlab.experiments import kirsch1994 as k94
+from vexatlab.experiments.kirsch1994_study import TRIAL_COLUMNS, run_study
+from vexatlab.study import StudyInterrupted
+
+SMALL = dict(models=["vexat", "hill"], tendons=["elastic"], forces_N=[5.5], progress=False, jobs=1)
+
+
+def test_run_matrix_has_368_trials():
+    specs = k94.trial_specs()
+    assert len(specs) == 368
+    assert sum(s["fit"] == "fig3" for s in specs) == 8
+    assert len({(s["model"], s["tendon"]) for s in specs}) == 4
+
+
+@pytest.fixture(scope="module")
+def quick_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("quick")
+    result = CliRunner().invoke(
+        main, ["study", "kirsch1994", "--quick", "--out", str(out), "--jobs", "2", "--no-progress"]
+    )
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_quick_outputs_exist_and_parse(quick_dir):
+    trials = pd.read_csv(quick_dir / "trials.csv")
+    assert list(trials.columns) == TRIAL_COLUMNS
+    # 2 forces x 9 waveforms x 2 models, plus 2 Fig-3 trials per model (elastic tendon only)
+    assert len(trials) == 2 * 9 * 2 + 2 * 2
+    assert (trials["status"] == "ok").all(), trials.loc[trials.status != "ok", "error"].tolist()
+    summary = pd.read_csv(quick_dir / "summary.csv")
+    assert {"vexat", "hill", "kirsch"} <= set(summary["model"])
+    manifest = json.loads((quick_dir / "manifest.json").read_text())
+    assert manifest["variant"] == "reference" and manifest["counts"]["total"] == len(trials)
+    for name in ("waveforms.csv", "report.html", "table4_elastic_tendon.csv"):
+        assert (quick_dir / name).exists(), name
+
+
+def test_report_references_only_existing_files(quick_dir):
+    html = (quick_dir / "report.html").read_text()
+    refs = re.findall(r'(?:src|href)="([^"#:]+)"', html)
+    for ref in refs:
+        assert (quick_dir / ref).exists(), ref
+
+
+def test_rerun_uses_the_cache(quick_dir):
+    result = CliRunner().invoke(
+        main, ["study", "kirsch1994", "--quick", "--out", str(quick_dir), "--no-progress"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "0 computed" in result.output
+
+
+def test_resume_after_interrupt_equals_uninterrupted_and_is_deterministic(tmp_path):
+    with pytest.raises(StudyInterrupted):
+        run_study(tmp_path / "a", stop_after=5, **SMALL)
+    run_study(tmp_path / "a", **SMALL)
+    run_study(tmp_path / "b", **SMALL)
+    a = (tmp_path / "a" / "summary.csv").read_bytes()
+    b = (tmp_path / "b" / "summary.csv").read_bytes()
+    assert a == b
+
+
+def test_impossible_force_fails_alone(tmp_path):
+    manifest = run_study(
+        tmp_path, models=["vexat"], tendons=["elastic"], forces_N=[5.5, 500.0],
+        progress=False, jobs=1,
+    )
+    trials = pd.read_csv(tmp_path / "trials.csv")
+    bad = trials[trials.target_force_N == 500.0]
+    good = trials[trials.target_force_N == 5.5]
+    assert (bad.status == "failed").all() and bad.error.str.len().min() > 0
+    assert (good.status == "ok").all()
+    assert manifest["counts"]["failed"] == len(bad)
+
+
+def test_bad_cli_input_is_a_one_line_error(tmp_path):
+    runner = CliRunner()
+    for args in (["--forces-n", "3:-1:1"], ["--models", "vexat,foo"], ["--tendons", ""]):
+        result = runner.invoke(main, ["study", "kirsch1994", "--out", str(tmp_path), *args])
+        assert result.exit_code == 2, (args, result.output)
+        assert "Traceback" not in result.output

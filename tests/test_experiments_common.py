@@ -18,8 +18,10 @@ from vexatlab.experiments import reference_data_io as rdio
 def reference_data_dir() -> Path:
     """The reference data (env VEXATLAB_REFERENCE_DATA or <repo>/../shared/reference-data)."""
     env = os.environ.get("VEXATLAB_REFERENCE_DATA")
-    path = Path(env) if env else Path(__file__).resolve().parents[1] / ".." / "shared" / (
-        "reference-data"
+    path = (
+        Path(env)
+        if env
+        else Path(__file__).resolve().parents[1] / ".." / "shared" / ("reference-data")
     )
     if not (path / "leonard2010").is_dir():
         pytest.skip(f"reference data not found at {path}")
@@ -79,7 +81,7 @@ def test_isometric_path_includes_tendon_stretch():
     assert rigid == pytest.approx(lat + p.architecture.tendon_slack_length_m)
     # the stretched tendon carries (f^L + f^PE) cos(alpha) at its length
     lt_norm = (elastic - lat) / p.architecture.tendon_slack_length_m
-    f_expected = (p.curves["active_force_length"](1.0) + p.curves["fiber_force_length"](1.0))
+    f_expected = p.curves["active_force_length"](1.0) + p.curves["fiber_force_length"](1.0)
     assert p.curves["tendon_force_length"](lt_norm) == pytest.approx(f_expected * cos_a, rel=1e-6)
 
 

@@ -428,6 +428,7 @@ def finalize(ctx: common.ExperimentContext) -> common.Finalized:
             f"{key}: F ramp end {r['force_ramp_end_N']:.2f} N (exp {r['exp_force_ramp_end_N']:.2f})"
             f", F end {r['force_end_N']:.2f} N (exp {r['exp_force_end_N']:.2f}), enhancement "
             f"{r['force_enhancement_end_N']:.2f} N (exp {r['exp_force_enhancement_end_N']:.2f}),"
+            f" active - static before stim off {r['enhancement_vs_static_N']:.2f} N,"
             f" min ramp stiffness {r['min_stiffness_ramp_N_per_mm']:.2f} N/mm"
             + (f", RMSE ramp/recovery {r['rmse_ramp_N']:.2f}/{r['rmse_recovery_N']:.2f} N"
                if np.isfinite(r["rmse_ramp_N"]) else "")

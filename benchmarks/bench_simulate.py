@@ -1,0 +1,74 @@
+"""Wall time of one Kirsch trial (6.15 s simulated, 2048 output samples) per model × tendon.
+
+Usage::
+
+    python benchmarks/bench_simulate.py [--repeats 5] [--accuracy]
+
+Prints the median (and min/max) wall time of ``vexatlab.simulate.simulate`` with the reference
+settings (compiled Rosenbrock, rtol = atol = 1e-6, max step 1 ms) on the 1.6 mm / 90 Hz
+waveform at the 5 N operating point, after one warm-up call (numba compilation is cached on
+disk, so only the first run in a fresh checkout compiles). ``--accuracy`` also runs the scipy
+Radau oracle (rtol 1e-10, atol 1e-12) on the full trial and prints the largest tendon-force
+difference of the compiled path at the reference tolerances and at rtol = atol = 1e-10.
+Speed is measured here, never asserted in tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import numpy as np
+
+import perturbations
+from vexatlab.presets import cat_soleus
+from vexatlab.simulate import kirsch_activation, kirsch_operating_point, simulate
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--accuracy", action="store_true")
+    args = ap.parse_args()
+    ws = perturbations.reference_waveforms()
+    w = ws.get(1.6, 90)
+    print(f"cpu_count = {os.cpu_count()}; Kirsch trial 1.6 mm / 90 Hz, 5 N, 2048 samples")
+    print(f"{'model':6s} {'tendon':8s} {'median s':>9s} {'min s':>8s} {'max s':>8s} {'steps':>7s}")
+    for model in ("vexat", "hill"):
+        for tendon in ("elastic", "rigid"):
+            p = cat_soleus(tendon=tendon, model=model)
+            lp0 = kirsch_operating_point(p)
+            a = kirsch_activation(p, lp0, 5.0)
+            damping = 0.1 if tendon == "elastic" else 0.0
+            call = (model, p, ws.time_s, lp0 + w.length_m, w.velocity_m_per_s, a)
+            r = simulate(*call, hill_fiber_damping=damping)  # warm-up / compile
+            times = []
+            for _ in range(args.repeats):
+                t0 = time.perf_counter()
+                r = simulate(*call, hill_fiber_damping=damping)
+                times.append(time.perf_counter() - t0)
+            print(
+                f"{model:6s} {tendon:8s} {statistics.median(times):9.3f} {min(times):8.3f} "
+                f"{max(times):8.3f} {r.solver['n_steps']:7d}"
+            )
+            if args.accuracy:
+                t0 = time.perf_counter()
+                o = simulate(
+                    *call, hill_fiber_damping=damping, method="scipy", rtol=1e-10, atol=1e-12
+                )
+                t_oracle = time.perf_counter() - t0
+                tight = simulate(*call, hill_fiber_damping=damping, rtol=1e-10, atol=1e-10)
+                scale = np.max(np.abs(o.tendon_force_N))
+                e_ref = np.max(np.abs(r.tendon_force_N - o.tendon_force_N)) / scale
+                e_tight = np.max(np.abs(tight.tendon_force_N - o.tendon_force_N)) / scale
+                print(
+                    f"       oracle {t_oracle:.1f} s; max |ΔF|/max|F|: reference settings "
+                    f"{e_ref:.2e}, rtol=atol=1e-10 {e_tight:.2e} "
+                    f"({tight.solver['wall_time_s']:.3f} s)"
+                )
+
+
+if __name__ == "__main__":
+    main()

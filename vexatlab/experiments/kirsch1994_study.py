@@ -144,7 +144,24 @@ def write_outputs(
             trials[col] = float("nan") if col not in ("status", "error") else ""
     trials = trials[TRIAL_COLUMNS]
     trials["error"] = trials["error"].fillna("")
-    _write_csv(trials, out_dir / "trials.csv")
+    trials_csv = trials.to_csv(index=False, float_format="%.10g", lineterminator="\n")
+    atomic_write_text(out_dir / "trials.csv", trials_csv)
+    fingerprint = _fingerprint(trials_csv, options, reference_data)
+    previous = _previous_manifest(out_dir)
+    if previous.get("outputs_fingerprint") == fingerprint and all(
+        (out_dir / f).exists() for f in previous.get("files", ["-"])
+    ):
+        # nothing changed since the outputs were written: keep them, refresh the manifest only
+        previous.update(
+            command=command,
+            counts=counts,
+            wall_s=time.perf_counter() - started,
+            started_utc=started_utc,
+            finished_utc=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            outputs_reused=True,
+        )
+        atomic_write_text(out_dir / "manifest.json", json.dumps(previous, indent=2, default=str))
+        return previous
 
     wave_set = k94.waveforms(int(options["seed"]), options["variant"])
     _write_csv(wave_set.to_dataframe(), out_dir / "waveforms.csv")
@@ -176,15 +193,34 @@ def write_outputs(
         "versions": versions(),
         "counts": counts,
         "started_utc": started_utc,
+        "outputs_fingerprint": fingerprint,
+        "outputs_reused": False,
     }
     # the report reads the manifest, so write a provisional one first
     manifest["wall_s"] = time.perf_counter() - started
     atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=str))
 
     files = reports.write_study_outputs(out_dir, summary=summary, reference_data=reference_data)
-    manifest["files"] = sorted({str(Path(f).name) for f in files})
+    names = {Path(f).name for f in files} | {"trials.csv", "summary.csv", "waveforms.csv"}
+    manifest["files"] = sorted(names | {"report.html"})
     manifest["wall_s"] = time.perf_counter() - started
     manifest["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=str))
     reports.build_report(out_dir, reference_data_dir=reference_data, rebuild_outputs=False)
     return manifest
+
+
+def _fingerprint(trials_csv: str, options: dict[str, Any], reference_data: Path | None) -> str:
+    """Hash of everything the tables, figures and report are made from."""
+    import hashlib
+
+    opts = {k: v for k, v in options.items() if k != "jobs"}
+    text = json.dumps([trials_csv, opts, str(reference_data), versions()], sort_keys=True)
+    return hashlib.sha1(text.encode()).hexdigest()
+
+
+def _previous_manifest(out_dir: Path) -> dict[str, Any]:
+    try:
+        return json.loads((out_dir / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return {}

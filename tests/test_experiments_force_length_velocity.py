@@ -127,3 +127,24 @@ def test_force_velocity_end_to_end(tmp_path):
     # the Hill model reproduces its f^V (up to fibre damping, passive force and cos(alpha))
     assert metrics["max_abs_deviation_norm"].max() < 0.01
     assert (out / "force_velocity.png").stat().st_size > 0
+
+
+def test_failing_simulation_is_recorded_and_the_rest_completes(tmp_path, monkeypatch):
+    real = common.simulate_arrays
+
+    def flaky(model, params, time_s, path, vel, excitation, **kw):
+        if np.ptp(path) > 0:  # the passive ramp
+            raise common.SimulationError("synthetic failure")
+        return real(model, params, time_s, path, vel, excitation, **kw)
+
+    monkeypatch.setattr(common, "simulate_arrays", flaky)
+    out = _run(tmp_path, "force-length")
+    metrics = pd.read_csv(out / "metrics.csv", keep_default_na=False)
+    failed = metrics[metrics["status"] == "failed"]
+    assert list(failed["kind"]) == ["passive"]
+    assert "synthetic failure" in failed["error"].iloc[0]
+    ok = metrics[metrics["status"] == "ok"]
+    assert len(ok) == fl.QUICK_N_LENGTHS
+    assert all("no passive subtraction" in e for e in ok["error"])
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["counts"]["failed"] == 1

@@ -261,12 +261,18 @@ def finalize(ctx: common.ExperimentContext) -> common.Finalized:
                         "trial (x: measurement)."))  # fmt: skip
     for (config, tendon), grp in metrics.groupby(["config", "tendon"], sort=False):
         value = float(grp["max_abs_deviation_norm"].iloc[0])
-        short = grp[(grp["direction"] == "shortening") & (grp["speed_lo_per_s"] > 0)]
+        moving = grp[grp["speed_lo_per_s"] > 0]
+        short = moving[moving["direction"] == "shortening"]["deviation_norm"].abs().max()
+        longer = moving[moving["direction"] == "lengthening"]["deviation_norm"].abs().max()
         summary[f"{config}/{tendon}"] = {
             "max_abs_deviation_norm": value,
-            "max_abs_deviation_shortening_norm": float(short["deviation_norm"].abs().max()),
+            "max_abs_deviation_shortening_norm": float(short),
+            "max_abs_deviation_lengthening_norm": float(longer),
         }
-        notes.append(f"{config}/{tendon}: max |f - f^V| = {value:.4f} fo.")
+        notes.append(
+            f"{config}/{tendon}: max |f - f^V| = {value:.4f} fo (shortening {short:.4f}, "
+            f"lengthening {longer:.4f})."
+        )
     return common.Finalized(metrics=metrics, figures=figures, notes=notes, summary=summary)
 
 

@@ -289,4 +289,7 @@ def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
         "measurement": "elastic: CE length crosses lo (interpolated); rigid: ramp midpoint; "
         "v = 0: isometric at lo, t = 1 s; no passive subtraction",
         "solver": {c: common.model_settings(m, "elastic", NAME) for c, (m, _) in CONFIGS.items()},
+        "calibration_semantics": "model.md §7.2: 'vexat' = calibrated f^L with the raw f^V "
+        "(the two 0.95 factors cancel); 'vexat-uncalibrated' = raw f^L with f^V(0.95 v)",
+        "embedded_curve": "force_velocity (raw f^V) of the Hill preset",
     }

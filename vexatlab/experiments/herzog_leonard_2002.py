@@ -455,6 +455,10 @@ def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
             for t in common.TENDONS
         },  # fmt: skip
         "force_before_ramp": f"F(t0 - {BEFORE_RAMP_S} s)",
+        "static_comparison": "the experimental static trace (F43/F51/F59) is at 0 mm; the "
+        "simulated static run is at the trial's ramp-start length (spec Discrepancy 2): "
+        "like-for-like only for trial 3",
+        "enhancement_vs_static": f"active - static force at t_off - {BEFORE_RAMP_S} s",
         "rmse_windows": "ramp [t0, t1]; recovery [t1, t_off]; model interpolated at the 100 Hz "
         "experimental samples; static/passive only for trial 3 (like-for-like lengths)",
     }

@@ -108,12 +108,17 @@ def test_section_html_links_relative(tmp_path):
         ["force-velocity", "--out", "X", "--speeds", "3"],
         ["force-length", "--out", "X", "--jobs", "0"],
         ["force-length", "--out", "X", "--reference-data", "/does/not/exist"],
+        ["leonard-2010", "--out", "X", "--reference-data", "EMPTY"],
+        ["herzog-leonard-2002", "--out", "X", "--reference-data", "EMPTY"],
+        ["leonard-2010", "--out", "X", "--tendons", "elastic"],
     ],
 )
 def test_cli_bad_input_exits_2(tmp_path, args):
     from vexatlab.commands.experiment import command
 
+    (tmp_path / "empty").mkdir()
     args = [a if a != "X" else str(tmp_path / "out") for a in args]
+    args = [a if a != "EMPTY" else str(tmp_path / "empty") for a in args]
     result = CliRunner().invoke(command, args)
     assert result.exit_code == 2, result.output
     assert not (tmp_path / "out").exists()

@@ -22,6 +22,11 @@ EXPERIMENTS: dict[str, str] = {
     "force-length": "vexatlab.experiments.force_length",
     "force-velocity": "vexatlab.experiments.force_velocity",
 }
+#: experiment name -> reference-data sub-folder it overlays
+REFERENCE_FOLDERS: dict[str, str] = {
+    "herzog-leonard-2002": "herzog-leonard2002",
+    "leonard-2010": "leonard2010",
+}
 MODELS = ("vexat", "hill")
 TENDONS = ("elastic", "rigid")
 
@@ -136,18 +141,29 @@ def command(
         if "elastic" in tendon_list and tendons != "elastic,rigid":
             raise click.BadParameter("leonard-2010 has a rigid tendon only", param_hint="--tendons")
         tendon_list = ["rigid"]
+    needed = REFERENCE_FOLDERS.get(name)
+    if reference_data is not None and needed and not (reference_data / needed).is_dir():
+        raise click.BadParameter(
+            f"{reference_data} has no {needed}/ folder (the {name} data)",
+            param_hint="--reference-data",
+        )
+    from vexatlab.experiments import reference_data_io as rdio
+
     experiment = importlib.import_module(EXPERIMENTS[name])
-    manifest = common.run_experiment(
-        experiment,
-        out_dir,
-        models=model_list,
-        tendons=tendon_list,
-        reference_data=reference_data,
-        jobs=jobs or os.cpu_count() or 1,
-        progress=not no_progress,
-        options=options,
-        command=shlex.join(["vexatlab", *sys.argv[1:]]) if sys.argv else "",
-    )
+    try:
+        manifest = common.run_experiment(
+            experiment,
+            out_dir,
+            models=model_list,
+            tendons=tendon_list,
+            reference_data=reference_data,
+            jobs=jobs or os.cpu_count() or 1,
+            progress=not no_progress,
+            options=options,
+            command=shlex.join(["vexatlab", *sys.argv[1:]]) if sys.argv else "",
+        )
+    except rdio.ReferenceDataError as exc:
+        raise click.BadParameter(str(exc), param_hint="--reference-data") from None
     counts = manifest["counts"]
     click.echo(
         f"{name}: {counts['ok']}/{counts['total']} simulations ok "

@@ -57,8 +57,9 @@ def test_compiled_path_matches_scipy_radau_oracle(waves, model, tendon):
     """Kirsch 1.6 mm / 90 Hz trial, first 0.81 s (0.21 s of perturbation).
 
     Both integrators run the same vector field; the oracle at rtol 1e-10 / atol 1e-12, the fast
-    path at rtol = atol = 1e-10 so that the comparison measures the method, not the reference's
-    (deliberately loose) 1e-6 tolerances.
+    path at rtol = atol = 1e-8 (at the reference's own 1e-6 the Hill elastic-tendon state, a
+    length in metres, is only controlled to ~1e-6 m, i.e. ~1e-3 of the force; VEXAT is checked
+    at the reference settings below).
     """
     p = cat_soleus(tendon, model)
     lp0 = kirsch_operating_point(p)
@@ -68,13 +69,19 @@ def test_compiled_path_matches_scipy_radau_oracle(waves, model, tendon):
     args = (model, p, waves.time_s[:n], lp0 + w.length_m[:n], w.velocity_m_per_s[:n], a)
     damping = 0.1 if tendon == "elastic" else 0.0
     oracle = simulate(*args, hill_fiber_damping=damping, method="scipy", rtol=1e-10, atol=1e-12)
-    fast = simulate(*args, hill_fiber_damping=damping, rtol=1e-10, atol=1e-10)
+    fast = simulate(*args, hill_fiber_damping=damping, rtol=1e-8, atol=1e-8)
     f0, f1 = oracle.tendon_force_N, fast.tendon_force_N
     assert np.ptp(f0) > 1.0  # the perturbation really excites the muscle
     assert np.max(np.abs(f1 - f0)) / np.max(np.abs(f0)) < 1e-5
     k0 = oracle.outputs["musculotendon_stiffness_N_per_m"]
     k1 = fast.outputs["musculotendon_stiffness_N_per_m"]
     assert np.max(np.abs(k1 - k0)) / np.max(np.abs(k0)) < 1e-4
+    if model == "vexat":
+        ref = simulate(*args)  # rtol = atol = 1e-6, max step 1 ms
+        assert np.max(np.abs(ref.tendon_force_N - f0)) / np.max(np.abs(f0)) < 1e-5
+    # the second-order ode23s scheme runs the same vector field
+    o23 = simulate(*args, hill_fiber_damping=damping, rtol=1e-9, atol=1e-9, scheme="ros23")
+    assert np.max(np.abs(o23.tendon_force_N - f0)) / np.max(np.abs(f0)) < 1e-4
 
 
 def test_full_kirsch_trial_at_reference_settings(waves):

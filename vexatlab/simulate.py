@@ -8,9 +8,10 @@ any callable with the scipy path). The initial state is the model's equilibrium 
 
 Two integrators run the *same* compiled vector field:
 
-* ``method="compiled"`` (default): the numba Rosenbrock W-method of
-  :mod:`vexatlab.simulation.rosenbrock` (MATLAB ``ode23s``'s scheme), reference settings
-  rtol = atol = 1e-6, max step 1 ms, MATLAB ``NormControl`` error norm;
+* ``method="compiled"`` (default): the numba RODAS order-4 Rosenbrock method of
+  :mod:`vexatlab.simulation.rosenbrock` (``scheme="ros23"`` selects MATLAB ``ode23s``'s
+  second-order scheme), with the reference settings rtol = atol = 1e-6, max step 1 ms and the
+  MATLAB ``NormControl`` error norm;
 * ``method="scipy"``: :func:`scipy.integrate.solve_ivp` with ``Radau`` -- slow and obviously
   correct; with tight tolerances it is the oracle the tests check the fast path against.
 
@@ -43,6 +44,7 @@ from vexatlab.simulation import system as _sys
 
 MODELS = ("vexat", "hill")
 METHODS = ("compiled", "scipy")
+SCHEMES = ("rodas4", "ros23")
 
 STATE_NAMES = {
     ("vexat", "elastic"): (
@@ -300,6 +302,7 @@ def simulate(
     norm_control: bool = True,
     initial_state=None,
     max_steps: int = 5_000_000,
+    scheme: str = "rodas4",
 ) -> SimulationResult:
     """Simulate one prescribed-path trial.
 
@@ -330,6 +333,9 @@ def simulate(
         Muscle state at time_s[0] (default: the equilibrium state).
     max_steps : int
         Compiled path: abort after this many attempted steps.
+    scheme : {"rodas4", "ros23"}
+        Compiled path: the stepper -- RODAS (order 4, stiffly accurate, Hairer & Wanner) or
+        the Shampine-Reichelt ``ode23s`` W-method (order 2).
 
     Returns
     -------
@@ -344,6 +350,8 @@ def simulate(
         raise ModelError(f"model = {model!r} is not allowed; allowed: {', '.join(MODELS)}")
     if method not in METHODS:
         raise ModelError(f"method = {method!r} is not allowed; allowed: {', '.join(METHODS)}")
+    if scheme not in SCHEMES:
+        raise ModelError(f"scheme = {scheme!r} is not allowed; allowed: {', '.join(SCHEMES)}")
     for name, v, lo in (("rtol", rtol, 0.0), ("atol", atol, 0.0), ("max_step_s", max_step_s, 0.0)):
         if not (np.isfinite(v) and v > lo):
             raise ModelError(f"{name} = {v!r}; allowed range (0, inf)")
@@ -403,6 +411,7 @@ def simulate(
             n_out,
             y_out,
             stats,
+            _ros.SCHEME_RODAS4 if scheme == "rodas4" else _ros.SCHEME_ROS23,
         )
         if status != _ros.STATUS_OK:
             why = {
@@ -416,7 +425,11 @@ def simulate(
             )
         solver = {
             "method": "compiled",
-            "scheme": "Rosenbrock W-method (Shampine-Reichelt ode23s), numba",
+            "scheme": (
+                "RODAS order 4(3) Rosenbrock (Hairer-Wanner), numba"
+                if scheme == "rodas4"
+                else "Rosenbrock W-method order 2(3) (Shampine-Reichelt ode23s), numba"
+            ),
             "n_steps": int(stats[0]),
             "n_rejected": int(stats[1]),
             "n_rhs": int(stats[2]),

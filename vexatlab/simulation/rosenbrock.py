@@ -1,28 +1,34 @@
-"""A compiled, adaptive, L-stable Rosenbrock (W-)method for stiff ODEs.
+"""Compiled, adaptive, L-stable Rosenbrock methods for stiff ODEs.
 
-The solver is the modified Rosenbrock triple of Shampine & Reichelt (1997), the method of
-MATLAB's ``ode23s``: a second-order L-stable W-method with a third-order error estimate, one LU
-factorisation of W = I − h d J per step (d = 1/(2 + √2)), three right-hand-side evaluations per
-step (the last is reused as the first of the next step), a forward-difference Jacobian and a
-forward-difference ∂f/∂t (the inputs are time-dependent). Because it is a W-method, an
-inexact Jacobian does not lower its order.
+Two steppers share one driver:
+
+* **RODAS** (default; Hairer & Wanner 1996, §IV.7): order 4 with an embedded order-3 solution,
+  6 stages, stiffly accurate and L-stable, in the transformed formulation
+  (I/(hγ) − J) U_i = f(t + α_i h, y + Σ a_ij U_j) + Σ (c_ij/h) U_j + d_i h ∂f/∂t, γ = 1/4;
+* the **Shampine-Reichelt** modified Rosenbrock triple (MATLAB ``ode23s``): a second-order
+  L-stable W-method with a third-order error estimate, d = 1/(2 + √2).
+
+Both use one LU factorisation of the iteration matrix per step, a forward-difference Jacobian
+∂f/∂y refreshed every step and a forward-difference ∂f/∂t (the inputs are time-dependent); the
+last stage evaluation is reused as the first of the next step.
 
 The pieces are separate so they can be swapped (diffrax style):
 
 * the vector field is :func:`vexatlab.simulation.system.system_rhs` (model + inputs);
-* the stepper is :func:`_ros23_step`;
+* the steppers are :func:`_rodas4_step` and :func:`_ros23_step`;
 * the step-size controller is :func:`_propose_step` (elementary controller, safety 0.8,
-  growth in [0.1, 5]) with the error norm :func:`_error_norm` (mixed absolute/relative,
-  per-component max norm, or MATLAB's ``NormControl`` 2-norm);
+  growth in [0.1, 5]) with the error norm :func:`_error_norm` (MATLAB ``NormControl`` 2-norm,
+  or the per-component max norm);
 * the driver :func:`integrate` clips steps to the output times and to input breakpoints so
   every output sample is a step end (no interpolation error) and no step straddles an
   excitation step.
 
 References
 ----------
+Hairer, E., & Wanner, G. (1996). Solving Ordinary Differential Equations II, 2nd ed.,
+Springer, §IV.7 (RODAS coefficients, Table 7.2 / code ``rodas``).
 Shampine, L. F., & Reichelt, M. W. (1997). The MATLAB ODE suite. SIAM J. Sci. Comput.
 18(1):1-22.
-Hairer, E., & Wanner, G. (1996). Solving Ordinary Differential Equations II, 2nd ed., §IV.7.
 """
 
 from __future__ import annotations
@@ -37,6 +43,36 @@ from vexatlab.simulation.system import system_rhs
 _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
 _SQRT_EPS = math.sqrt(2.220446049250313e-16)
+
+# RODAS (Hairer & Wanner 1996, §IV.7, Table 7.2 "RODAS"): order 4, stiffly accurate, with an
+# embedded order-3 solution; transformed (U_i) formulation with W = I/(hγ) − J.
+_RG = 0.25
+_RA = (
+    (1.544, 0.0, 0.0, 0.0),
+    (0.9466785280815826, 0.2557011698983284, 0.0, 0.0),
+    (3.314825187068521, 2.896124015972201, 0.9986419139977817, 0.0),
+    (1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895),
+)
+_RC = (
+    (-5.6688, 0.0, 0.0, 0.0, 0.0),
+    (-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0),
+    (-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0.0, 0.0),
+    (7.496443313967647, -10.24680431464352, -33.99990352819905, 11.7089089320616, 0.0),
+    (
+        8.083246795921522,
+        -7.981132988064893,
+        -31.52159432874371,
+        16.31930543123136,
+        -6.058818238834054,
+    ),
+)
+_RALPHA = (0.0, 0.386, 0.21, 0.63, 1.0, 1.0)
+_RD = (0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0)
+
+SCHEME_ROS23 = 0
+SCHEME_RODAS4 = 1
+#: Exponent of the step-size controller: 1/(order of the error estimate).
+SCHEME_ERROR_ORDER = {SCHEME_ROS23: 3, SCHEME_RODAS4: 4}
 
 STATUS_OK = 0
 STATUS_STEP_TOO_SMALL = 1
@@ -120,11 +156,11 @@ def _error_norm(err, y0, y1, rtol, atol, norm_control):
 
 
 @njit(cache=True)
-def _propose_step(h, err_norm):
-    """Elementary step-size controller for a method whose error estimate is O(h³)."""
+def _propose_step(h, err_norm, err_order):
+    """Elementary step-size controller for an error estimate of O(h^err_order)."""
     if err_norm == 0.0:
         return 5.0 * h
-    fac = 0.8 * err_norm ** (-1.0 / 3.0)
+    fac = 0.8 * err_norm ** (-1.0 / err_order)
     return h * min(5.0, max(0.1, fac))
 
 
@@ -208,6 +244,51 @@ def _ros23_step(
 
 
 @njit(cache=True)
+def _rodas4_step(
+    kind, t, h, y, f0, J, ft, c, bank, tin, lpv, dlpv, ex, W, piv, K, ynew, err, tmp, fs, out
+):
+    """One RODAS step (order 4, embedded order 3) from (t, y) with f0 = f(t, y).
+
+    K is a (6, n) work array of the transformed stage vectors U_i. Fills ynew, err (= U_6, the
+    difference between the order-4 and the embedded order-3 solution) and fs = f(t + h, ynew).
+    Returns False if W is singular.
+    """
+    n = y.shape[0]
+    inv_hg = 1.0 / (h * _RG)
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = -J[i, j]
+        W[i, i] += inv_hg
+    if not _lu_factor(W, piv):
+        return False
+    for st in range(6):
+        if st == 0:
+            for i in range(n):
+                fs[i] = f0[i]
+        else:
+            for i in range(n):
+                acc = y[i]
+                for j in range(min(st, 4)):
+                    acc += _RA[min(st, 4) - 1][j] * K[j, i]
+                if st == 5:
+                    acc += K[4, i]  # stage 6 is evaluated at the embedded solution
+                tmp[i] = acc
+            system_rhs(kind, t + _RALPHA[st] * h, tmp, c, bank, tin, lpv, dlpv, ex, fs, out)
+        for i in range(n):
+            rhs = fs[i] + _RD[st] * h * ft[i]
+            for j in range(st):
+                rhs += _RC[st - 1][j] / h * K[j, i]
+            K[st, i] = rhs
+        _lu_solve(W, piv, K[st])
+    for i in range(n):
+        # stiffly accurate: y1 = (y0 + Σ a5j U_j + U_5) + U_6
+        ynew[i] = tmp[i] + K[5, i]
+        err[i] = K[5, i]
+    system_rhs(kind, t + h, ynew, c, bank, tin, lpv, dlpv, ex, fs, out)
+    return True
+
+
+@njit(cache=True)
 def integrate(
     kind,
     y0,
@@ -227,6 +308,7 @@ def integrate(
     n_out_scratch,
     y_out,
     stats,
+    scheme,
 ):
     """Integrate from t_out[0] to t_out[-1], writing the state at every t_out into y_out.
 
@@ -247,6 +329,8 @@ def integrate(
     y_out : float64[m, n]
     stats : int64[4]
         Receives [accepted steps, rejected steps, rhs evaluations, jacobian evaluations].
+    scheme : int
+        :data:`SCHEME_RODAS4` (order 4) or :data:`SCHEME_ROS23` (ode23s, order 2).
 
     Returns
     -------
@@ -270,6 +354,9 @@ def integrate(
     ynew = np.empty(n)
     err = np.empty(n)
     tmp = np.empty(n)
+    K = np.empty((6, n))
+    fs = np.empty(n)
+    err_order = 4.0 if scheme == SCHEME_RODAS4 else 3.0
     naccept = 0
     nreject = 0
     nrhs = 0
@@ -311,33 +398,61 @@ def integrate(
                 stats[2] = nrhs
                 stats[3] = njac
                 return STATUS_STEP_TOO_SMALL, t
-            ok = _ros23_step(
-                kind,
-                t,
-                h,
-                y,
-                f0,
-                J,
-                ft,
-                c,
-                bank,
-                tin,
-                lpv,
-                dlpv,
-                ex,
-                W,
-                piv,
-                k1,
-                k2,
-                k3,
-                f1,
-                f2,
-                ynew,
-                err,
-                tmp,
-                out,
-            )
-            nrhs += 2
+            if scheme == SCHEME_RODAS4:
+                ok = _rodas4_step(
+                    kind,
+                    t,
+                    h,
+                    y,
+                    f0,
+                    J,
+                    ft,
+                    c,
+                    bank,
+                    tin,
+                    lpv,
+                    dlpv,
+                    ex,
+                    W,
+                    piv,
+                    K,
+                    ynew,
+                    err,
+                    tmp,
+                    fs,
+                    out,
+                )
+                for i in range(n):
+                    f2[i] = fs[i]
+                nrhs += 6
+            else:
+                ok = _ros23_step(
+                    kind,
+                    t,
+                    h,
+                    y,
+                    f0,
+                    J,
+                    ft,
+                    c,
+                    bank,
+                    tin,
+                    lpv,
+                    dlpv,
+                    ex,
+                    W,
+                    piv,
+                    k1,
+                    k2,
+                    k3,
+                    f1,
+                    f2,
+                    ynew,
+                    err,
+                    tmp,
+                    out,
+                )
+                nrhs += 2
             if not ok:
                 h *= 0.25
                 nreject += 1
@@ -354,7 +469,7 @@ def integrate(
             if en <= 1.0:
                 break
             nreject += 1
-            h = _propose_step(h, en)
+            h = _propose_step(h, en, err_order)
             if naccept + nreject > max_steps:
                 stats[0] = naccept
                 stats[1] = nreject
@@ -368,7 +483,7 @@ def integrate(
         for i in range(n):
             y[i] = ynew[i]
             f0[i] = f2[i]
-        h = _propose_step(h_used, en)
+        h = _propose_step(h_used, en, err_order)
         if hit:
             if ibrk < nb and t >= breaks[ibrk]:
                 ibrk += 1

@@ -433,3 +433,125 @@ def crossbridge_cmd(reference_data, out_dir, params_file, tendon, figure) -> Non
     """XE stiffness and damping from Kirsch et al. 1994 at 5 N (spec (e) step 4); expected
     49.11 / 0.3466 (elastic, Fig. 12), 41.80 / 0.3382 (rigid, Fig. 12)."""
     run_crossbridge(reference_data, out_dir, params_file, tendon, figure)
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def run_titin_actin(reference_data, out_dir, params_file, tendon, fit_q, curve_q) -> dict:
+    from vexatlab.fitting._data import resolve_reference_data
+    from vexatlab.fitting.titin_actin import EXPECTED, fit_titin_actin, plot_titin_actin
+
+    root = resolve_reference_data(reference_data)
+    base, label = _base_params(params_file, tendon)
+    model_params = base if params_file is not None else None
+    fit = fit_titin_actin(
+        root, tendon=base.tendon, params=model_params, curve_q=curve_q, fit_q=fit_q
+    )
+    expected = {"titin_actin_damping_active_max": EXPECTED[base.tendon]}
+    if fit_q:
+        expected["pevk_actin_attachment_point"] = 0.625
+    name = f"titin_actin_{'ET' if base.tendon == 'elastic' else 'RT'}"
+    paths = write_fit_outputs(
+        name,
+        out_dir,
+        result=fit.to_dict(),
+        updates=fit.parameter_updates(),
+        base=base,
+        base_label=label,
+        inputs={
+            "tendon": base.tendon,
+            "fit_q": fit_q,
+            "curve_q": None if fit_q else curve_q,
+            "simulated_model": "base parameter file"
+            if model_params is not None
+            else "defaultFelineSoleus (reference pre-fit set, calibrated curves)",
+            "trial": fit.trial,
+        },
+        files=fit.files,
+        figure=plot_titin_actin(fit),
+        expected=expected,
+        reference_data=root,
+    )
+    values = {"titin_actin_damping_active_max": fit.titin_actin_damping_active_max}
+    if fit_q:
+        values["pevk_actin_attachment_point"] = fit.pevk_actin_attachment_point
+    _echo_summary(
+        f"titin-actin ({base.tendon} tendon, {len(fit.evaluations)} simulations)",
+        paths,
+        values,
+        expected,
+    )
+    return {"fit": fit, "paths": paths}
+
+
+@command.command(name="titin-actin")
+@_reference_option
+@_out_option
+@_base_options
+@click.option(
+    "--fit-q",
+    is_flag=True,
+    help="Also fit the titin-actin bond location Q (on the ramp cost) before beta_A.",
+)
+@click.option(
+    "--q",
+    "curve_q",
+    type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
+    default=0.625,
+    show_default=True,
+    help="Q of the titin curves while beta_A is fitted (without --fit-q).",
+)
+@_usage_errors
+def titin_actin_cmd(reference_data, out_dir, params_file, tendon, fit_q, curve_q) -> None:
+    """beta_A^PEVK (and optionally Q) from Herzog & Leonard 2002 Fig. 7B trial 3 (spec (e)
+    step 3); bounded scalar minimisation, one VEXAT simulation per cost evaluation. Paper:
+    71.9 (elastic), 77.7 (rigid), Q = 0.625."""
+    run_titin_actin(reference_data, out_dir, params_file, tendon, fit_q, curve_q)
+
+
+# --------------------------------------------------------------------------------------------
+
+
+@command.command(name="all")
+@_reference_option
+@_out_option
+@click.option(
+    "--tendons",
+    default="elastic,rigid",
+    show_default=True,
+    help="Comma list of tendon models to build: elastic,rigid.",
+)
+@_usage_errors
+def all_cmd(reference_data, out_dir, tendons) -> None:
+    """The whole chain in the reference's order (passive f^PE, tendon damping, titin geometry,
+    titin-actin damping with Q, crossbridge Fig. 12) -> complete cat soleus parameter files
+    compared with the presets."""
+    from vexatlab.fitting.chain import fit_all
+
+    wanted = [t.strip() for t in tendons.split(",") if t.strip()]
+    bad = [t for t in wanted if t not in ("elastic", "rigid")]
+    if bad or not wanted:
+        raise click.BadParameter(
+            f"{tendons!r}: allowed a comma list of elastic, rigid", param_hint="--tendons"
+        )
+    summary = fit_all(reference_data, out_dir, tendons=wanted, echo=click.echo)
+    for tendon, rec in summary["models"].items():
+        checked = [r for r in rec["comparison"].values() if r["tolerance"] is not None]
+        worst = max(checked, key=lambda r: abs(r["relative_error"]) / r["tolerance"])
+        failed = [r["field"] for r in checked if not r["within_tolerance"]]
+        click.echo(
+            f"fit all ({tendon}): {rec['toml']}; largest deviation from the preset: "
+            f"{worst['field']} {worst['relative_error']:+.3%} (tolerance "
+            f"{worst['tolerance']:.0%}); "
+            + (
+                f"OUTSIDE tolerance: {', '.join(failed)}"
+                if failed
+                else "all fitted values within tolerance"
+            )
+        )
+        for r in rec["comparison"].values():
+            if r["tolerance"] is None:
+                click.echo(
+                    f"  {r['field']} = {r['fitted']:.6g} (preset {r['preset']:.6g}; informational)"
+                )

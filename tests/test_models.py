@@ -281,3 +281,46 @@ def test_model_errors_name_the_field():
         hill_derivative(
             spec_cat_soleus("elastic", "hill"), [0.04], 0.2, ET_A_LP, 0.0, fiber_damping=-1
         )
+
+
+# ---- the same vectors through the real presets (β_A set to the §9 value 71.9) -------------
+
+
+def _preset_71_9(tendon):
+    import dataclasses
+
+    pytest.importorskip("vexatlab.presets")
+    from vexatlab.presets import cat_soleus as preset
+
+    p = preset(tendon=tendon, fit="fig12", model="vexat")
+    return p.replace(
+        sarcomere=dataclasses.replace(p.sarcomere, titin_actin_damping_active_max=71.9)
+    )
+
+
+def test_preset_reproduces_et_a_vectors():
+    p = _preset_71_9("elastic")
+    x0 = vexat_initial_state(p, ET_A_A, ET_A_LP, 0.0)
+    np.testing.assert_allclose(x0, ET_A_X0, rtol=1e-8, atol=1e-15)
+    d, out = vexat_derivative(p, ET_A_X0 + [2e-4, 1e-3, 1e-4, 5e-5], ET_A_A, ET_A_LP, 0.01)
+    np.testing.assert_allclose(
+        d, [0.0013969419409, -0.700657383831, 0.001, 2.98959352682e-09], rtol=1e-6
+    )
+    assert out["tendon_force_N"] == pytest.approx(4.9432006461, rel=1e-8)
+
+
+def test_preset_reproduces_rt_vectors():
+    p = _preset_71_9("rigid")
+    d, out = vexat_derivative(p, RT_X0 + [1e-3, 2e-4, 1e-4], 0.5, RT_LP, 0.01)
+    np.testing.assert_allclose(d, [-4.99096039179, 0.001, -2.876480702e-08], rtol=1e-6)
+    assert out["tendon_force_N"] == pytest.approx(9.0118939146, rel=1e-7)
+
+
+def test_calibrated_mode_uses_raw_force_velocity(et):
+    # spec §7.2: fV_cal(0.95 ṽ^S) == fV(ṽ^S); the model output equals the raw curve
+    x1 = ET_A_X0 + [2e-4, 1e-3, 1e-4, 5e-5]
+    _, out = vexat_derivative(et, x1, ET_A_A, ET_A_LP, 0.01)
+    v = 2 * x1[1] / (LO * 4.65)
+    assert out["force_velocity_multiplier"] == pytest.approx(
+        et.curves["force_velocity"](v), rel=1e-12
+    )

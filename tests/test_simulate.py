@@ -225,6 +225,7 @@ def test_cli_waveform_trial_writes_csv_and_manifest(tmp_path, waves):
         (["--model", "hill", "--activation", "2"], "--activation = 2 is outside the allowed range"),
         (["--model", "hill", "--rtol", "abc"], "--rtol = 'abc' is not a number"),
         (["--model", "hill", "--tendon", "stiff"], "--tendon = 'stiff' is not allowed"),
+        (["--tendon", "rigid"], "--model is required"),
     ],
 )
 def test_cli_bad_input_one_line_error(tmp_path, args, message):

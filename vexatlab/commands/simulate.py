@@ -135,7 +135,7 @@ def _load_waveform(path: str, column: str | None, velocity_column: str | None):
 
 
 @click.command(name="simulate", context_settings={"help_option_names": ["-h", "--help"]})
-@click.option("--model", required=True, help="vexat or hill.")
+@click.option("--model", default=None, help="vexat or hill (required).")
 @click.option("--tendon", default="elastic", show_default=True, help="elastic or rigid.")
 @click.option(
     "--preset",
@@ -189,7 +189,9 @@ def _load_waveform(path: str, column: str | None, velocity_column: str | None):
 @click.option("--rtol", default="1e-6", show_default=True, help="Relative tolerance.")
 @click.option("--atol", default="1e-6", show_default=True, help="Absolute tolerance.")
 @click.option("--max-step-s", default="1e-3", show_default=True, help="Largest step [s].")
-@click.option("--out", "out_dir", required=True, help="Output directory (created if missing).")
+@click.option(
+    "--out", "out_dir", default=None, help="Output directory (required; created if missing)."
+)
 def command(**opts) -> None:
     """Simulate one prescribed-length trial; write DIR/trial.csv and DIR/manifest.json."""
     try:
@@ -203,6 +205,9 @@ def _run(opts: dict) -> None:
     from vexatlab import simulate as sim
     from vexatlab.models import ModelError
 
+    for name, key in (("--model", "model"), ("--out", "out_dir")):
+        if opts[key] is None:
+            _fail(f"{name} is required")
     model = _choice("--model", opts["model"], ("vexat", "hill"))
     tendon = _choice("--tendon", opts["tendon"], ("elastic", "rigid"))
     method = _choice("--method", opts["method"], ("compiled", "scipy"))

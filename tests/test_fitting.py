@@ -313,3 +313,19 @@ def test_cli_bad_params_file_exit_2(tmp_path):
     )
     assert res.exit_code == 2
     assert "not valid TOML" in res.output
+
+
+def test_rigid_tendon_passive_refit_matches_the_rt_preset():
+    from vexatlab.fitting.passive_force_length import fit_rigid_tendon_passive
+    from vexatlab.presets import cat_soleus
+
+    et = cat_soleus("elastic").curve_settings
+    rt = cat_soleus("rigid").curve_settings
+    fit = fit_rigid_tendon_passive(
+        (et.passive_length_zero_norm, et.passive_length_toe_norm, et.passive_k_toe)
+    )
+    assert fit.length_zero_norm == pytest.approx(rt.passive_length_zero_norm, rel=1e-6)
+    assert fit.length_toe_norm == pytest.approx(rt.passive_length_toe_norm, rel=1e-6)
+    assert fit.k_toe == pytest.approx(rt.passive_k_toe, rel=1e-6)
+    assert fit.k_num == pytest.approx(1.9616, abs=1e-4)
+    assert fit.residual_rms < 1e-3

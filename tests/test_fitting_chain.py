@@ -40,7 +40,10 @@ def test_fit_all_reproduces_the_presets(tmp_path):
         assert p.sarcomere.titin_actin_damping_active_max == pytest.approx(
             ref.sarcomere.titin_actin_damping_active_max, rel=5e-2
         )
-        assert p.curve_settings == ref.curve_settings or tendon == "elastic"
+        for name in ("passive_length_zero_norm", "passive_length_toe_norm", "passive_k_toe"):
+            assert getattr(p.curve_settings, name) == pytest.approx(
+                getattr(ref.curve_settings, name), rel=1e-4
+            ), (tendon, name)
         assert p.architecture.max_isometric_force_N == ref.architecture.max_isometric_force_N
     assert "passive_force_length" in summary["steps"]
     assert all(len(f["sha256"]) == 64 for f in summary["data_files"])

@@ -309,48 +309,58 @@ def run_passive_force_length(reference_data, out_dir, params_file, tendon) -> di
     from vexatlab.fitting._data import resolve_reference_data
     from vexatlab.fitting.passive_force_length import (
         fit_passive_force_length,
+        fit_rigid_tendon_passive,
         plot_passive_force_length,
     )
 
     root = resolve_reference_data(reference_data)
     base, label = _base_params(params_file, tendon)
-    fit = fit_passive_force_length(root, architecture=_architecture_for_data(base))
-    expected = {
-        "length_zero_norm": 0.871524586,
-        "length_toe_norm": 1.386577198,
-        "k_toe": 3.883098448,
-    }
-    updates = fit.parameter_updates()
+    arch = _architecture_for_data(base)
+    fit = fit_passive_force_length(root, architecture=arch)
+    result = fit.to_dict()
     if base.tendon == "rigid":
-        click.echo(
-            "note: the fitted f^PE is the elastic-tendon curve; the reference refits the "
-            "rigid-tendon f^PE separately (not done here, base RT f^PE kept)",
-            err=True,
-        )
-        updates = {}
+        rt = fit_rigid_tendon_passive(fit, architecture=arch)
+        result["rigid_tendon_refit"] = rt.to_dict()
+        updates = rt.parameter_updates()
+        values = {
+            "length_zero_norm": rt.length_zero_norm,
+            "length_toe_norm": rt.length_toe_norm,
+            "k_toe": rt.k_toe,
+        }
+        expected = {
+            "length_zero_norm": 0.867659554,
+            "length_toe_norm": 1.418979465,
+            "k_toe": 3.558014340,
+        }
+        result.update({f"rigid_{k}": v for k, v in values.items()})
+        expected_out = {f"rigid_{k}": v for k, v in expected.items()}
+    else:
+        updates = fit.parameter_updates()
+        values = {
+            "length_zero_norm": fit.length_zero_norm,
+            "length_toe_norm": fit.length_toe_norm,
+            "k_toe": fit.k_toe,
+        }
+        expected = {
+            "length_zero_norm": 0.871524586,
+            "length_toe_norm": 1.386577198,
+            "k_toe": 3.883098448,
+        }
+        expected_out = expected
     paths = write_fit_outputs(
-        "passive_force_length",
+        "passive_force_length" + ("_RT" if base.tendon == "rigid" else ""),
         out_dir,
-        result=fit.to_dict(),
+        result=result,
         updates=updates,
         base=base,
         base_label=label,
         inputs={"architecture": fit.architecture, "optimizer": fit.optimizer},
         files=fit.files,
         figure=plot_passive_force_length(fit),
-        expected=expected,
+        expected=expected_out,
         reference_data=root,
     )
-    _echo_summary(
-        "passive-force-length",
-        paths,
-        {
-            "length_zero_norm": fit.length_zero_norm,
-            "length_toe_norm": fit.length_toe_norm,
-            "k_toe": fit.k_toe,
-        },
-        expected,
-    )
+    _echo_summary(f"passive-force-length ({base.tendon} tendon)", paths, values, expected)
     return {"fit": fit, "paths": paths}
 
 
@@ -361,7 +371,8 @@ def run_passive_force_length(reference_data, out_dir, params_file, tendon) -> di
 @_usage_errors
 def passive_force_length_cmd(reference_data, out_dir, params_file, tendon) -> None:
     """f^PE from the Herzog & Leonard 2002 passive stretch (Eq. 48); expected slack 0.8715,
-    toe 1.3866, k_toe 3.883."""
+    toe 1.3866, k_toe 3.883 (elastic). With --tendon rigid the rigid-tendon f^PE is refitted
+    to the elastic model's passive force along the path (0.8677, 1.4190, 3.558)."""
     run_passive_force_length(reference_data, out_dir, params_file, tendon)
 
 

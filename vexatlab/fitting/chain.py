@@ -10,8 +10,9 @@ Order, as the reference:
    3), simulated with the pre-fit ``defaultFelineSoleus`` model carrying the fits above;
 4. crossbridge stiffness and damping (Kirsch et al. 1994 Fig. 12 at 5 N) of the model from 3.
 
-The rigid-tendon set keeps the preset's refitted f^PE (the reference's rigid-to-elastic
-passive refit is not re-run here) and otherwise runs the same chain.
+The rigid-tendon set refits f^PE so that its passive force along the path matches the
+elastic-tendon model's (``calcRigidToElasticTendonForceLengthCurveError``) and otherwise runs
+the same chain.
 """
 
 from __future__ import annotations
@@ -60,6 +61,7 @@ def fit_all(
     from vexatlab.fitting.crossbridge import fit_crossbridge, plot_crossbridge, prefit_parameters
     from vexatlab.fitting.passive_force_length import (
         fit_passive_force_length,
+        fit_rigid_tendon_passive,
         plot_passive_force_length,
     )
     from vexatlab.fitting.tendon_damping import fit_tendon_damping, plot_tendon_damping
@@ -98,8 +100,6 @@ def fit_all(
         },
         "models": {},
         "notes": [
-            "rigid tendon: the preset's refitted f^PE is kept (the reference's "
-            "rigid-to-elastic passive refit is not re-run)",
             "titin curves keep Q = 0.5 while the fitted Q is stored (reference behaviour, "
             "spec model.md §8 item 1)",
         ],
@@ -109,6 +109,10 @@ def fit_all(
         updates: dict[str, float] = {}
         if tendon == "elastic":
             updates.update(passive.parameter_updates())
+        else:
+            rt = fit_rigid_tendon_passive(passive)
+            summary["steps"]["passive_force_length_rigid_tendon"] = rt.to_dict()
+            updates.update(rt.parameter_updates())
         updates.update(damping.parameter_updates())
         updates.update(titin.parameter_updates("cat"))
         prefit = prefit_parameters(tendon).replace(**updates)

@@ -34,7 +34,9 @@ __all__ = [
     "CAT_SOLEUS_ARCHITECTURE",
     "FILES",
     "PassiveForceLengthFit",
+    "RigidTendonPassiveFit",
     "fit_passive_force_length",
+    "fit_rigid_tendon_passive",
     "herzog_leonard_passive_points",
     "passive_curve",
     "plot_passive_force_length",
@@ -301,3 +303,118 @@ def plot_passive_force_length(fit: PassiveForceLengthFit):
     ax.legend(frameon=False, fontsize=7)
     fig.tight_layout()
     return fig
+
+
+@dataclass(frozen=True)
+class RigidTendonPassiveFit:
+    """Result of :func:`fit_rigid_tendon_passive` (lengths in ℓ_o)."""
+
+    length_zero_norm: float
+    length_toe_norm: float
+    k_toe: float
+    k_num: float
+    residual_rms: float
+    optimizer: dict
+
+    def parameter_updates(self) -> dict[str, float]:
+        return {
+            "passive_length_zero_norm": self.length_zero_norm,
+            "passive_length_toe_norm": self.length_toe_norm,
+            "passive_k_toe": self.k_toe,
+            "titin_actin_bond_min_length_norm": self.length_zero_norm,
+        }
+
+    def to_dict(self) -> dict:
+        return {
+            "length_zero_norm": self.length_zero_norm,
+            "length_toe_norm": self.length_toe_norm,
+            "k_toe": self.k_toe,
+            "k_num": self.k_num,
+            "residual_rms_norm_force": self.residual_rms,
+            "optimizer": self.optimizer,
+        }
+
+
+def fit_rigid_tendon_passive(
+    elastic: PassiveForceLengthFit | tuple[float, float, float],
+    architecture: dict | None = None,
+    n_samples: int = 100,
+) -> RigidTendonPassiveFit:
+    """Refit f^PE for the rigid-tendon model (reference
+    ``calcRigidToElasticTendonForceLengthCurveError``, spec model.md §4.5).
+
+    The elastic-tendon model's passive force along the tendon, f^PE_ET(ℓ̃) cos α, is sampled at
+    100 fibre lengths covering 5–100 % of its [slack, toe] range; each sample's path length
+    ℓ^M cos α + ℓ̃^T(f) ℓ_s^T (model tendon curve) is given to the rigid-tendon model
+    (ℓ^M_AT = ℓ^P − ℓ_s^T), whose f^PE (slack, width, k_num free; bounds
+    [0.8·slack_ET, 0.5, 1.05] – [2, 2, 4]) is fitted so that both give the same force along the
+    path. Expected: slack 0.867659554, toe 1.418979465, k_toe 3.558014340.
+
+    Parameters
+    ----------
+    elastic : PassiveForceLengthFit or (slack, toe, k_toe)
+        The elastic-tendon f^PE.
+    """
+    from vexatlab.curves.passive_curves import PassiveCurveSettings, fiber_force_length_curve
+    from vexatlab.curves.tendon_curves import tendon_force_length_curve
+
+    if isinstance(elastic, PassiveForceLengthFit):
+        l0, l1, k = elastic.length_zero_norm, elastic.length_toe_norm, elastic.k_toe
+    else:
+        l0, l1, k = (float(v) for v in elastic)
+    arch = dict(CAT_SOLEUS_ARCHITECTURE if architecture is None else architecture)
+    _check_architecture(arch)
+    lo = arch["optimal_fiber_length_m"]
+    lts = arch["tendon_slack_length_m"]
+    h = lo * math.sin(arch["pennation_angle_rad"])
+    et_curve = fiber_force_length_curve(
+        PassiveCurveSettings(l0, l1, 1.0, SMALL_NONZERO, K_LOW, k, CURVINESS)
+    )
+    tendon = tendon_force_length_curve(arch["tendon_strain_at_one_norm_force"])
+    n = np.arange(n_samples) / (n_samples - 1)
+    lce_et = l0 + (n * 0.95 + 0.05) * (l1 - l0)
+    f_at_et = np.empty(n_samples)
+    lce_rt = np.empty(n_samples)
+    cos_rt = np.empty(n_samples)
+    for i, x in enumerate(lce_et):
+        lce = x * lo
+        cos_a = math.sqrt(lce * lce - h * h) / lce
+        f_at_et[i] = et_curve(x) * cos_a
+        lp = lce * cos_a + tendon.x_given_y(f_at_et[i]) * lts
+        lat = lp - lts
+        lce_r = math.hypot(lat, h)
+        lce_rt[i] = lce_r / lo
+        cos_rt[i] = abs(lat) / lce_r
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        curve, _ = passive_curve(float(x[0]), float(x[1]), float(x[2]))
+        return curve(lce_rt) * cos_rt - f_at_et
+
+    lower = np.array([0.8 * l0, 0.5, 1.05])
+    upper = np.array([2.0, 2.0, 4.0])
+    start = np.clip(np.array([l0, l1 - l0, K_NUM]), lower, upper)
+    sol = least_squares(
+        residual,
+        start,
+        bounds=(lower, upper),
+        method="trf",
+        xtol=1e-14,
+        ftol=1e-14,
+        gtol=1e-14,
+        diff_step=1e-7,
+    )
+    x0, w, kn = (float(v) for v in sol.x)
+    return RigidTendonPassiveFit(
+        length_zero_norm=x0,
+        length_toe_norm=x0 + w,
+        k_toe=kn / w,
+        k_num=kn,
+        residual_rms=float(np.sqrt(np.mean(sol.fun**2))),
+        optimizer={
+            "method": "scipy.optimize.least_squares(trf)",
+            "start": start.tolist(),
+            "bounds": [lower.tolist(), upper.tolist()],
+            "nfev": int(sol.nfev),
+            "message": str(sol.message),
+        },
+    )

@@ -9,6 +9,11 @@ their insides.
 
 from __future__ import annotations
 
+from vexatlab.models._numba_cache import invalidate_stale_caches
+
+# before any compiled model or simulator function is loaded from numba's on-disk cache
+invalidate_stale_caches()
+
 
 class ModelError(ValueError):
     """A model cannot be evaluated or initialised as asked (no equilibrium, integrator failure,

@@ -223,7 +223,7 @@ def hill_evaluate(x, a, lp, dlp, c, bank, dx, out):
     lce, cosA, sinA = fiber_from_along_tendon(lceAT, h)
     lceN = lce / lo
     lt = lp - lceAT if elastic else lts
-    ltN = lt / lts
+    ltN = lt / lts if elastic else 1.0
     fpe, kpe = curve_eval_pair(bank[CURVE_PE], lceN)
     fal, kal = curve_eval_pair(bank[CURVE_FL], lceN)
     if elastic:

@@ -318,7 +318,8 @@ def vexat_evaluate(x, a, lp, dlp, c, bank, dx, out):
 
     lceAT, cosA, sinA = fiber_along_tendon(lce, h)
     lt = lp - lceAT
-    ltN = lt / lts
+    # a rigid tendon may have zero slack length (rabbit fibril): no tendon normalisation then
+    ltN = lt / lts if elastic else 1.0
 
     # step 7: f^L at the full-sarcomere equivalent 2(ℓ^S_H + L^M_H)/ℓo
     lamN = 2.0 * (lmH + laH) / lo
@@ -369,7 +370,7 @@ def vexat_evaluate(x, a, lp, dlp, c, bank, dx, out):
 
     dlceAT = dlce / cosA
     dlt = dlp - dlceAT
-    dltN = dlt / lts
+    dltN = dlt / lts if elastic else 0.0
     dlceH = 0.5 * dlce
     dlceHN = dlceH / lo
     dlxH = dlceH - dlaH

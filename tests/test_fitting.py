@@ -329,3 +329,16 @@ def test_rigid_tendon_passive_refit_matches_the_rt_preset():
     assert fit.k_toe == pytest.approx(rt.passive_k_toe, rel=1e-6)
     assert fit.k_num == pytest.approx(1.9616, abs=1e-4)
     assert fit.residual_rms < 1e-3
+
+
+@needs_data
+def test_max_isometric_force_from_herzog_leonard():
+    from vexatlab.fitting.max_isometric_force import fit_max_isometric_force
+    from vexatlab.presets import cat_soleus
+
+    fit = fit_max_isometric_force(REF)
+    assert fit.max_isometric_force_N == pytest.approx(
+        cat_soleus().architecture.max_isometric_force_N, rel=1e-9
+    )
+    assert fit.peak_isometric_force_N == pytest.approx(21.95, abs=0.01)
+    assert 2440 <= fit.passive_row_1_based <= 5454

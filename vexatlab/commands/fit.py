@@ -364,6 +364,76 @@ def run_passive_force_length(reference_data, out_dir, params_file, tendon) -> di
     return {"fit": fit, "paths": paths}
 
 
+def run_max_isometric_force(reference_data, out_dir, params_file, tendon) -> dict:
+    from vexatlab.fitting._data import resolve_reference_data
+    from vexatlab.fitting.max_isometric_force import EXPECTED_N, fit_max_isometric_force
+
+    root = resolve_reference_data(reference_data)
+    base, label = _base_params(params_file, tendon)
+    fit = fit_max_isometric_force(root, architecture=_architecture_for_data(base))
+    expected = {"max_isometric_force_N": EXPECTED_N}
+    paths = write_fit_outputs(
+        "max_isometric_force",
+        out_dir,
+        result=fit.to_dict(),
+        updates=fit.parameter_updates(),
+        base=base,
+        base_label=label,
+        inputs={"architecture": _architecture_for_data(base)},
+        files=fit.files,
+        figure=_plot_fiso(root, fit),
+        expected=expected,
+        reference_data=root,
+    )
+    _echo_summary(
+        "max-isometric-force", paths, {"max_isometric_force_N": fit.max_isometric_force_N}, expected
+    )
+    return {"fit": fit, "paths": paths}
+
+
+def _plot_fiso(root, fit):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vexatlab.fitting._data import read_herzog_leonard_2002
+    from vexatlab.fitting.passive_force_length import FILES
+
+    hl = read_herzog_leonard_2002(Path(root) / FILES["herzog_leonard_2002_fig6_7a"])
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    ax.plot(hl["time_s"], hl["F43"], "-", lw=1, label="F43 (isometric, 0 mm)")
+    ax.axhline(
+        fit.peak_isometric_force_N,
+        color="C1",
+        ls="--",
+        label=f"peak {fit.peak_isometric_force_N:.3f} N",
+    )
+    ax.axhline(
+        fit.passive_force_N,
+        color="C2",
+        ls=":",
+        label=f"passive at l_o,left {fit.passive_force_N:.3f} N",
+    )
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("force (N)")
+    ax.set_title(f"f_o = {fit.max_isometric_force_N:.4f} N (Herzog & Leonard 2002)")
+    ax.legend(frameon=False, fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+@command.command(name="max-isometric-force")
+@_reference_option
+@_out_option
+@_base_options
+@_usage_errors
+def max_isometric_force_cmd(reference_data, out_dir, params_file, tendon) -> None:
+    """f_o^M from the Herzog & Leonard 2002 isometric and passive records (spec (e) step 1);
+    expected 21.4981 N."""
+    run_max_isometric_force(reference_data, out_dir, params_file, tendon)
+
+
 @command.command(name="passive-force-length")
 @_reference_option
 @_out_option

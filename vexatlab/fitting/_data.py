@@ -123,8 +123,16 @@ def read_series_blocks(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return out
 
 
-def read_herzog_leonard_2002(path: str | os.PathLike) -> dict[str, np.ndarray]:
+def read_herzog_leonard_2002(
+    path: str | os.PathLike, include_untimed: bool = False
+) -> dict[str, np.ndarray]:
     """Read a Herzog & Leonard 2002 Format B file (rows with a time value only).
+
+    Parameters
+    ----------
+    include_untimed : bool
+        Keep the rows without a time value (the F50/L50-only tail of the 6and7A file), with
+        empty fields read as 0 like MATLAB ``csvread``; row numbers then match the file's.
 
     Returns
     -------
@@ -138,7 +146,10 @@ def read_herzog_leonard_2002(path: str | os.PathLike) -> dict[str, np.ndarray]:
         for raw in fh:
             fields = raw.strip().split(",")
             if not fields or not fields[0].strip():
-                continue  # the untimed tail of the 6and7A file (F50/L50 only)
+                if not include_untimed or not any(f.strip() for f in fields):
+                    continue  # the untimed tail of the 6and7A file (F50/L50 only)
+                rows.append([float(f) if f.strip() else 0.0 for f in fields])
+                continue
             rows.append([float(f) if f.strip() else np.nan for f in fields])
     data = np.asarray(rows, dtype=float)
     out: dict[str, np.ndarray] = {}

@@ -3,7 +3,8 @@ cat soleus parameter sets from the data and compares them with the presets.
 
 Order, as the reference:
 
-1. passive force-length f^PE (Herzog & Leonard 2002; the elastic-tendon data mapping);
+1. maximum isometric force f_o^M and passive force-length f^PE (Herzog & Leonard 2002; the
+   elastic-tendon data mapping);
 2. tendon damping U (Netti et al. 1996) and titin geometry (Trombitás et al. 1998, Prado et
    al. 2005) — data-only fits;
 3. titin-actin damping β_A^PEVK with the bond location Q (Herzog & Leonard 2002 Fig. 7B trial
@@ -78,7 +79,11 @@ def fit_all(
         for rec in fit.files:
             files[rec["file"]] = rec
 
-    echo("fit all: 1/4 passive force-length (Herzog & Leonard 2002)")
+    from vexatlab.fitting.max_isometric_force import fit_max_isometric_force
+
+    echo("fit all: 1/4 maximum isometric force and passive force-length (Herzog & Leonard 2002)")
+    fiso = fit_max_isometric_force(root)
+    keep(fiso)
     passive = fit_passive_force_length(root)
     keep(passive)
     save_png(plot_passive_force_length(passive), out / "passive_force_length.png")
@@ -106,7 +111,7 @@ def fit_all(
     }
     for tendon in tendons:
         tag = "ET" if tendon == "elastic" else "RT"
-        updates: dict[str, float] = {}
+        updates: dict[str, float] = dict(fiso.parameter_updates())
         if tendon == "elastic":
             updates.update(passive.parameter_updates())
         else:

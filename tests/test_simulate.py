@@ -233,3 +233,15 @@ def test_cli_bad_input_one_line_error(tmp_path, args, message):
     assert res.exit_code == 2
     lines = [ln for ln in res.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and message in lines[0]
+
+
+def test_rabbit_fibril_rigid_zero_slack_unpennated():
+    presets = pytest.importorskip("vexatlab.presets")
+    p = presets.rabbit_psoas_fibril("linear")
+    t = np.linspace(0.0, 0.2, 21)
+    lp = np.full_like(t, p.architecture.optimal_fiber_length_m)
+    r = simulate("vexat", p, t, lp, np.zeros_like(t), 1.0, tendon="rigid")
+    # α_o = 0 and ℓsT = 0: the fiber is the path, and at ℓo, a = 1 the XE carries ~fiso
+    np.testing.assert_allclose(r.outputs["fiber_length_m"], lp, rtol=1e-15)
+    assert np.all(r.outputs["pennation_angle_rad"] == 0.0)
+    assert r.tendon_force_N[-1] == pytest.approx(p.architecture.max_isometric_force_N, rel=1e-3)

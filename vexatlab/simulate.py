@@ -525,7 +525,7 @@ def _scipy_integrate(kind, y0, t, c, bank, lp, dlp, ex, exc_fun, rtol, atol, max
     return np.ascontiguousarray(sol.y.T), {
         "method": "scipy",
         "scheme": "scipy.integrate.solve_ivp Radau IIA (order 5)",
-        "n_steps": int(sol.t.size),
+        "n_output_times": int(sol.t.size),
         "n_rhs": int(sol.nfev),
         "n_jacobian": int(sol.njev),
         "n_lu": int(sol.nlu),

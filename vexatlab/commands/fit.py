@@ -605,9 +605,9 @@ def titin_actin_cmd(reference_data, out_dir, params_file, tendon, fit_q, curve_q
 )
 @_usage_errors
 def all_cmd(reference_data, out_dir, tendons) -> None:
-    """The whole chain in the reference's order (passive f^PE, tendon damping, titin geometry,
-    titin-actin damping with Q, crossbridge Fig. 12) -> complete cat soleus parameter files
-    compared with the presets."""
+    """The whole chain in the reference's order (f_o and passive f^PE, tendon damping,
+    titin geometry, titin-actin damping with Q, crossbridge Fig. 12) -> complete cat soleus
+    parameter files (cat_soleus_ET.toml, cat_soleus_RT.toml) compared with the presets."""
     from vexatlab.fitting.chain import fit_all
 
     wanted = [t.strip() for t in tendons.split(",") if t.strip()]

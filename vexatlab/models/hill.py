@@ -31,6 +31,7 @@ from numba import njit
 
 from vexatlab.curves.bezier import curve_eval_pair
 from vexatlab.models import ModelError
+from vexatlab.models._curve_cache import STRIDE, cached_pair
 from vexatlab.models.kinematics import dalpha_dlce, fiber_from_along_tendon
 
 CURVE_FL = 0
@@ -198,11 +199,83 @@ def solve_damped_equilibrium(afl, fpe_cos, ft, cosA, beta, fv_row):
     return v, r
 
 
+#: Cache slot (after the curve rows) holding the last velocity solution, the warm start.
+CACHE_VHAT = STRIDE * N_CURVES
+#: Size of a Hill integrator cache (:func:`vexatlab.models._curve_cache.new_curve_cache`).
+CACHE_SIZE = CACHE_VHAT + 1
+
+
+@njit(cache=True)
+def solve_damped_equilibrium_warm(v0, afl, fpe_cos, ft, cosA, beta, fv_row):
+    """:func:`solve_damped_equilibrium` by Newton from a nearby solution v0.
+
+    Inside an integration consecutive solves differ by a stage or a finite-difference
+    perturbation, so Newton from the previous v̂ converges in one to three iterations instead of
+    the bracket search plus ~5 iterations from v̂ = 0. The same stopping rules as the cold solve
+    apply (|residual| ≤ 1e-13 normalised force, or a negligible step); every evaluated point
+    narrows a bracket, and a step leaving it, a non-increasing residual or slow progress hands
+    over to the bracketed cold solve.
+
+    Returns
+    -------
+    (v̂, residual, f^V(v̂), f^V'(v̂))
+        The curve value and slope come from the last evaluation, which is at v̂.
+    """
+    target = ft - fpe_cos
+    lo = -math.inf
+    hi = math.inf
+    v = v0
+    if np.isfinite(v):
+        for _ in range(8):
+            f, d = curve_eval_pair(fv_row, v)
+            r = (afl * f + beta * v) * cosA - target
+            dr = (afl * d + beta) * cosA
+            if abs(r) <= 1e-13:
+                return v, r, f, d
+            if not (dr > 0.0 and np.isfinite(r)):
+                break
+            if r > 0.0:
+                hi = v
+            else:
+                lo = v
+            vn = v - r / dr
+            if not (lo < vn < hi):
+                if not (np.isfinite(lo) and np.isfinite(hi)):
+                    break
+                vn = 0.5 * (lo + hi)
+            if abs(vn - v) <= 1e-15 * max(1.0, abs(v)):
+                f, d = curve_eval_pair(fv_row, vn)
+                return vn, (afl * f + beta * vn) * cosA - target, f, d
+            v = vn
+    v, r = solve_damped_equilibrium(afl, fpe_cos, ft, cosA, beta, fv_row)
+    f, d = curve_eval_pair(fv_row, v)
+    return v, r, f, d
+
+
 @njit(cache=True)
 def hill_evaluate(x, a, lp, dlp, c, bank, dx, out):
     """Hill model derivative (ET: [ℓ̇^M_AT]; RT: nothing) and outputs (:data:`OUTPUT_NAMES`).
 
     ``a`` must already be clamped to [a_min, 1].
+    """
+    hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), True)
+
+
+@njit(cache=True)
+def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
+    """:func:`hill_evaluate` with a curve cache and optional outputs (the integrator's path).
+
+    Parameters
+    ----------
+    x, a, lp, dlp, c, bank, dx, out
+        As :func:`hill_evaluate`.
+    cache : float64[:]
+        Empty (no caching: exactly :func:`hill_evaluate`) or a cache of :data:`CACHE_SIZE`
+        slots, which also warm-starts the velocity solve from the previous solution
+        (:func:`solve_damped_equilibrium_warm`; same convergence test, so v̂ agrees with the
+        cold solve to the solver tolerance rather than bit for bit).
+    want_outputs : bool
+        Write ``out``; without it only ``dx`` is computed.
     """
     fiso = c[H_FISO]
     lo = c[H_LOPT]
@@ -224,17 +297,26 @@ def hill_evaluate(x, a, lp, dlp, c, bank, dx, out):
     lceN = lce / lo
     lt = lp - lceAT if elastic else lts
     ltN = lt / lts if elastic else 1.0
-    fpe, kpe = curve_eval_pair(bank[CURVE_PE], lceN)
-    fal, kal = curve_eval_pair(bank[CURVE_FL], lceN)
+    fpe, kpe = cached_pair(bank, CURVE_PE, lceN, cache)
+    fal, kal = cached_pair(bank, CURVE_FL, lceN, cache)
     if elastic:
-        ft, kft = curve_eval_pair(bank[CURVE_FT], ltN)
-        vhat, resid = solve_damped_equilibrium(a * fal, fpe * cosA, ft, cosA, beta, bank[CURVE_FV])
+        ft, kft = cached_pair(bank, CURVE_FT, ltN, cache)
+        if cache.shape[0] > CACHE_VHAT:
+            vhat, resid, fv, kfv = solve_damped_equilibrium_warm(
+                cache[CACHE_VHAT], a * fal, fpe * cosA, ft, cosA, beta, bank[CURVE_FV]
+            )
+            if np.isfinite(vhat):
+                cache[CACHE_VHAT] = vhat
+        else:
+            vhat, resid = solve_damped_equilibrium(
+                a * fal, fpe * cosA, ft, cosA, beta, bank[CURVE_FV]
+            )
+            fv, kfv = curve_eval_pair(bank[CURVE_FV], vhat)
         dlce = vhat * lo * vmax
         if lce < c[H_LMIN]:
             dlce = 0.0
             clamped = True
         dlceAT = dlce / cosA
-        fv, kfv = curve_eval_pair(bank[CURVE_FV], vhat)
         dx[0] = 0.0 if clamped and dlceAT < 0.0 else dlceAT
         if clamped and dlceAT < 0.0:
             dlceAT = 0.0
@@ -242,8 +324,10 @@ def hill_evaluate(x, a, lp, dlp, c, bank, dx, out):
         dlceAT = dlp
         dlce = dlp * cosA
         vhat = dlce / (lo * vmax)
-        fv, kfv = curve_eval_pair(bank[CURVE_FV], vhat)
+        fv, kfv = cached_pair(bank, CURVE_FV, vhat, cache)
         resid = 0.0
+    if not want_outputs:
+        return
     ffN = a * fal * fv + fpe + beta * vhat
     if elastic:
         ftN = ft

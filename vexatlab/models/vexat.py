@@ -15,7 +15,8 @@ the numerical damping β^ε acts on the half velocity, the tendon damping is U·
 ℓ^M_AT/ℓo. ET fiber velocity comes from the closed-form linear force balance (step 17).
 
 Everything compiled lives in :func:`vexat_evaluate`, which writes the derivative and every
-output (:data:`OUTPUT_NAMES`) into preallocated arrays.
+output (:data:`OUTPUT_NAMES`) into preallocated arrays; :func:`vexat_evaluate_cached` is the
+same computation with a curve cache and the outputs optional (the integrator's path).
 
 References
 ----------
@@ -31,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from vexatlab.curves.bezier import curve_eval, curve_eval_pair
 from vexatlab.models import ModelError
+from vexatlab.models._curve_cache import cached_pair, cached_value
 from vexatlab.models.kinematics import dalpha_dlce, fiber_along_tendon, fiber_from_along_tendon
 
 # ---- curve bank rows --------------------------------------------------------------------------
@@ -287,6 +288,24 @@ def vexat_evaluate(x, a, lp, dlp, c, bank, dx, out):
     out : float64[N_OUTPUTS]
         Receives the outputs of :data:`OUTPUT_NAMES`.
     """
+    vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), True)
+
+
+@njit(cache=True)
+def vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
+    """:func:`vexat_evaluate` with a curve cache and optional outputs (the integrator's path).
+
+    Parameters
+    ----------
+    x, a, lp, dlp, c, bank, dx, out
+        As :func:`vexat_evaluate`.
+    cache : float64[:]
+        A :func:`vexatlab.models._curve_cache.new_curve_cache` (``N_CURVES`` rows) for this
+        ``bank``, or an empty array (no caching). Cached evaluations are identical to fresh ones.
+    want_outputs : bool
+        Write ``out``; without it only ``dx`` is computed (the outputs are only needed at the
+        output samples, not at every stage of every step).
+    """
     fiso = c[C_FISO]
     lo = c[C_LOPT]
     lts = c[C_LTSLK]
@@ -323,38 +342,38 @@ def vexat_evaluate(x, a, lp, dlp, c, bank, dx, out):
 
     # step 7: f^L at the full-sarcomere equivalent 2(ℓ^S_H + L^M_H)/ℓo
     lamN = 2.0 * (lmH + laH) / lo
-    flN = curve_eval(bank[CURVE_FL], lamN, 0)
+    flN = cached_value(bank, CURVE_FL, lamN, cache)
     kxHNN = a * flN * c[C_KX]
     betaxHNN = a * flN * c[C_BETAX]
 
-    f1kHN, k1HNN = curve_eval_pair(bank[CURVE_F1], l1HN)
+    f1kHN, k1HNN = cached_pair(bank, CURVE_F1, l1HN, cache)
     f1kHN *= c[C_SCALEP]
     k1HNN *= c[C_SCALEP]
-    f2kHN, k2HNN = curve_eval_pair(bank[CURVE_F2], l2HN)
+    f2kHN, k2HNN = cached_pair(bank, CURVE_F2, l2HN, cache)
     f2kHN *= c[C_SCALED]
     k2HNN *= c[C_SCALED]
-    fEcmfcnHN, kEcmHNN = curve_eval_pair(bank[CURVE_ECM], lceHN)
+    fEcmfcnHN, kEcmHNN = cached_pair(bank, CURVE_ECM, lceHN, cache)
     fEcmfcnHN *= c[C_SCALEECM]
     kEcmHNN *= c[C_SCALEECM]
 
     fTfcnN = 0.0
     kTNN = math.inf
     if elastic:
-        fTfcnN, kTNN = curve_eval_pair(bank[CURVE_FT], ltN)
+        fTfcnN, kTNN = cached_pair(bank, CURVE_FT, ltN, cache)
 
     # step 12: the compressive element takes the along-tendon length
-    fCpN, kCpN = curve_eval_pair(bank[CURVE_KE], lceAT / lo)
+    fCpN, kCpN = cached_pair(bank, CURVE_KE, lceAT / lo, cache)
 
     # ---- B. velocity level --------------------------------------------------------------
     dlaNN = 2.0 * dlaH / (lo * vmax)
     # the reference always scales the argument by s^V; with the calibrated curve the two
     # factors cancel (spec §7.2), with the raw curve vmax is effectively vmax/s^V
-    fvN = curve_eval(bank[CURVE_FV], dlaNN * c[C_SV], 0)
+    fvN = cached_value(bank, CURVE_FV, dlaNN * c[C_SV], cache)
     betaEcmHNN = c[C_BETAECM] * fEcmfcnHN + c[C_BETAEPS]
     betaTNN = 0.0
     if elastic:
         betaTNN = (
-            curve_eval(bank[CURVE_KT], ltN, 0) * c[C_UTDAMP]
+            cached_value(bank, CURVE_KT, ltN, cache) * c[C_UTDAMP]
             + c[C_DFTMAX] * c[C_BETACT]
             + c[C_BETAEPS]
         )
@@ -413,6 +432,8 @@ def vexat_evaluate(x, a, lp, dlp, c, bank, dx, out):
         dx[0] = ddlaH
         dx[1] = dlaH
         dx[2] = dl1H
+    if not want_outputs:
+        return
 
     # ---- F. outputs ------------------------------------------------------------------------
     out[O_FT] = fTN * fiso

@@ -14,7 +14,10 @@ last stage evaluation is reused as the first of the next step.
 
 The pieces are separate so they can be swapped (diffrax style):
 
-* the vector field is :func:`vexatlab.simulation.system.system_rhs` (model + inputs);
+* the vector field is :func:`vexatlab.simulation.system.system_eval` (model + inputs) without
+  the model outputs (those are evaluated once per output sample, :func:`evaluate_outputs`) and
+  with a per-trial curve cache, so a finite-difference column only re-evaluates the curves whose
+  argument the perturbed state changes (bit-identical to evaluating them afresh);
 * the steppers are :func:`_rodas4_step` and :func:`_ros23_step`;
 * the step-size controller is :func:`_propose_step` (elementary controller, safety 0.8,
   growth in [0.1, 5]) with the error norm :func:`_error_norm` (MATLAB ``NormControl`` 2-norm,
@@ -38,7 +41,7 @@ import math
 import numpy as np
 from numba import njit
 
-from vexatlab.simulation.system import system_rhs
+from vexatlab.simulation.system import CACHE_SIZE, system_eval, system_rhs
 
 _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
@@ -165,7 +168,7 @@ def _propose_step(h, err_norm, err_order):
 
 
 @njit(cache=True)
-def _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out):
+def _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, cache):
     """Forward-difference Jacobian ∂f/∂y into J and ∂f/∂t into ft."""
     n = y.shape[0]
     for j in range(n):
@@ -173,12 +176,12 @@ def _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out):
     for j in range(n):
         delta = _SQRT_EPS * max(abs(y[j]), 1e-5)
         yp[j] = y[j] + delta
-        system_rhs(kind, t, yp, c, bank, tin, lpv, dlpv, ex, fp, out)
+        system_eval(kind, t, yp, c, bank, tin, lpv, dlpv, ex, fp, out, cache, False)
         for i in range(n):
             J[i, j] = (fp[i] - f0[i]) / delta
         yp[j] = y[j]
     dt = _SQRT_EPS * max(abs(t), 1e-3)
-    system_rhs(kind, t + dt, y, c, bank, tin, lpv, dlpv, ex, fp, out)
+    system_eval(kind, t + dt, y, c, bank, tin, lpv, dlpv, ex, fp, out, cache, False)
     for i in range(n):
         ft[i] = (fp[i] - f0[i]) / dt
 
@@ -209,6 +212,7 @@ def _ros23_step(
     err,
     tmp,
     out,
+    cache,
 ):
     """One Shampine-Reichelt step from (t, y) with f0 = f(t, y); False if W is singular.
 
@@ -227,14 +231,14 @@ def _ros23_step(
     _lu_solve(W, piv, k1)
     for i in range(n):
         tmp[i] = y[i] + 0.5 * h * k1[i]
-    system_rhs(kind, t + 0.5 * h, tmp, c, bank, tin, lpv, dlpv, ex, f1, out)
+    system_eval(kind, t + 0.5 * h, tmp, c, bank, tin, lpv, dlpv, ex, f1, out, cache, False)
     for i in range(n):
         k2[i] = f1[i] - k1[i]
     _lu_solve(W, piv, k2)
     for i in range(n):
         k2[i] += k1[i]
         ynew[i] = y[i] + h * k2[i]
-    system_rhs(kind, t + h, ynew, c, bank, tin, lpv, dlpv, ex, f2, out)
+    system_eval(kind, t + h, ynew, c, bank, tin, lpv, dlpv, ex, f2, out, cache, False)
     for i in range(n):
         k3[i] = f2[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + hd * ft[i]
     _lu_solve(W, piv, k3)
@@ -245,7 +249,7 @@ def _ros23_step(
 
 @njit(cache=True)
 def _rodas4_step(
-    kind, t, h, y, f0, J, ft, c, bank, tin, lpv, dlpv, ex, W, piv, K, ynew, err, tmp, fs, out
+    kind, t, h, y, f0, J, ft, c, bank, tin, lpv, dlpv, ex, W, piv, K, ynew, err, tmp, fs, out, cache
 ):
     """One RODAS step (order 4, embedded order 3) from (t, y) with f0 = f(t, y).
 
@@ -273,7 +277,9 @@ def _rodas4_step(
                 if st == 5:
                     acc += K[4, i]  # stage 6 is evaluated at the embedded solution
                 tmp[i] = acc
-            system_rhs(kind, t + _RALPHA[st] * h, tmp, c, bank, tin, lpv, dlpv, ex, fs, out)
+            system_eval(
+                kind, t + _RALPHA[st] * h, tmp, c, bank, tin, lpv, dlpv, ex, fs, out, cache, False
+            )
         for i in range(n):
             rhs = fs[i] + _RD[st] * h * ft[i]
             for j in range(st):
@@ -284,7 +290,7 @@ def _rodas4_step(
         # stiffly accurate: y1 = (y0 + Σ a5j U_j + U_5) + U_6
         ynew[i] = tmp[i] + K[5, i]
         err[i] = K[5, i]
-    system_rhs(kind, t + h, ynew, c, bank, tin, lpv, dlpv, ex, fs, out)
+    system_eval(kind, t + h, ynew, c, bank, tin, lpv, dlpv, ex, fs, out, cache, False)
     return True
 
 
@@ -338,6 +344,8 @@ def integrate(
     """
     n = y0.shape[0]
     out = np.empty(n_out_scratch)
+    # curve evaluations shared between the stage and finite-difference calls of one trial
+    cache = np.full(CACHE_SIZE, np.nan)
     y = y0.copy()
     f0 = np.empty(n)
     J = np.empty((n, n))
@@ -365,7 +373,7 @@ def integrate(
     t = t_out[0]
     for i in range(n):
         y_out[0, i] = y[i]
-    system_rhs(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out)
+    system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out, cache, False)
     nrhs += 1
     h = min(max_step, 1e-5)
     iout = 1
@@ -378,7 +386,7 @@ def integrate(
         t_target = t_out[iout]
         if ibrk < nb and breaks[ibrk] < t_target:
             t_target = breaks[ibrk]
-        _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out)
+        _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, cache)
         njac += 1
         nrhs += n + 1
         en = 0.0
@@ -421,6 +429,7 @@ def integrate(
                     tmp,
                     fs,
                     out,
+                    cache,
                 )
                 for i in range(n):
                     f2[i] = fs[i]
@@ -451,6 +460,7 @@ def integrate(
                     err,
                     tmp,
                     out,
+                    cache,
                 )
                 nrhs += 2
             if not ok:
@@ -488,7 +498,7 @@ def integrate(
             if ibrk < nb and t >= breaks[ibrk]:
                 ibrk += 1
                 # the vector field may jump at a breakpoint: restart from a fresh derivative
-                system_rhs(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out)
+                system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out, cache, False)
                 nrhs += 1
             if t >= t_out[iout]:
                 for i in range(n):

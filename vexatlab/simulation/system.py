@@ -10,15 +10,18 @@ State y = [a, muscle states...] (the reference wrapper
   t_on ≤ t ≤ t_off inclusive, else a baseline).
 
 Model kinds: :data:`KIND_VEXAT` and :data:`KIND_HILL` (the tendon type is in the constants).
-Everything here is numba-compiled and allocation-free.
+Everything here is numba-compiled and allocation-free; the integrator calls
+:func:`system_eval` with a curve cache and without outputs.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from vexatlab.models import hill as _hill
 from vexatlab.models import vexat as _vx
+from vexatlab.models._curve_cache import STRIDE
 from vexatlab.models.activation import activation_derivative
 
 KIND_VEXAT = 0
@@ -38,16 +41,38 @@ def interp_linear(t, ts, vs):
         return vs[0]
     if t >= ts[n - 1]:
         return vs[n - 1]
+    lo = _bracket(t, ts)
+    hi = lo + 1
+    w = (t - ts[lo]) / (ts[hi] - ts[lo])
+    return vs[lo] + w * (vs[hi] - vs[lo])
+
+
+@njit(cache=True)
+def _bracket(t, ts):
+    """lo with ts[lo] ≤ t < ts[lo + 1] for ts[0] < t < ts[-1] (bisection)."""
     lo = 0
-    hi = n - 1
+    hi = ts.shape[0] - 1
     while hi - lo > 1:
         mid = (lo + hi) >> 1
         if ts[mid] <= t:
             lo = mid
         else:
             hi = mid
+    return lo
+
+
+@njit(cache=True)
+def interp_linear_pair(t, ts, vs, ws):
+    """:func:`interp_linear` of two sample sets on the same times with one search."""
+    n = ts.shape[0]
+    if t <= ts[0]:
+        return vs[0], ws[0]
+    if t >= ts[n - 1]:
+        return vs[n - 1], ws[n - 1]
+    lo = _bracket(t, ts)
+    hi = lo + 1
     w = (t - ts[lo]) / (ts[hi] - ts[lo])
-    return vs[lo] + w * (vs[hi] - vs[lo])
+    return vs[lo] + w * (vs[hi] - vs[lo]), ws[lo] + w * (ws[hi] - ws[lo])
 
 
 @njit(cache=True)
@@ -67,22 +92,40 @@ def activation_constants(kind, c):
     return c[_hill.H_TAUA], c[_hill.H_TAUD], c[_hill.H_AMIN]
 
 
+#: Size of a curve cache that serves every model kind (see :func:`system_eval`).
+CACHE_SIZE = max(STRIDE * _vx.N_CURVES, _hill.CACHE_SIZE)
+
+
 @njit(cache=True)
 def system_rhs(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out):
     """dy/dt of the prescribed-path system at time t; model outputs go to ``out``."""
-    lp = interp_linear(t, tin, lpv)
-    dlp = interp_linear(t, tin, dlpv)
+    return system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out, np.empty(0), True)
+
+
+@njit(cache=True)
+def system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out, cache, want_outputs):
+    """:func:`system_rhs` with a curve cache and optional outputs (the integrator's path).
+
+    ``cache`` is a NaN-filled float64 array of :data:`CACHE_SIZE` slots kept for one curve bank
+    (or empty: no caching); ``want_outputs`` False skips the model outputs.
+
+    Returns (clamped activation, excitation, ℓ^P, ℓ̇^P) at t.
+    """
+    lp, dlp = interp_linear_pair(t, tin, lpv, dlpv)
     u = excitation_at(t, ex)
     tau_a, tau_d, amin = activation_constants(kind, c)
     dadt, ac = activation_derivative(u, y[0], tau_a, tau_d, amin)
     dy[0] = dadt
     if kind == KIND_VEXAT:
-        _vx.vexat_evaluate(y[1:], ac, lp, dlp, c, bank, dy[1:], out)
+        _vx.vexat_evaluate_cached(y[1:], ac, lp, dlp, c, bank, dy[1:], out, cache, want_outputs)
     else:
         if y.shape[0] > 1:
-            _hill.hill_evaluate(y[1:], ac, lp, dlp, c, bank, dy[1:], out)
-        else:
-            # rigid-tendon Hill: stateless; evaluate into scratch slots of out
-            _hill.hill_evaluate(y, ac, lp, dlp, c, bank, dy, out)
+            _hill.hill_evaluate_cached(
+                y[1:], ac, lp, dlp, c, bank, dy[1:], out, cache, want_outputs
+            )
+        elif want_outputs:
+            # rigid-tendon Hill: stateless, so the derivative is the activation's alone and the
+            # model only runs for its outputs; evaluate into scratch slots of out
+            _hill.hill_evaluate_cached(y, ac, lp, dlp, c, bank, dy, out, cache, want_outputs)
             dy[0] = dadt
     return ac, u, lp, dlp

@@ -1,9 +1,23 @@
-"""`vexatlab simulate`: simulate one prescribed-length trial and write its CSV and manifest.
+"""`vexatlab simulate`: simulate one prescribed-length trial and write its CSV and summary.
 
-Writes ``DIR/trial.csv`` (one row per output time; column names carry units) and
-``DIR/manifest.json`` (every option, the operating point, the excitation, solver settings and
-statistics, package versions). Bad input gets a one-line ``Error:`` naming the field, the value
-and the allowed range, and exit status 2.
+Writes, to ``--out DIR``:
+
+* ``trial.csv``: one row per output time; column names carry units. ``length_change_m`` is the
+  path length minus the operating-point path length ℓ^P_0, so the file feeds ``vexatlab sysid``
+  directly (``--input length_change_m --output tendon_force_N --velocity-col
+  path_velocity_m_per_s``);
+* ``manifest.json``: every option, the operating point, the excitation, solver settings and
+  statistics, package versions;
+* ``trial.json``: the manifest plus a ``summary`` (initial/final/min/max tendon force, activation,
+  target vs reached force, wall time);
+* ``trial.png`` with ``--plot``: length change, tendon force, stiffness and damping against time.
+
+``--force`` (alias ``--force-N``) picks the excitation by the reference's closed-form static Hill
+rule at the Kirsch operating point (spec kirsch1994 §2.2); the force actually reached (the
+equilibrium tendon force at t₀) is reported beside the target. Bad input (a waveform with NaN/inf,
+non-increasing time or fewer than 2 samples, a path length that puts the fiber at α ≥ 90° or makes
+the tendon too slack for the model, activation outside [0, 1], an unknown preset, ...) gets a
+one-line ``Error:`` naming the problem, and exit status 2.
 """
 
 from __future__ import annotations
@@ -14,6 +28,7 @@ import os
 import platform
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import click
@@ -54,11 +69,16 @@ def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
     return value
 
 
-def _atomic_write(path: Path, text: str) -> None:
+def _atomic_write(path: Path, data: str | bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
+        if isinstance(data, bytes):
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+        else:
+            with os.fdopen(fd, "w", newline="") as fh:
+                fh.write(data)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
@@ -106,12 +126,20 @@ def _load_waveform(path: str, column: str | None, velocity_column: str | None):
         column = length_cols[0]
     if column not in df.columns:
         _fail(f"--column = {column!r} is not in {path!r}; allowed: {', '.join(length_cols) or '-'}")
-    t = df["time_s"].to_numpy(dtype=float)
-    x = df[column].to_numpy(dtype=float)
-    if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
-        _fail(f"--waveform: the 'time_s' column of {path!r} must be finite and increasing")
+    t = pd.to_numeric(df["time_s"], errors="coerce").to_numpy(dtype=float)
+    x = pd.to_numeric(df[column], errors="coerce").to_numpy(dtype=float)
+    if t.size < 2:
+        _fail(f"--waveform = {path!r} has {t.size} sample(s); at least 2 are needed")
+    if not np.all(np.isfinite(t)):
+        _fail(f"--waveform: the 'time_s' column of {path!r} contains NaN, inf or non-numbers")
+    if not np.all(np.diff(t) > 0):
+        k = int(np.argmax(np.diff(t) <= 0)) + 1
+        _fail(
+            f"--waveform: the 'time_s' column of {path!r} must be strictly increasing; row {k} "
+            f"has t = {t[k]:g} s after t = {t[k - 1]:g} s"
+        )
     if not np.all(np.isfinite(x)):
-        _fail(f"--column = {column!r} contains NaN or inf")
+        _fail(f"--column = {column!r} contains NaN, inf or non-numbers")
     if velocity_column is None:
         twin = None
         if column.startswith("length_") and column.endswith("_m"):
@@ -121,16 +149,19 @@ def _load_waveform(path: str, column: str | None, velocity_column: str | None):
     if velocity_column is not None:
         if velocity_column not in df.columns:
             _fail(f"--velocity-column = {velocity_column!r} is not in {path!r}")
-        v = df[velocity_column].to_numpy(dtype=float)
+        v = pd.to_numeric(df[velocity_column], errors="coerce").to_numpy(dtype=float)
         source = f"column {velocity_column}"
     else:
-        from perturbations import spectral_derivative
+        from perturbations import PerturbationInputError, spectral_derivative
 
         fs = (t.size - 1) / (t[-1] - t[0])
-        v = spectral_derivative(x, fs)
+        try:
+            v = spectral_derivative(x, fs)
+        except PerturbationInputError as exc:
+            _fail(f"--waveform: no path velocity ({str(exc).splitlines()[0]})")
         source = "spectral derivative of the length change"
     if not np.all(np.isfinite(v)):
-        _fail("the path velocity contains NaN or inf")
+        _fail("the path velocity contains NaN, inf or non-numbers")
     return t, x, v, column, source
 
 
@@ -160,6 +191,7 @@ def _load_waveform(path: str, column: str | None, velocity_column: str | None):
 @click.option("--ramp-end-s", default=None, help="Ramp end time [s].")
 @click.option("--activation", default=None, help="Constant excitation in [0, 1].")
 @click.option(
+    "--force",
     "--force-N",
     "force_N",
     default=None,
@@ -192,8 +224,12 @@ def _load_waveform(path: str, column: str | None, velocity_column: str | None):
 @click.option(
     "--out", "out_dir", default=None, help="Output directory (required; created if missing)."
 )
+@click.option(
+    "--plot", is_flag=True, help="Also write DIR/trial.png (length, force, stiffness, damping)."
+)
 def command(**opts) -> None:
-    """Simulate one prescribed-length trial; write DIR/trial.csv and DIR/manifest.json."""
+    """Simulate one prescribed-length trial; write DIR/trial.csv, manifest.json and trial.json
+    (and trial.png with --plot)."""
     try:
         _run(opts)
     except _InputError as exc:
@@ -205,6 +241,7 @@ def _run(opts: dict) -> None:
     from vexatlab import simulate as sim
     from vexatlab.models import ModelError
 
+    wall0 = time.perf_counter()
     for name, key in (("--model", "model"), ("--out", "out_dir")):
         if opts[key] is None:
             _fail(f"{name} is required")
@@ -216,7 +253,7 @@ def _run(opts: dict) -> None:
     max_step = _number("--max-step-s", opts["max_step_s"], 0.0, lo_open=True)
     fs = _number("--fs-hz", opts["fs_hz"], 0.0, lo_open=True)
     if opts["activation"] is not None and opts["force_N"] is not None:
-        _fail("--activation and --force-N are mutually exclusive; give one")
+        _fail("--activation and --force are mutually exclusive; give one")
     if opts["waveform"] is not None and opts["ramp_change_m"] is not None:
         _fail("--waveform and --ramp-change-m are mutually exclusive; give one")
 
@@ -228,7 +265,7 @@ def _run(opts: dict) -> None:
         try:
             params = MuscleParameters.from_toml(opts["params_file"])
         except Exception as exc:  # noqa: BLE001 - report the parser's message in one line
-            _fail(f"--params = {opts['params_file']!r}: {str(exc).splitlines()[0]}")
+            _fail(f"--params = {opts['params_file']!r}: {_first_line(exc)}")
         if getattr(params, "tendon", tendon) != tendon:
             params = params.replace(tendon=tendon)
         preset = None
@@ -257,6 +294,11 @@ def _run(opts: dict) -> None:
             if t_end is not None:
                 keep = t <= t_end + 1e-12
                 t, dx, v = t[keep], dx[keep], v[keep]
+                if t.size < 2:
+                    _fail(
+                        f"--t-end = {t_end:g} s leaves {t.size} waveform sample(s); at least 2 "
+                        "are needed"
+                    )
         else:
             t_end = _number("--t-end", opts["t_end"], 0.0, lo_open=True)
             t_end = 1.0 if t_end is None else t_end
@@ -271,16 +313,18 @@ def _run(opts: dict) -> None:
             else:
                 dx, v = np.zeros_like(t), np.zeros_like(t)
                 velocity_source = "constant path"
+        path = lp0 + dx
+        _check_path(params, tendon, t, path)
 
         if opts["activation"] is not None:
             a = _number("--activation", opts["activation"], 0.0, 1.0)
             force_target = None
         else:
-            force_target = _number("--force-N", opts["force_N"] or 5.0, 0.0, lo_open=True)
+            force_target = _number("--force", opts["force_N"] or 5.0, 0.0, lo_open=True)
             a = sim.kirsch_activation(params, lp0, force_target)
             if not a <= 1.0:
                 _fail(
-                    f"--force-N = {force_target} needs excitation {a:.4g}; allowed range of the "
+                    f"--force = {force_target} N needs excitation {a:.4g}; allowed range of the "
                     f"excitation is [0, 1]"
                 )
         t_on = _number("--excitation-on-s", opts["excitation_on_s"])
@@ -292,21 +336,24 @@ def _run(opts: dict) -> None:
                 float(a), -math.inf if t_on is None else t_on, math.inf if t_off is None else t_off
             )
 
-        result = sim.simulate(
-            model,
-            params,
-            t,
-            lp0 + dx,
-            v,
-            excitation,
-            hill_fiber_damping=damping,
-            rtol=rtol,
-            atol=atol,
-            max_step_s=max_step,
-            method=method,
-        )
+        try:
+            result = sim.simulate(
+                model,
+                params,
+                t,
+                path,
+                v,
+                excitation,
+                hill_fiber_damping=damping,
+                rtol=rtol,
+                atol=atol,
+                max_step_s=max_step,
+                method=method,
+            )
+        except ModelError as exc:
+            _fail(_explain_model_error(exc, params, tendon, t, path))
     except ModelError as exc:
-        _fail(str(exc).splitlines()[0])
+        _fail(_first_line(exc))
 
     out = Path(opts["out_dir"])
     try:
@@ -314,7 +361,11 @@ def _run(opts: dict) -> None:
     except OSError as exc:
         _fail(f"--out = {opts['out_dir']!r} cannot be created ({exc.strerror})")
     df = result.to_dataframe()
+    # the length change ℓ^P − ℓ^P_0: the sysid input without a DC offset
+    df.insert(df.columns.get_loc("path_length_m") + 1, "length_change_m", df["path_length_m"] - lp0)
     _atomic_write(out / "trial.csv", df.to_csv(index=False, float_format="%.12g"))
+    f = result.tendon_force_N
+    reached = float(f[0])
     manifest = {
         "command": "vexatlab simulate",
         "options": {k: v for k, v in opts.items()},
@@ -333,8 +384,143 @@ def _run(opts: dict) -> None:
         "columns": list(df.columns),
         "versions": _versions(),
     }
-    _atomic_write(out / "manifest.json", json.dumps(manifest, indent=2, default=str) + "\n")
-    click.echo(
-        f"wrote {out / 'trial.csv'} ({t.size} samples, final tendon force "
-        f"{result.tendon_force_N[-1]:.6g} N, {result.solver['wall_time_s']:.3g} s)"
+    _atomic_write(out / "manifest.json", _json(manifest))
+    files = ["trial.csv", "manifest.json", "trial.json"]
+    if opts["plot"]:
+        _atomic_write(out / "trial.png", _plot(result, lp0, model, tendon, params))
+        files.append("trial.png")
+    act = result.activation
+    summary = {
+        "initial_tendon_force_N": reached,
+        "final_tendon_force_N": float(f[-1]),
+        "min_tendon_force_N": float(np.min(f)),
+        "max_tendon_force_N": float(np.max(f)),
+        "excitation": float(a),
+        "initial_activation": float(act[0]),
+        "final_activation": float(act[-1]),
+        "min_activation": float(np.min(act)),
+        "max_activation": float(np.max(act)),
+        "target_force_N": force_target,
+        "reached_force_N": reached,
+        "force_error_N": None if force_target is None else reached - force_target,
+        "duration_s": float(t[-1] - t[0]),
+        "n_samples": int(t.size),
+        "simulation_wall_time_s": float(result.solver["wall_time_s"]),
+        "wall_time_s": time.perf_counter() - wall0,
+        "files": files,
+    }
+    _atomic_write(out / "trial.json", _json({**manifest, "summary": summary}))
+    force_note = (
+        f"target force {force_target:g} N, reached {reached:.6g} N at excitation {a:.6g}"
+        if force_target is not None
+        else f"excitation {a:.6g}, initial tendon force {reached:.6g} N"
     )
+    click.echo(
+        f"wrote {out / 'trial.csv'} ({t.size} samples; {force_note}; final tendon force "
+        f"{f[-1]:.6g} N; {result.solver['wall_time_s']:.3g} s)"
+    )
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else exc.__class__.__name__
+
+
+def _json_clean(obj):
+    """JSON-safe copy: non-finite floats become null, numpy scalars plain numbers."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): _json_clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_clean(v) for v in obj]
+    if hasattr(obj, "item") and getattr(obj, "ndim", 1) == 0:
+        return _json_clean(obj.item())
+    return obj
+
+
+def _json(obj) -> str:
+    return json.dumps(_json_clean(obj), indent=2, default=str, allow_nan=False) + "\n"
+
+
+def _check_path(params, tendon: str, t: np.ndarray, path: np.ndarray) -> None:
+    """Reject path lengths outside the models' domain before simulating.
+
+    A rigid tendon fixes the fiber along the tendon at ℓ^P − ℓsT; at or below 0 the fiber would
+    stand at α ≥ 90° (the reference silently loses the sign there, spec model.md §1.5).
+    """
+    if not np.all(np.isfinite(path) & (path > 0.0)):
+        k = int(np.argmax(~(np.isfinite(path) & (path > 0.0))))
+        _fail(f"path length {path[k]:.6g} m at t = {t[k]:.6g} s; allowed range (0, inf) m")
+    if tendon == "rigid":
+        lts = float(params.architecture.tendon_slack_length_m)
+        lat = path - lts
+        if not np.all(lat > 0.0):
+            k = int(np.argmin(lat))
+            _fail(
+                f"path length {path[k]:.6g} m at t = {t[k]:.6g} s puts the rigid-tendon fiber at "
+                f"α ≥ 90° (path − tendon slack length = {lat[k]:.3g} m ≤ 0); the path must exceed "
+                f"the tendon slack length {lts:.6g} m"
+            )
+
+
+def _explain_model_error(exc, params, tendon: str, t: np.ndarray, path: np.ndarray) -> str:
+    """One line naming the problem when the model cannot follow the path."""
+    msg = _first_line(exc)
+    if tendon != "elastic" or not ("equilibrium" in msg or "integration failed" in msg):
+        return msg
+    arch = params.architecture
+    lo, lts = float(arch.optimal_fiber_length_m), float(arch.tendon_slack_length_m)
+    lat_o = lo * math.cos(float(arch.pennation_angle_rad))
+    k = int(np.argmin(path))
+    if path[k] < lat_o + lts:
+        return (
+            f"path length {path[k]:.6g} m at t = {t[k]:.6g} s makes the elastic tendon shorter "
+            f"than its slack length {lts:.6g} m by more than the model tolerates ({msg})"
+        )
+    return msg
+
+
+def _plot(result, lp0: float, model: str, tendon: str, params) -> bytes:
+    """PNG (150 dpi) of length change, tendon force, stiffness and damping against time."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    o = result.outputs
+    t = result.time_s
+    fig, axes = plt.subplots(4, 1, figsize=(7.0, 8.0), sharex=True)
+    ax = axes[0]
+    ax.plot(t, (result.path_length_m - lp0) * 1e3, lw=1.0, label=r"path $\ell^P - \ell^P_0$")
+    lat = o.get("fiber_length_along_tendon_m")
+    if lat is not None:
+        ax.plot(
+            t,
+            (lat - lat[0]) * 1e3,
+            lw=1.0,
+            label=r"fiber along the tendon, $\ell^M_{AT} - \ell^M_{AT}(t_0)$",
+        )
+    ax.set_ylabel("length change (mm)")
+    ax.legend(frameon=False, fontsize=7)
+    axes[1].plot(t, result.tendon_force_N, lw=1.0)
+    axes[1].set_ylabel("tendon force (N)")
+    axes[2].plot(t, o["musculotendon_stiffness_N_per_m"] / 1e3, lw=1.0)
+    axes[2].set_ylabel("stiffness (N/mm)")
+    axes[3].plot(t, o["musculotendon_damping_Ns_per_m"] / 1e3, lw=1.0)
+    axes[3].set_ylabel("damping (N·s/mm)")
+    axes[3].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(True, lw=0.3, alpha=0.5)
+    fig.suptitle(
+        f"{model} {tendon} tendon: {getattr(params, 'name', '')}, "
+        f"excitation {float(result.excitation[0]):.4g}",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=150)
+    plt.close(fig)
+    return buf.getvalue()

@@ -245,3 +245,62 @@ def test_rabbit_fibril_rigid_zero_slack_unpennated():
     np.testing.assert_allclose(r.outputs["fiber_length_m"], lp, rtol=1e-15)
     assert np.all(r.outputs["pennation_angle_rad"] == 0.0)
     assert r.tendon_force_N[-1] == pytest.approx(p.architecture.max_isometric_force_N, rel=1e-3)
+
+
+def test_integrator_failure_names_time_and_state():
+    """Issue 7: if the integrator fails, the error names the simulated time and the state."""
+    p = cat_soleus("elastic", "vexat")
+    lp0 = kirsch_operating_point(p)
+    t = np.linspace(0.0, 0.2, 201)
+    # crushing the path to a fifth of its length drives the fiber out of the model's domain
+    length, vel = ramp(t, lp0, 0.2 * lp0, 0.05, 0.1)
+    with pytest.raises(ModelError) as info:
+        simulate("vexat", p, t, length, vel, 0.5, max_steps=2000)
+    msg = str(info.value)
+    t_fail = float(msg.split("failed at t = ")[1].split(" s")[0])
+    assert 0.05 < t_fail < 0.2
+    assert "more than 2000 steps" in msg
+    for name in ("activation = 0.5", "fiber_length_m = ", "titin1_length_half_m = "):
+        assert name in msg
+    # a non-finite state is reported as such, with the offending component
+    x0 = [0.0424, 0.0, 0.0062, math.nan]
+    with pytest.raises(
+        ModelError, match=r"at t = 0 s \(non-finite state\).*titin1_length_half_m = nan"
+    ):
+        simulate("vexat", p, t, length, vel, 0.5, initial_state=x0)
+
+
+def test_constant_activation_rigid_hill_needs_no_steps():
+    """Rigid-tendon Hill at constant excitation: the activation is the only state and is at
+    rest, so the trial is the algebraic model at every sample (same result as stepping)."""
+    p = cat_soleus("rigid", "hill")
+    lp0 = kirsch_operating_point(p)
+    t = np.linspace(0.0, 0.3, 101)
+    length, vel = ramp(t, lp0, lp0 + 1e-3, 0.1, 0.2)
+    r = simulate("hill", p, t, length, vel, 0.3, hill_fiber_damping=0.0)
+    assert r.solver["n_steps"] == 0
+    assert np.all(r.activation == 0.3)
+    o = simulate(
+        "hill",
+        p,
+        t,
+        length,
+        vel,
+        0.3,
+        hill_fiber_damping=0.0,
+        method="scipy",
+        rtol=1e-10,
+        atol=1e-12,
+    )
+    np.testing.assert_allclose(r.tendon_force_N, o.tendon_force_N, rtol=1e-12, atol=0)
+    # a step excitation still integrates the activation
+    s = simulate(
+        "hill",
+        p,
+        t,
+        length,
+        vel,
+        StepExcitation(0.3, t_on_s=0.05, baseline=0.1),
+        hill_fiber_damping=0.0,
+    )
+    assert s.solver["n_steps"] > 0 and s.activation[-1] > s.activation[0]

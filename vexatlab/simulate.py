@@ -391,6 +391,7 @@ def simulate(
     if method == "compiled":
         y_out = np.empty((t.size, y0.size))
         stats = np.zeros(4, dtype=np.int64)
+        y_state = np.empty(y0.size)
         brk = np.array(sorted(b for b in breaks if t[0] < b < t[-1]), dtype=float)
         status, t_reached = _ros.integrate(
             kind,
@@ -412,6 +413,7 @@ def simulate(
             y_out,
             stats,
             _ros.SCHEME_RODAS4 if scheme == "rodas4" else _ros.SCHEME_ROS23,
+            y_state,
         )
         if status != _ros.STATUS_OK:
             why = {
@@ -420,8 +422,11 @@ def simulate(
                 _ros.STATUS_MAX_STEPS: f"more than {max_steps} steps",
                 _ros.STATUS_SINGULAR: "singular iteration matrix",
             }.get(status, f"status {status}")
+            names = ("activation", *STATE_NAMES[(model, tendon)])
+            state = ", ".join(f"{k} = {v:.9g}" for k, v in zip(names, y_state, strict=True))
             raise ModelError(
-                f"{model} {tendon}-tendon integration failed at t = {t_reached:.6g} s ({why})"
+                f"{model} {tendon}-tendon integration failed at t = {t_reached:.6g} s ({why}); "
+                f"state at that time: {state}"
             )
         solver = {
             "method": "compiled",

@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numba import njit
 
-from vexatlab.simulation.system import CACHE_SIZE, system_eval, system_rhs
+from vexatlab.simulation.system import CACHE_SIZE, EXC_CONSTANT, system_eval, system_rhs
 
 _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
@@ -295,6 +295,17 @@ def _rodas4_step(
 
 
 @njit(cache=True)
+def _finish(stats, naccept, nreject, nrhs, njac, y, y_state):
+    """Record the work counters and the current state on every exit of :func:`integrate`."""
+    stats[0] = naccept
+    stats[1] = nreject
+    stats[2] = nrhs
+    stats[3] = njac
+    for i in range(y.shape[0]):
+        y_state[i] = y[i]
+
+
+@njit(cache=True)
 def integrate(
     kind,
     y0,
@@ -315,6 +326,7 @@ def integrate(
     y_out,
     stats,
     scheme,
+    y_state,
 ):
     """Integrate from t_out[0] to t_out[-1], writing the state at every t_out into y_out.
 
@@ -337,6 +349,8 @@ def integrate(
         Receives [accepted steps, rejected steps, rhs evaluations, jacobian evaluations].
     scheme : int
         :data:`SCHEME_RODAS4` (order 4) or :data:`SCHEME_ROS23` (ode23s, order 2).
+    y_state : float64[n]
+        Receives the state at t_reached (on failure: the last accepted state, for the message).
 
     Returns
     -------
@@ -375,6 +389,19 @@ def integrate(
         y_out[0, i] = y[i]
     system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out, cache, False)
     nrhs += 1
+    for i in range(n):
+        if not np.isfinite(f0[i]):
+            _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
+            return STATUS_NOT_FINITE, t
+    if n == 1 and ex[0] == EXC_CONSTANT and breaks.shape[0] == 0 and f0[0] == 0.0:
+        # activation is the only state (rigid-tendon Hill) and the excitation is constant, so
+        # ȧ = g(a) is autonomous and zero at a0: a stays at a0, which is also exactly what
+        # every Rosenbrock step returns (f and ∂f/∂t vanish, so every stage vector is 0)
+        for k in range(1, t_out.shape[0]):
+            y_out[k, 0] = y[0]
+        _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
+        return STATUS_OK, t_out[t_out.shape[0] - 1]
+    nonfinite = False
     h = min(max_step, 1e-5)
     iout = 1
     ibrk = 0
@@ -401,11 +428,9 @@ def integrate(
                 # avoid a sliver step before the target: split the remainder evenly
                 h = 0.5 * (t_target - t)
             if h <= 1e-14 * max(1.0, abs(t)):
-                stats[0] = naccept
-                stats[1] = nreject
-                stats[2] = nrhs
-                stats[3] = njac
-                return STATUS_STEP_TOO_SMALL, t
+                _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
+                # the steps shrank because the stages kept leaving the finite numbers
+                return (STATUS_NOT_FINITE if nonfinite else STATUS_STEP_TOO_SMALL), t
             if scheme == SCHEME_RODAS4:
                 ok = _rodas4_step(
                     kind,
@@ -471,6 +496,7 @@ def integrate(
             for i in range(n):
                 if not np.isfinite(ynew[i]) or not np.isfinite(err[i]):
                     finite = False
+            nonfinite = not finite
             if not finite:
                 h *= 0.25
                 nreject += 1
@@ -481,10 +507,7 @@ def integrate(
             nreject += 1
             h = _propose_step(h, en, err_order)
             if naccept + nreject > max_steps:
-                stats[0] = naccept
-                stats[1] = nreject
-                stats[2] = nrhs
-                stats[3] = njac
+                _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
                 return STATUS_MAX_STEPS, t
         # accept
         naccept += 1
@@ -505,15 +528,9 @@ def integrate(
                     y_out[iout, i] = y[i]
                 iout += 1
         if naccept + nreject > max_steps:
-            stats[0] = naccept
-            stats[1] = nreject
-            stats[2] = nrhs
-            stats[3] = njac
+            _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
             return STATUS_MAX_STEPS, t
-    stats[0] = naccept
-    stats[1] = nreject
-    stats[2] = nrhs
-    stats[3] = njac
+    _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
     return STATUS_OK, t
 
 

@@ -12,11 +12,16 @@ Two protocol variants (recorded in every output):
     What the reference MATLAB code does (spec kirsch1994.md): standard-normal base vector,
     signed-max scaling, the (N/fs)/(N-1) time-grid quirk, the one-bin-shifted spectral
     derivative driving the path velocity and the VAF model, the 3 Hz .. bw+1 Hz band rule and
-    the squared-residual ("quartic") Levenberg-Marquardt fit objective.
+    the squared-residual ("quartic") Levenberg-Marquardt fit objective, and the reference's
+    greedy halving initialiser for the elastic-tendon VEXAT model (spec model.md §6, §8
+    item 23), which at the higher forces locks onto a slack-tendon state and so starts the
+    trial with a force transient of about −F in the first few samples (see
+    :func:`reference_vexat_initial_state`).
 ``"paper"``
     The paper's text: uniform [-1, 1] base vector, range scaling, a uniform 1/fs grid, the
     correct spectral derivative, the 4 Hz .. bw band rule and an ordinary least-squares fit on
-    the complex frequency response (the paper does not state its objective).
+    the complex frequency response (the paper does not state its objective); every model starts
+    in its exact equilibrium (paper Appendix C as intended).
 
 References
 ----------
@@ -27,6 +32,7 @@ Millard M, Franklin DW, Herzog W (2023). eLife 12:RP88344.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -50,6 +56,11 @@ FIG3_AMPLITUDE_MM = 1.6
 FIG3_BANDWIDTHS_HZ = (15.0, 90.0)
 
 VARIANTS = ("reference", "paper")
+#: How the elastic-tendon VEXAT initial state is found: ``"greedy"`` = the reference's halving
+#: search (spec model.md §6; may return a spurious slack-tendon state, §8 item 23),
+#: ``"equilibrium"`` = the exact equilibrium (vexatlab.models.initialisation.vexat_initial_state).
+VEXAT_INITIALISERS = ("greedy", "equilibrium")
+GREEDY_ITERATIONS = 100  # reference modelConfig.iterMax
 
 #: What each protocol variant sets, written to the study manifest.
 VARIANT_SETTINGS: dict[str, dict[str, str]] = {
@@ -59,6 +70,7 @@ VARIANT_SETTINGS: dict[str, dict[str, str]] = {
         "derivative": "reference",
         "band_rule": "reference",
         "objective": "reference",
+        "vexat_initialiser": "greedy",
     },
     "paper": {
         "waveform_variant": "paper",
@@ -66,6 +78,7 @@ VARIANT_SETTINGS: dict[str, dict[str, str]] = {
         "derivative": "correct",
         "band_rule": "paper",
         "objective": "least-squares",
+        "vexat_initialiser": "equilibrium",
     },
 }
 
@@ -81,22 +94,36 @@ def trial_specs(
     seed: int = 0,
     variant: str = "reference",
     params_file: str | None = None,
+    vexat_initialiser: str | None = None,
 ) -> list[dict[str, Any]]:
     """The run matrix of spec kirsch1994 §2.1 as JSON-able trial specifications.
 
     The Fig-12-fitted trials cover every model × tendon × force × amplitude × bandwidth; with
     ``include_fig3`` the Fig-3-fitted VEXAT trials (and the matching Hill trials, whose
     parameters do not depend on the fit) at 5 N, 1.6 mm, 15 and 90 Hz are added: 368 in all
-    for the defaults.
+    for the defaults. ``vexat_initialiser`` (default: the variant's) selects how the
+    elastic-tendon VEXAT trials are initialised (:data:`VEXAT_INITIALISERS`); it is part of every
+    specification, so it also names the cache entries.
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant = {variant!r}; allowed {', '.join(VARIANTS)}")
+    if vexat_initialiser is None:
+        vexat_initialiser = VARIANT_SETTINGS[variant]["vexat_initialiser"]
+    if vexat_initialiser not in VEXAT_INITIALISERS:
+        raise ValueError(
+            f"vexat_initialiser = {vexat_initialiser!r}; allowed {', '.join(VEXAT_INITIALISERS)}"
+        )
     for name, values, allowed in (("models", models, MODELS), ("tendons", tendons, TENDONS)):
         bad = [v for v in values if v not in allowed]
         if bad or not values:
             raise ValueError(f"{name} = {list(values)!r}; allowed a non-empty subset of {allowed}")
     specs: list[dict[str, Any]] = []
-    common = {"seed": int(seed), "variant": variant, "params_file": params_file}
+    common = {
+        "seed": int(seed),
+        "variant": variant,
+        "params_file": params_file,
+        "vexat_initialiser": vexat_initialiser,
+    }
     for tendon in tendons:
         for model in models:
             for force in forces_N:
@@ -158,6 +185,62 @@ def parameters(model: str, tendon: str, fit: str, params_file: str | None = None
     return cat_soleus(tendon=tendon, fit=fit, model=model)
 
 
+def reference_vexat_initial_state(
+    params, activation: float, path_length_m: float, iterations: int = GREEDY_ITERATIONS
+) -> tuple[np.ndarray, float]:
+    """The elastic-tendon VEXAT initial state the reference's greedy search returns.
+
+    Reference ``calcMillard2023VexatMuscleInfo`` with ``initializeState = 1`` (spec model.md
+    §6, stage 1): a symmetric halving line-search over the fiber length along the tendon
+    ℓ^M_AT, starting at ℓ^P/2 with step ℓ^P/4; each iteration tries best ± step (clamped to
+    ℓ_AT,min = √eps), moves to a side only if it is strictly better than the current best and
+    not worse than the other side, and halves the step; ``iterations`` halvings, no early exit.
+    The objective is the magnitude of the along-tendon force residual with the titin segments
+    balanced and the XE at its v̇^S = 0 strain (solved to convergence here; the reference does 2
+    fixed-point iterations and a 100-step titin search, a difference of ~1e-10 m in the state
+    for the spec's test vectors ET-A and ET-B). Only ℓ̇^P(0) = 0 is supported (the reference
+    Kirsch waveforms have x′(0) = 0 exactly), so the inner velocity search has the single
+    candidate 0.
+
+    The search is greedy: at the Kirsch operating point it finds the equilibrium up to the 7.5 N
+    target (activation ≈0.35) but locks onto the slack-tendon branch (tendon force ≈0.02 N,
+    fiber at ≈1.06–1.08 ℓo) from 8.5 N on (spec §8 item 23). The simulation then starts with a
+    fast force transient that the time-domain VAF counts.
+
+    Returns
+    -------
+    (state, residual_N) : tuple
+        [ℓ^M, v^S_H, ℓ^S_H, ℓ^1_H] (m, m/s) and the force residual of that state [N].
+    """
+    from vexatlab.models import vexat as _vx
+    from vexatlab.models.initialisation import vexat_candidate
+
+    sysm = _vx.build_vexat_system(params, "elastic")
+    if not sysm.elastic_tendon:
+        raise ValueError("the greedy reference initialiser is for the elastic-tendon VEXAT model")
+    c, bank = sysm.constants, sysm.curves
+    a = min(max(float(activation), float(c[_vx.C_AMIN])), 1.0)
+    lp = float(path_length_m)
+    lat_min = math.sqrt(np.finfo(float).eps)
+    x = np.empty(4)
+
+    def err(lat: float) -> float:
+        return abs(vexat_candidate(max(lat, lat_min), a, lp, 0.0, c, bank, x))
+
+    best, step = 0.5 * lp, 0.25 * lp
+    e_best = err(best)
+    for _ in range(int(iterations)):
+        left, right = max(best - step, lat_min), best + step
+        e_left, e_right = err(left), err(right)
+        if e_left < e_best and e_left <= e_right:
+            best, e_best = left, e_left
+        elif e_right < e_best and e_right <= e_left:
+            best, e_best = right, e_right
+        step *= 0.5
+    r = vexat_candidate(best, a, lp, 0.0, c, bank, x)
+    return x.copy(), float(r * c[_vx.C_FISO])
+
+
 def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     """Simulate and analyse one trial (module-level so that worker processes can run it)."""
     import sysid
@@ -171,6 +254,21 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     path0_m = kirsch_operating_point(params)
     activation = kirsch_activation(params, path0_m, spec["target_force_N"])
     damping = HILL_FIBER_DAMPING_ELASTIC if tendon == "elastic" else 0.0
+    initialiser = spec.get("vexat_initialiser", vs["vexat_initialiser"])
+    if initialiser not in VEXAT_INITIALISERS:
+        raise ValueError(
+            f"vexat_initialiser = {initialiser!r}; allowed {', '.join(VEXAT_INITIALISERS)}"
+        )
+    initial_state, init_residual_N = None, 0.0
+    if model == "vexat" and tendon == "elastic" and initialiser == "greedy":
+        if wave.velocity_m_per_s[0] != 0.0:
+            raise ValueError(
+                "the greedy VEXAT initialiser needs a zero path velocity at t = 0; got "
+                f"{wave.velocity_m_per_s[0]!r} m/s"
+            )
+        initial_state, init_residual_N = reference_vexat_initial_state(
+            params, activation, path0_m + wave.length_m[0]
+        )
     sim = simulate(
         model,
         params,
@@ -179,6 +277,7 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
         wave.velocity_m_per_s,
         excitation=activation,
         hill_fiber_damping=damping,
+        initial_state=initial_state,
     )
     force_N = np.asarray(sim.tendon_force_N, dtype=float)
     if not np.all(np.isfinite(force_N)):
@@ -194,7 +293,9 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
         objective=vs["objective"],
         threshold=COHERENCE_THRESHOLD,
     )
-    return _trial_result(force_N, activation, wave, wave_set.time_s, analysis)
+    result = _trial_result(force_N, activation, wave, wave_set.time_s, analysis)
+    result.row["initial_residual_N"] = float(init_residual_N)
+    return result
 
 
 def _trial_result(force_N, activation, wave, time_s, analysis) -> TrialResult:

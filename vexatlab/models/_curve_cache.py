@@ -7,19 +7,39 @@ be evaluated again. Each curve row keeps its two most recent (argument, value, s
 the cached numbers are the ones :func:`vexatlab.curves.bezier.curve_eval_pair` returned for the
 same argument, so a cached evaluation is identical to a fresh one.
 
+A miss is evaluated by :func:`pair_from`, which inverts x(u) by the same safeguarded Newton
+iteration as :func:`vexatlab.curves.bezier.curve_eval_pair` but starts it from the parameter u of
+the row's previous evaluation: along an integration consecutive arguments are close, so Newton
+needs about half the iterations of the cold start u = (x − x₀)/width. The converged u (and so the
+value) then agrees with a cold evaluation to the Newton tolerance (a few ulp of u) rather than bit
+for bit; the model functions called without a cache are unchanged.
+
 The cache is a flat float64 array (:func:`new_curve_cache`); an empty array switches caching off.
 Its entries are only valid for one curve bank: make a fresh cache per bank.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
-from vexatlab.curves.bezier import curve_eval, curve_eval_pair
+from vexatlab.curves.bezier import (
+    _EPS,
+    _HEADER,
+    MAX_SEGMENTS,
+    _find_segment,
+    _local_x,
+    _seg_d1,
+    _seg_value,
+    curve_eval,
+    curve_eval_pair,
+)
 
-#: Slots per curve row: (x, f, f') twice and the index of the most recently used entry.
-STRIDE = 7
+#: Slots per curve row: (x, f, f') twice, the index of the most recently used entry, and the
+#: segment and Bézier parameter u of the last evaluated argument (the warm start).
+STRIDE = 9
 
 
 def new_curve_cache(n_curves: int, n_extra: int = 0) -> np.ndarray:
@@ -29,7 +49,11 @@ def new_curve_cache(n_curves: int, n_extra: int = 0) -> np.ndarray:
 
 @njit(cache=True)
 def cached_pair(bank, row, x, cache):
-    """``curve_eval_pair(bank[row], x)`` through the cache (no caching when it is empty)."""
+    """``curve_eval_pair(bank[row], x)`` through the cache (no caching when it is empty).
+
+    A repeated argument returns the stored numbers; a new one is evaluated by
+    :func:`pair_from`, warm-started from the row's last evaluation.
+    """
     if cache.shape[0] == 0:
         return curve_eval_pair(bank[row], x)
     j = STRIDE * row
@@ -40,7 +64,10 @@ def cached_pair(bank, row, x, cache):
     if cache[j + 3] == x:
         cache[j + 6] = 1.0
         return cache[j + 4], cache[j + 5]
-    f, d = curve_eval_pair(bank[row], x)
+    seg_hint = cache[j + 7]
+    f, d, seg, u = pair_from(bank[row], x, int(seg_hint) if seg_hint >= 0.0 else -1, cache[j + 8])
+    cache[j + 7] = seg
+    cache[j + 8] = u
     # replace the least recently used entry: the unperturbed argument stays cached while the
     # Jacobian loop cycles through perturbed ones
     k = j if cache[j + 6] == 1.0 else j + 3
@@ -58,3 +85,89 @@ def cached_value(bank, row, x, cache):
         return curve_eval(bank[row], x, 0)
     f, _ = cached_pair(bank, row, x, cache)
     return f
+
+
+@njit(cache=True)
+def pair_from(c, x, seg_hint, u_hint):
+    """Value and slope of a packed curve at x, with the u solve started from a previous solution.
+
+    Parameters
+    ----------
+    c : float64[PACKED_SIZE]
+        A packed curve (:mod:`vexatlab.curves.bezier` layout).
+    x : float
+    seg_hint : int
+        Segment of a previous, nearby argument (−1: none).
+    u_hint : float
+        Its Bézier parameter u (NaN: none).
+
+    Returns
+    -------
+    (value, slope, segment, u)
+        segment is −1 and u NaN on the linear extrapolations outside the curve's domain.
+    """
+    if x <= c[1] or x > c[2]:
+        i = 0 if x <= c[1] else 1
+        return c[3 + i] + c[5 + i] * (x - c[1 + i]), c[5 + i], -1, math.nan
+    seg = -1
+    u0 = math.nan
+    if seg_hint >= 0 and np.isfinite(u_hint):
+        off = _HEADER + 6 * seg_hint
+        lo = min(c[off], c[off + 5])
+        hi = max(c[off], c[off + 5])
+        # strictly inside the hinted segment; arguments at a shared knot take the full search,
+        # which decides which segment owns them
+        margin = 4.0 * _EPS * max(1.0, abs(lo), abs(hi))
+        if lo + margin < x < hi - margin:
+            seg = seg_hint
+            u0 = u_hint
+    if seg < 0:
+        seg = _find_segment(c, x)
+    offx = _HEADER + 6 * seg
+    offy = _HEADER + 6 * MAX_SEGMENTS + 6 * seg
+    u = _solve_u_from(c, offx, x, u0)
+    return _seg_value(c, offy, u), _seg_d1(c, offy, u) / _seg_d1(c, offx, u), seg, u
+
+
+@njit(cache=True)
+def _solve_u_from(c, offx, x, u0):
+    """u in [0, 1] with x(u) = x, as ``bezier._solve_u`` but starting from u0 when finite.
+
+    The iteration, the bracket safeguard and the stopping rules are those of ``_solve_u`` (so
+    the converged u meets the same tolerance); only the starting point differs.
+    """
+    x0 = c[offx]
+    width = c[offx + 5] - x0
+    if width == 0.0:
+        return 0.0
+    target = x - x0
+    if np.isfinite(u0):
+        u = min(max(u0, 0.0), 1.0)
+    else:
+        u = min(max(target / width, 0.0), 1.0)
+    lo = 0.0
+    hi = 1.0
+    increasing = width > 0.0
+    tol = 2.0 * _EPS * abs(width)
+    for _ in range(100):
+        f = _local_x(c, offx, u) - target
+        df = _seg_d1(c, offx, u)
+        if abs(f) <= tol:
+            # one Newton polish step: the derivatives are sensitive to the last bits of u
+            if df != 0.0:
+                un = u - f / df
+                if 0.0 <= un <= 1.0:
+                    u = un
+            break
+        if (f > 0.0) == increasing:
+            hi = u
+        else:
+            lo = u
+        un = u - f / df if df != 0.0 else -1.0
+        if not (lo < un < hi):
+            un = 0.5 * (lo + hi)
+        if abs(un - u) <= 1e-17:
+            u = un
+            break
+        u = un
+    return u

@@ -206,7 +206,7 @@ CACHE_SIZE = CACHE_VHAT + 1
 
 
 @njit(cache=True)
-def solve_damped_equilibrium_warm(v0, afl, fpe_cos, ft, cosA, beta, fv_row):
+def solve_damped_equilibrium_warm(v0, afl, fpe_cos, ft, cosA, beta, bank, cache):
     """:func:`solve_damped_equilibrium` by Newton from a nearby solution v0.
 
     Inside an integration consecutive solves differ by a stage or a finite-difference
@@ -214,7 +214,8 @@ def solve_damped_equilibrium_warm(v0, afl, fpe_cos, ft, cosA, beta, fv_row):
     the bracket search plus ~5 iterations from v̂ = 0. The same stopping rules as the cold solve
     apply (|residual| ≤ 1e-13 normalised force, or a negligible step); every evaluated point
     narrows a bracket, and a step leaving it, a non-increasing residual or slow progress hands
-    over to the bracketed cold solve.
+    over to the bracketed cold solve. f^V goes through the curve cache ``cache`` (so its
+    Bézier inversion is warm-started too).
 
     Returns
     -------
@@ -227,7 +228,7 @@ def solve_damped_equilibrium_warm(v0, afl, fpe_cos, ft, cosA, beta, fv_row):
     v = v0
     if np.isfinite(v):
         for _ in range(8):
-            f, d = curve_eval_pair(fv_row, v)
+            f, d = cached_pair(bank, CURVE_FV, v, cache)
             r = (afl * f + beta * v) * cosA - target
             dr = (afl * d + beta) * cosA
             if abs(r) <= 1e-13:
@@ -244,11 +245,11 @@ def solve_damped_equilibrium_warm(v0, afl, fpe_cos, ft, cosA, beta, fv_row):
                     break
                 vn = 0.5 * (lo + hi)
             if abs(vn - v) <= 1e-15 * max(1.0, abs(v)):
-                f, d = curve_eval_pair(fv_row, vn)
+                f, d = cached_pair(bank, CURVE_FV, vn, cache)
                 return vn, (afl * f + beta * vn) * cosA - target, f, d
             v = vn
-    v, r = solve_damped_equilibrium(afl, fpe_cos, ft, cosA, beta, fv_row)
-    f, d = curve_eval_pair(fv_row, v)
+    v, r = solve_damped_equilibrium(afl, fpe_cos, ft, cosA, beta, bank[CURVE_FV])
+    f, d = cached_pair(bank, CURVE_FV, v, cache)
     return v, r, f, d
 
 
@@ -303,7 +304,7 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
         ft, kft = cached_pair(bank, CURVE_FT, ltN, cache)
         if cache.shape[0] > CACHE_VHAT:
             vhat, resid, fv, kfv = solve_damped_equilibrium_warm(
-                cache[CACHE_VHAT], a * fal, fpe * cosA, ft, cosA, beta, bank[CURVE_FV]
+                cache[CACHE_VHAT], a * fal, fpe * cosA, ft, cosA, beta, bank, cache
             )
             if np.isfinite(vhat):
                 cache[CACHE_VHAT] = vhat

@@ -66,9 +66,13 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
               help="Seed of the waveform base vector.")
 @click.option("--params", "params_file", type=click.Path(exists=True, dir_okay=False),
               default=None, help="A TOML parameter set used in place of the cat soleus presets.")
+@click.option("--vexat-initialiser", type=click.Choice(["greedy", "equilibrium"]), default=None,
+              help="Elastic-tendon VEXAT start state: the reference's greedy halving search "
+              "(reference variant; it locks onto a slack tendon from ~8.5 N up, as the "
+              "published runs did) or the exact equilibrium (paper variant).")
 @click.option("--progress/--no-progress", default=True, show_default=True)
 def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_data, variant,
-            seed, params_file, progress) -> None:
+            seed, params_file, vexat_initialiser, progress) -> None:
     """Run a batch study. NAME: kirsch1994 (paper Tables 4, 5 and Figs 5-8, 16)."""
     from vexatlab.experiments import kirsch1994 as k94
     from vexatlab.experiments.kirsch1994_study import run_study
@@ -87,6 +91,7 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
         variant=variant,
         reference_data=reference_data,
         params_file=str(Path(params_file).resolve()) if params_file else None,
+        vexat_initialiser=vexat_initialiser,
         progress=progress,
         command=" ".join(["vexatlab", *sys.argv[1:]]),
     )

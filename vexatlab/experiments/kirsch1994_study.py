@@ -30,6 +30,7 @@ TRIAL_COLUMNS = [
     "vaf",
     "band_lo_hz",
     "band_hi_hz",
+    "initial_residual_N",
     "status",
     "error",
     "wall_s",
@@ -68,6 +69,7 @@ def run_study(
     variant: str = "reference",
     reference_data: Path | None = None,
     params_file: str | None = None,
+    vexat_initialiser: str | None = None,
     progress: bool = True,
     stop_after: int | None = None,
     command: str = "",
@@ -92,6 +94,7 @@ def run_study(
         seed=seed,
         variant=variant,
         params_file=params_file,
+        vexat_initialiser=vexat_initialiser,
     )
     rows, counts = run_trials(
         specs,
@@ -116,6 +119,8 @@ def run_study(
             "variant": variant,
             "reference_data": str(reference_data) if reference_data else None,
             "params_file": params_file,
+            "vexat_initialiser": vexat_initialiser
+            or k94.VARIANT_SETTINGS[variant]["vexat_initialiser"],
         },
         reference_data=reference_data,
         started=started,

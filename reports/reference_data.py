@@ -70,12 +70,13 @@ def read_format_a(path: str | os.PathLike[str]) -> dict[str, NDArray[np.float64]
     -------
     dict of str to ndarray, shape (n, 2)
         Series label -> ``[x, y]`` rows in digitising order (not sorted), in file order. A
-        block without a header gets the label ``series<k>`` (k from 1).
+        repeated label gets a ``#k`` suffix (k from 2).
 
     Raises
     ------
     ReferenceDataError
-        If the file is missing or a numeric row does not have exactly two fields.
+        If the file is missing, a numeric row does not have exactly two fields, or a numeric
+        row comes before any ``x,<label>`` header line.
     """
     path = Path(path)
     if not path.is_file():
@@ -88,14 +89,20 @@ def read_format_a(path: str | os.PathLike[str]) -> dict[str, NDArray[np.float64]
             label = None
             continue
         if not all(_is_number(f) for f in fields):
-            label = fields[1] if len(fields) > 1 and fields[1] else f"series{len(series) + 1}"
-            series.setdefault(label, [])
+            name = fields[1] if len(fields) > 1 and fields[1] else f"series{len(series) + 1}"
+            base, k = name, 2
+            while name in series:  # a repeated label starts a new series, never merges
+                name = f"{base}#{k}"
+                k += 1
+            label = name
+            series[label] = []
             continue
         if len(fields) != 2:
             raise ReferenceDataError(f"{path}:{lineno}: expected 2 fields, got {len(fields)}")
         if label is None:
-            label = f"series{len(series) + 1}"
-            series.setdefault(label, [])
+            raise ReferenceDataError(
+                f"{path}:{lineno}: data row before a header line (expected 'x,<label>')"
+            )
         series[label].append((float(fields[0]), float(fields[1])))
     return {k: np.asarray(v, dtype=float).reshape(-1, 2) for k, v in series.items() if v}
 

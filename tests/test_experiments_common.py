@@ -134,7 +134,7 @@ def test_read_format_a(tmp_path):
     assert list(series) == ["Curve1", "Curve2", "Curve1#2"]
     np.testing.assert_array_equal(series["Curve1"], [[2, 1], [1, 2]])  # digitising order kept
     path.write_text("x,Curve1\n1,2,3\n")
-    with pytest.raises(rdio.ReferenceDataError, match="expected 2 numbers"):
+    with pytest.raises(rdio.ReferenceDataError, match="expected 2 fields"):
         rdio.read_format_a(path)
     with pytest.raises(rdio.ReferenceDataError, match="not found"):
         rdio.read_format_a(tmp_path / "missing.csv")

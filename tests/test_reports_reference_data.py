@@ -18,12 +18,12 @@ needs_reference = pytest.mark.skipif(
 
 def test_read_format_a_blocks(tmp_path: Path) -> None:
     path = tmp_path / "f.csv"
-    path.write_text("x,Curve1\n3,1.5\n1,0.5\n\nx,15Hz\n2,4\n\n\n5,6\n")
+    path.write_text("x,Curve1\n3,1.5\n1,0.5\n\nx,15Hz\n2,4\n\n\nx,Curve1\n5,6\n")
     series = rd.read_format_a(path)
-    assert list(series) == ["Curve1", "15Hz", "series3"]
+    assert list(series) == ["Curve1", "15Hz", "Curve1#2"]  # a repeated label never merges
     np.testing.assert_array_equal(series["Curve1"], [[3, 1.5], [1, 0.5]])  # digitising order
     np.testing.assert_array_equal(rd.sorted_by_x(series["Curve1"]), [[1, 0.5], [3, 1.5]])
-    assert series["series3"].shape == (1, 2)
+    assert series["Curve1#2"].shape == (1, 2)
 
 
 def test_read_format_a_errors(tmp_path: Path) -> None:
@@ -32,6 +32,9 @@ def test_read_format_a_errors(tmp_path: Path) -> None:
     bad = tmp_path / "bad.csv"
     bad.write_text("x,Curve1\n1,2,3\n")
     with pytest.raises(rd.ReferenceDataError, match=r"bad.csv:2: expected 2 fields"):
+        rd.read_format_a(bad)
+    bad.write_text("1,2\n")
+    with pytest.raises(rd.ReferenceDataError, match=r"bad.csv:1: data row before a header"):
         rd.read_format_a(bad)
     with pytest.raises(rd.ReferenceDataError, match="no kirsch1994"):
         rd.kirsch_dir(tmp_path)

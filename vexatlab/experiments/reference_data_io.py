@@ -28,6 +28,8 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from reports import reference_data as _reports_reference_data
+
 HL2002_DIR = "herzog-leonard2002"
 LJH2010_DIR = "leonard2010"
 
@@ -58,8 +60,8 @@ LJH2010_OPTIMAL_SARCOMERE_LENGTH_UM = 2.2
 LJH2010_REFERENCE_STRESS_KPA = 200.0
 
 
-class ReferenceDataError(ValueError):
-    """A reference-data file is missing or malformed (the message names the file)."""
+ReferenceDataError = _reports_reference_data.ReferenceDataError
+"""A reference-data file is missing or malformed (the message names the file)."""
 
 
 def _require(path: Path) -> Path:
@@ -68,59 +70,10 @@ def _require(path: Path) -> Path:
     return path
 
 
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
 def read_format_a(path: str | os.PathLike[str]) -> dict[str, NDArray[np.float64]]:
-    """Parse a Format-A file (digitised series blocks).
-
-    Parameters
-    ----------
-    path : path-like
-        The CSV file.
-
-    Returns
-    -------
-    dict of str to ndarray of shape (n, 2)
-        Series label -> ``[x, y]`` rows in digitising order (not sorted). Repeated labels get
-        a ``#k`` suffix; a block without a header is labelled ``series<k>``.
-
-    Raises
-    ------
-    ReferenceDataError
-        If the file is missing or a numeric row does not hold exactly two numbers.
-    """
-    path = _require(Path(path))
-    series: dict[str, list[tuple[float, float]]] = {}
-    label: str | None = None
-    n_unnamed = 0
-    for lineno, raw in enumerate(path.read_text().splitlines(), start=1):
-        fields = [f.strip() for f in raw.split(",")]
-        if not raw.strip():
-            label = None
-            continue
-        if not all(_is_number(f) for f in fields):
-            name = fields[1] if len(fields) > 1 and fields[1] else f"series{n_unnamed + 1}"
-            base, k = name, 2
-            while name in series:
-                name = f"{base}#{k}"
-                k += 1
-            label = name
-            series[label] = []
-            continue
-        if len(fields) != 2:
-            raise ReferenceDataError(f"{path}:{lineno}: expected 2 numbers, got {len(fields)}")
-        if label is None:
-            n_unnamed += 1
-            label = f"series{n_unnamed}"
-            series[label] = []
-        series[label].append((float(fields[0]), float(fields[1])))
-    return {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in series.items()}
+    """Parse a Format-A file (digitised series blocks); see
+    :func:`reports.reference_data.read_format_a` (the one implementation)."""
+    return _reports_reference_data.read_format_a(path)
 
 
 def read_format_b(path: str | os.PathLike[str]) -> pd.DataFrame:

@@ -95,29 +95,21 @@ def _is_number(s: str) -> bool:
 def read_series_blocks(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Read a Format A file: ``x,<label>`` header blocks of ``x,y`` rows.
 
+    A thin wrapper of :func:`reports.reference_data.read_format_a` (the one Format-A parser)
+    that also refuses a file without any series.
+
     Returns
     -------
     dict
         label -> array of shape (n, 2), in digitising order (not sorted).
     """
-    blocks: dict[str, list[list[float]]] = {}
-    label: str | None = None
-    with open(path, encoding="utf-8") as fh:
-        for lineno, raw in enumerate(fh, start=1):
-            fields = [f.strip() for f in raw.strip().split(",")]
-            if not raw.strip():
-                label = None
-                continue
-            if len(fields) == 2 and _is_number(fields[0]) and _is_number(fields[1]):
-                if label is None:
-                    raise ReferenceDataError(f"{path}:{lineno}: data row before a header line")
-                blocks[label].append([float(fields[0]), float(fields[1])])
-            else:
-                label = fields[-1] if len(fields) >= 2 else fields[0]
-                if label in blocks:
-                    raise ReferenceDataError(f"{path}:{lineno}: duplicate series {label!r}")
-                blocks[label] = []
-    out = {k: np.asarray(v, dtype=float).reshape(-1, 2) for k, v in blocks.items()}
+    from reports.reference_data import ReferenceDataError as _ReportsError
+    from reports.reference_data import read_format_a
+
+    try:
+        out = read_format_a(path)
+    except _ReportsError as exc:
+        raise ReferenceDataError(str(exc)) from None
     if not out:
         raise ReferenceDataError(f"{path}: no series blocks found")
     return out

@@ -61,14 +61,39 @@ def test_rerun_uses_the_cache(quick_dir):
     assert "0 computed" in result.output
 
 
-def test_resume_after_interrupt_equals_uninterrupted_and_is_deterministic(tmp_path):
+@pytest.fixture(scope="module")
+def small_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("small")
+    run_study(out, **SMALL)
+    return out
+
+
+def test_resume_after_interrupt_equals_uninterrupted_and_is_deterministic(tmp_path, small_dir):
     with pytest.raises(StudyInterrupted):
         run_study(tmp_path / "a", stop_after=5, **SMALL)
     run_study(tmp_path / "a", **SMALL)
-    run_study(tmp_path / "b", **SMALL)
     a = (tmp_path / "a" / "summary.csv").read_bytes()
-    b = (tmp_path / "b" / "summary.csv").read_bytes()
-    assert a == b
+    assert a == (small_dir / "summary.csv").read_bytes()
+
+
+def test_user_muscle_file_runs_the_study_and_matches_the_preset(tmp_path, small_dir):
+    muscle = tmp_path / "cat.toml"
+    result = CliRunner().invoke(
+        main,
+        ["muscle", "new", "--max-isometric-force-N", "21.498134256437858",
+         "--optimal-fiber-length-m", "0.042857142857142858", "--pennation-deg", "7",
+         "--max-contraction-velocity", "4.65", "--tendon-slack-length-m",
+         "0.030451127819548875", "--out", str(muscle)],
+    )
+    assert result.exit_code == 0, result.output
+    run_study(tmp_path / "mine", params_file=str(muscle), **SMALL)
+    ours = pd.read_csv(tmp_path / "mine" / "trials.csv")
+    ref = pd.read_csv(small_dir / "trials.csv")
+    ref = ref[ref.fit == "fig12"].reset_index(drop=True)  # a user muscle has no Fig-3 fit
+    assert (ours.status == "ok").all()
+    # the cat soleus's own five numbers give the preset's model (Hill is derived from them)
+    cols = ["stiffness_N_per_m", "damping_Ns_per_m", "vaf", "nominal_force_N"]
+    pd.testing.assert_frame_equal(ours[cols], ref[cols], rtol=1e-6)
 
 
 def test_impossible_force_fails_alone(tmp_path):

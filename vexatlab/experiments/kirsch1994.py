@@ -175,11 +175,36 @@ def waveforms(seed: int, variant: str):
 
 @functools.lru_cache(maxsize=16)
 def parameters(model: str, tendon: str, fit: str, params_file: str | None = None):
-    """The parameter set of one trial: a preset, or a user TOML file."""
+    """The parameter set of one trial: a preset, or one derived from a user TOML file.
+
+    A user file is used exactly as written for its own model and tendon. For the other
+    model/tendon combinations of the study, a set is built from the file's five architectural
+    numbers, activation time constants and tendon strain with the paper's normalised defaults
+    (:func:`vexatlab.fitting.architecture.muscle_from_architecture`), so a whole study can be
+    run on one muscle file.
+    """
     if params_file:
         from vexatlab.params import MuscleParameters
 
-        return MuscleParameters.from_toml(params_file)
+        user = MuscleParameters.from_toml(params_file)
+        if user.model == model and user.tendon == tendon:
+            return user
+        from vexatlab.fitting.architecture import muscle_from_architecture
+
+        arch, act = user.architecture, user.activation
+        return muscle_from_architecture(
+            arch.max_isometric_force_N,
+            arch.optimal_fiber_length_m,
+            arch.pennation_angle_rad,
+            arch.max_contraction_velocity_lo_per_s,
+            arch.tendon_slack_length_m,
+            tendon=tendon,
+            model=model,
+            name=f"{user.name} ({model}, {tendon} tendon, from architecture)",
+            activation_time_constant_s=act.activation_time_constant_s,
+            deactivation_time_constant_s=act.deactivation_time_constant_s,
+            tendon_strain_at_one_norm_force=arch.tendon_strain_at_one_norm_force,
+        )
     from vexatlab.presets import cat_soleus
 
     return cat_soleus(tendon=tendon, fit=fit, model=model)

@@ -29,10 +29,8 @@ from vexatlab.curves.bezier import (
     _EPS,
     _HEADER,
     MAX_SEGMENTS,
-    _find_segment,
-    _local_x,
-    _seg_d1,
-    _seg_value,
+    _bernstein4,
+    _bernstein5,
     curve_eval,
     curve_eval_pair,
 )
@@ -47,7 +45,7 @@ def new_curve_cache(n_curves: int, n_extra: int = 0) -> np.ndarray:
     return np.full(STRIDE * n_curves + n_extra, np.nan)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cached_pair(bank, row, x, cache):
     """``curve_eval_pair(bank[row], x)`` through the cache (no caching when it is empty).
 
@@ -65,7 +63,7 @@ def cached_pair(bank, row, x, cache):
         cache[j + 6] = 1.0
         return cache[j + 4], cache[j + 5]
     seg_hint = cache[j + 7]
-    f, d, seg, u = pair_from(bank[row], x, int(seg_hint) if seg_hint >= 0.0 else -1, cache[j + 8])
+    f, d, seg, u = pair_from(bank, row, x, int(seg_hint) if seg_hint >= 0.0 else -1, cache[j + 8])
     cache[j + 7] = seg
     cache[j + 8] = u
     # replace the least recently used entry: the unperturbed argument stays cached while the
@@ -78,7 +76,7 @@ def cached_pair(bank, row, x, cache):
     return f, d
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cached_value(bank, row, x, cache):
     """``curve_eval(bank[row], x, 0)`` through the cache (the value of :func:`cached_pair`)."""
     if cache.shape[0] == 0:
@@ -87,14 +85,77 @@ def cached_value(bank, row, x, cache):
     return f
 
 
-@njit(cache=True)
-def pair_from(c, x, seg_hint, u_hint):
+# The functions below repeat the arithmetic of the packed-curve kernels of
+# vexatlab.curves.bezier operation for operation (so the numbers are the same), but address a
+# curve as (bank, row) instead of taking the row bank[row] as an argument: every such row is a
+# new array view, and its reference counting was half the cost of an integrator step.
+
+
+@njit(cache=True, inline="always")
+def _seg_value(bank, row, off, u):
+    return _bernstein5(
+        bank[row, off],
+        bank[row, off + 1],
+        bank[row, off + 2],
+        bank[row, off + 3],
+        bank[row, off + 4],
+        bank[row, off + 5],
+        u,
+    )
+
+
+@njit(cache=True, inline="always")
+def _seg_d1(bank, row, off, u):
+    return 5.0 * _bernstein4(
+        bank[row, off + 1] - bank[row, off],
+        bank[row, off + 2] - bank[row, off + 1],
+        bank[row, off + 3] - bank[row, off + 2],
+        bank[row, off + 4] - bank[row, off + 3],
+        bank[row, off + 5] - bank[row, off + 4],
+        u,
+    )
+
+
+@njit(cache=True, inline="always")
+def _local_x(bank, row, offx, u):
+    x0 = bank[row, offx]
+    return _bernstein5(
+        0.0,
+        bank[row, offx + 1] - x0,
+        bank[row, offx + 2] - x0,
+        bank[row, offx + 3] - x0,
+        bank[row, offx + 4] - x0,
+        bank[row, offx + 5] - x0,
+        u,
+    )
+
+
+@njit(cache=True, inline="always")
+def _find_segment(bank, row, x):
+    """Last segment whose [P0.x, P5.x) holds x (``bezier._find_segment``)."""
+    nseg = int(bank[row, 0])
+    found = 0
+    for i in range(nseg):
+        off = _HEADER + 6 * i
+        a = bank[row, off]
+        b = bank[row, off + 5]
+        lo = min(a, b)
+        hi = max(a, b)
+        if (lo <= x < hi) or abs(x - a) < _EPS or abs(x - b) < _EPS:
+            found = i
+    return found
+
+
+@njit(cache=True, _nrt=False)
+def pair_from(bank, row, x, seg_hint, u_hint):
     """Value and slope of a packed curve at x, with the u solve started from a previous solution.
 
     Parameters
     ----------
-    c : float64[PACKED_SIZE]
-        A packed curve (:mod:`vexatlab.curves.bezier` layout).
+    bank : float64[n_curves, PACKED_SIZE]
+        Packed curves (:mod:`vexatlab.curves.bezier` layout).
+    row : int
+        The curve's row in ``bank``.
     x : float
     seg_hint : int
         Segment of a previous, nearby argument (−1: none).
@@ -106,15 +167,20 @@ def pair_from(c, x, seg_hint, u_hint):
     (value, slope, segment, u)
         segment is −1 and u NaN on the linear extrapolations outside the curve's domain.
     """
-    if x <= c[1] or x > c[2]:
-        i = 0 if x <= c[1] else 1
-        return c[3 + i] + c[5 + i] * (x - c[1 + i]), c[5 + i], -1, math.nan
+    if x <= bank[row, 1] or x > bank[row, 2]:
+        i = 0 if x <= bank[row, 1] else 1
+        return (
+            bank[row, 3 + i] + bank[row, 5 + i] * (x - bank[row, 1 + i]),
+            bank[row, 5 + i],
+            -1,
+            math.nan,
+        )
     seg = -1
     u0 = math.nan
     if seg_hint >= 0 and np.isfinite(u_hint):
         off = _HEADER + 6 * seg_hint
-        lo = min(c[off], c[off + 5])
-        hi = max(c[off], c[off + 5])
+        lo = min(bank[row, off], bank[row, off + 5])
+        hi = max(bank[row, off], bank[row, off + 5])
         # strictly inside the hinted segment; arguments at a shared knot take the full search,
         # which decides which segment owns them
         margin = 4.0 * _EPS * max(1.0, abs(lo), abs(hi))
@@ -122,22 +188,23 @@ def pair_from(c, x, seg_hint, u_hint):
             seg = seg_hint
             u0 = u_hint
     if seg < 0:
-        seg = _find_segment(c, x)
+        seg = _find_segment(bank, row, x)
     offx = _HEADER + 6 * seg
     offy = _HEADER + 6 * MAX_SEGMENTS + 6 * seg
-    u = _solve_u_from(c, offx, x, u0)
-    return _seg_value(c, offy, u), _seg_d1(c, offy, u) / _seg_d1(c, offx, u), seg, u
+    u = _solve_u_from(bank, row, offx, x, u0)
+    value = _seg_value(bank, row, offy, u)
+    return value, _seg_d1(bank, row, offy, u) / _seg_d1(bank, row, offx, u), seg, u
 
 
-@njit(cache=True)
-def _solve_u_from(c, offx, x, u0):
+@njit(cache=True, inline="always")
+def _solve_u_from(bank, row, offx, x, u0):
     """u in [0, 1] with x(u) = x, as ``bezier._solve_u`` but starting from u0 when finite.
 
     The iteration, the bracket safeguard and the stopping rules are those of ``_solve_u`` (so
     the converged u meets the same tolerance); only the starting point differs.
     """
-    x0 = c[offx]
-    width = c[offx + 5] - x0
+    x0 = bank[row, offx]
+    width = bank[row, offx + 5] - x0
     if width == 0.0:
         return 0.0
     target = x - x0
@@ -150,8 +217,8 @@ def _solve_u_from(c, offx, x, u0):
     increasing = width > 0.0
     tol = 2.0 * _EPS * abs(width)
     for _ in range(100):
-        f = _local_x(c, offx, u) - target
-        df = _seg_d1(c, offx, u)
+        f = _local_x(bank, row, offx, u) - target
+        df = _seg_d1(bank, row, offx, u)
         if abs(f) <= tol:
             # one Newton polish step: the derivatives are sensitive to the last bits of u
             if df != 0.0:

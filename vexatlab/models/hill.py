@@ -205,7 +205,7 @@ CACHE_VHAT = STRIDE * N_CURVES
 CACHE_SIZE = CACHE_VHAT + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_damped_equilibrium_warm(v0, afl, fpe_cos, ft, cosA, beta, bank, cache):
     """:func:`solve_damped_equilibrium` by Newton from a nearby solution v0.
 
@@ -259,11 +259,11 @@ def hill_evaluate(x, a, lp, dlp, c, bank, dx, out):
 
     ``a`` must already be clamped to [a_min, 1].
     """
-    hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), True)
+    hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), True, 0)
 
 
-@njit(cache=True)
-def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
+@njit(cache=True, _nrt=False)
+def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs, off):
     """:func:`hill_evaluate` with a curve cache and optional outputs (the integrator's path).
 
     Parameters
@@ -277,6 +277,8 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
         cold solve to the solver tolerance rather than bit for bit).
     want_outputs : bool
         Write ``out``; without it only ``dx`` is computed.
+    off : int
+        Index of the muscle state in ``x`` and ``dx`` (whole state vector, no slice view).
     """
     fiso = c[H_FISO]
     lo = c[H_LOPT]
@@ -287,7 +289,7 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
     elastic = c[H_ELASTIC] > 0.5
     clamped = False
     if elastic:
-        lceAT = x[0]
+        lceAT = x[off + 0]
     else:
         lceAT = lp - lts
     # clampFiberStateAlongTendon at 1.5·ℓ_AT,min (≈ 0 m; the effective limit is ℓ^M_min = h)
@@ -318,7 +320,7 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
             dlce = 0.0
             clamped = True
         dlceAT = dlce / cosA
-        dx[0] = 0.0 if clamped and dlceAT < 0.0 else dlceAT
+        dx[off + 0] = 0.0 if clamped and dlceAT < 0.0 else dlceAT
         if clamped and dlceAT < 0.0:
             dlceAT = 0.0
     else:

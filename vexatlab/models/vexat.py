@@ -288,11 +288,11 @@ def vexat_evaluate(x, a, lp, dlp, c, bank, dx, out):
     out : float64[N_OUTPUTS]
         Receives the outputs of :data:`OUTPUT_NAMES`.
     """
-    vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), True)
+    vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), True, 0)
 
 
-@njit(cache=True)
-def vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
+@njit(cache=True, _nrt=False)
+def vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs, off):
     """:func:`vexat_evaluate` with a curve cache and optional outputs (the integrator's path).
 
     Parameters
@@ -305,6 +305,10 @@ def vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
     want_outputs : bool
         Write ``out``; without it only ``dx`` is computed (the outputs are only needed at the
         output samples, not at every stage of every step).
+    off : int
+        Index of the first muscle state in ``x`` and ``dx`` (the integrator passes its whole
+        state vector, activation first, rather than a slice: a slice is a new array view whose
+        reference counting costs more than the arithmetic of a cached evaluation).
     """
     fiso = c[C_FISO]
     lo = c[C_LOPT]
@@ -316,14 +320,14 @@ def vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
 
     # ---- A. position level -------------------------------------------------------------
     if elastic:
-        lce = x[0]
-        dlaH = x[1]
-        laH = x[2]
-        l1H = x[3]
+        lce = x[off + 0]
+        dlaH = x[off + 1]
+        laH = x[off + 2]
+        l1H = x[off + 3]
     else:
-        dlaH = x[0]
-        laH = x[1]
-        l1H = x[2]
+        dlaH = x[off + 0]
+        laH = x[off + 1]
+        l1H = x[off + 2]
         # step 1: the fiber follows the path; a negative lceAT loses its sign (reference)
         lce, _ca, _sa = fiber_from_along_tendon(lp - lts, h)
 
@@ -424,14 +428,14 @@ def vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs):
     ddlaH = (accHill + accDamp + accTrack) * lo
 
     if elastic:
-        dx[0] = dlce
-        dx[1] = ddlaH
-        dx[2] = dlaH
-        dx[3] = dl1H
+        dx[off + 0] = dlce
+        dx[off + 1] = ddlaH
+        dx[off + 2] = dlaH
+        dx[off + 3] = dl1H
     else:
-        dx[0] = ddlaH
-        dx[1] = dlaH
-        dx[2] = dl1H
+        dx[off + 0] = ddlaH
+        dx[off + 1] = dlaH
+        dx[off + 2] = dl1H
     if not want_outputs:
         return
 

@@ -84,7 +84,7 @@ STATUS_MAX_STEPS = 3
 STATUS_SINGULAR = 4
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _lu_factor(A, piv):
     """In-place LU factorisation with partial pivoting; returns False if singular."""
     n = A.shape[0]
@@ -113,7 +113,7 @@ def _lu_factor(A, piv):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _lu_solve(A, piv, b):
     """Solve LU x = b in place (b becomes x)."""
     n = A.shape[0]
@@ -135,7 +135,29 @@ def _lu_solve(A, piv, b):
         b[i] = s / A[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
+def _lu_solve_row(A, piv, B, r):
+    """:func:`_lu_solve` on row r of B in place (no row view: views cost reference counting)."""
+    n = A.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = B[r, k]
+            B[r, k] = B[r, p]
+            B[r, p] = tmp
+    for i in range(n):
+        s = B[r, i]
+        for j in range(i):
+            s -= A[i, j] * B[r, j]
+        B[r, i] = s
+    for i in range(n - 1, -1, -1):
+        s = B[r, i]
+        for j in range(i + 1, n):
+            s -= A[i, j] * B[r, j]
+        B[r, i] = s / A[i, i]
+
+
+@njit(cache=True, _nrt=False)
 def _error_norm(err, y0, y1, rtol, atol, norm_control):
     """Scaled error norm (≤ 1 accepts the step)."""
     n = err.shape[0]
@@ -167,7 +189,7 @@ def _propose_step(h, err_norm, err_order):
     return h * min(5.0, max(0.1, fac))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, cache):
     """Forward-difference Jacobian ∂f/∂y into J and ∂f/∂t into ft."""
     n = y.shape[0]
@@ -186,7 +208,7 @@ def _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, c
         ft[i] = (fp[i] - f0[i]) / dt
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _ros23_step(
     kind,
     t,
@@ -247,7 +269,7 @@ def _ros23_step(
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _rodas4_step(
     kind, t, h, y, f0, J, ft, c, bank, tin, lpv, dlpv, ex, W, piv, K, ynew, err, tmp, fs, out, cache
 ):
@@ -285,7 +307,7 @@ def _rodas4_step(
             for j in range(st):
                 rhs += _RC[st - 1][j] / h * K[j, i]
             K[st, i] = rhs
-        _lu_solve(W, piv, K[st])
+        _lu_solve_row(W, piv, K, st)
     for i in range(n):
         # stiffly accurate: y1 = (y0 + Σ a5j U_j + U_5) + U_6
         ynew[i] = tmp[i] + K[5, i]

@@ -47,7 +47,7 @@ def interp_linear(t, ts, vs):
     return vs[lo] + w * (vs[hi] - vs[lo])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _bracket(t, ts):
     """lo with ts[lo] ≤ t < ts[lo + 1] for ts[0] < t < ts[-1] (bisection)."""
     lo = 0
@@ -61,7 +61,7 @@ def _bracket(t, ts):
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interp_linear_pair(t, ts, vs, ws):
     """:func:`interp_linear` of two sample sets on the same times with one search."""
     n = ts.shape[0]
@@ -75,7 +75,7 @@ def interp_linear_pair(t, ts, vs, ws):
     return vs[lo] + w * (vs[hi] - vs[lo]), ws[lo] + w * (ws[hi] - ws[lo])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def excitation_at(t, ex):
     """Excitation u(t) from the encoded excitation vector."""
     if ex[0] == EXC_STEP:
@@ -85,7 +85,7 @@ def excitation_at(t, ex):
     return ex[1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def activation_constants(kind, c):
     if kind == KIND_VEXAT:
         return c[_vx.C_TAUA], c[_vx.C_TAUD], c[_vx.C_AMIN]
@@ -102,7 +102,7 @@ def system_rhs(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out):
     return system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out, np.empty(0), True)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out, cache, want_outputs):
     """:func:`system_rhs` with a curve cache and optional outputs (the integrator's path).
 
@@ -116,16 +116,15 @@ def system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out, cache, want_ou
     tau_a, tau_d, amin = activation_constants(kind, c)
     dadt, ac = activation_derivative(u, y[0], tau_a, tau_d, amin)
     dy[0] = dadt
+    # the models take the whole state with an offset: slicing y[1:] would create array views
     if kind == KIND_VEXAT:
-        _vx.vexat_evaluate_cached(y[1:], ac, lp, dlp, c, bank, dy[1:], out, cache, want_outputs)
+        _vx.vexat_evaluate_cached(y, ac, lp, dlp, c, bank, dy, out, cache, want_outputs, 1)
     else:
         if y.shape[0] > 1:
-            _hill.hill_evaluate_cached(
-                y[1:], ac, lp, dlp, c, bank, dy[1:], out, cache, want_outputs
-            )
+            _hill.hill_evaluate_cached(y, ac, lp, dlp, c, bank, dy, out, cache, want_outputs, 1)
         elif want_outputs:
             # rigid-tendon Hill: stateless, so the derivative is the activation's alone and the
             # model only runs for its outputs; evaluate into scratch slots of out
-            _hill.hill_evaluate_cached(y, ac, lp, dlp, c, bank, dy, out, cache, want_outputs)
+            _hill.hill_evaluate_cached(y, ac, lp, dlp, c, bank, dy, out, cache, want_outputs, 0)
             dy[0] = dadt
     return ac, u, lp, dlp

@@ -29,48 +29,53 @@ def test_fig12_fit_matches_the_reference(tendon, expected):
     assert fit.crossbridge_damping_norm == pytest.approx(expected[1], rel=1e-2)
 
 
-@needs_data
-def test_fig3_spring_damper_is_the_minimum_of_the_reference_objective():
+def _fig3_data():
     from vexatlab.fitting._data import read_series_blocks
 
     g = read_series_blocks(REF / xb.FILES["fig3_gain"])["Curve1"]
     p = read_series_blocks(REF / xb.FILES["fig3_phase"])["Curve1"]
-    k, d, info = xb.fig3_spring_damper(g, p)
     f = np.arange(4.0, 91.0)
-    w = 2 * np.pi * f
     gs, ps = g[np.argsort(g[:, 0])], p[np.argsort(p[:, 0])]
     G = np.interp(f, gs[:, 0], gs[:, 1]) * 1000
     P = np.radians(np.interp(f, ps[:, 0], ps[:, 1]))
 
-    def sse(k, b):
-        h = k + 1j * w * b
-        return np.mean(((abs(h) - G) / G[-1]) ** 2 + ((np.angle(h) - P) / P[-1]) ** 2)
+    def errors(k, b):
+        h = k + 1j * 2 * np.pi * f * b
+        return ((abs(h) - G) / G[-1]) ** 2 + ((np.angle(h) - P) / P[-1]) ** 2
 
-    best = sse(k, d)
-    assert best == pytest.approx(info["passes"][-1]["sse"], rel=1e-9)
-    for dk, dd in ((1.01, 1), (0.99, 1), (1, 1.01), (1, 0.99)):
-        assert sse(k * dk, d * dd) > best
+    return g, p, errors
+
+
+@needs_data
+def test_fig3_spring_damper_is_the_minimum_of_the_reference_objective():
+    """The reference hands r_i = e_i/N to lsqnonlin, which minimises sum r_i^2 (quartic)."""
+    g, p, errors = _fig3_data()
+    k, d, info = xb.fig3_spring_damper(g, p)
+
+    def quartic(k, b):
+        return np.sum((errors(k, b) / len(errors(k, b))) ** 2)
+
+    best = quartic(k, d)
+    assert best == pytest.approx(info["passes"][-1]["objective"], rel=1e-9)
+    for dk, dd in ((1.001, 1), (0.999, 1), (1, 1.001), (1, 0.999)):
+        assert quartic(k * dk, d * dd) > best
+    # the converged minimum's own value (measured 3472.0006 N/m, 9.008651 N·s/m)
+    assert k == pytest.approx(3472.0, rel=1e-4)
+    assert d == pytest.approx(9.00865, rel=1e-4)
+    # ... which is not the minimum of the plain mean squared error (3529.57 N/m, 8.93694)
+    assert np.mean(errors(3529.57, 8.93694)) < np.mean(errors(k, d))
 
 
 @needs_data
 @pytest.mark.parametrize("tendon", ["elastic", "rigid"])
-def test_fig3_fit_close_to_the_paper(tendon):
+def test_fig3_fit_within_one_percent(tendon):
+    # measured 74.464 / 0.15472 (ET) and 59.072 / 0.15337 (RT); the reference's parameter
+    # dumps: 74.4991 / 0.154681 and 59.0778 / 0.153363
     fit = xb.fit_crossbridge(REF, tendon=tendon, figure="fig3")
     ek, eb = xb.EXPECTED[(tendon, "fig3")]
-    # measured 76.04 / 0.1535 (ET) and 60.07 / 0.1521 (RT): within 2.5 % of the paper
-    assert fit.crossbridge_stiffness_norm == pytest.approx(ek, rel=0.025)
-    assert fit.crossbridge_damping_norm == pytest.approx(eb, rel=0.015)
-
-
-@needs_data
-@pytest.mark.xfail(
-    strict=True,
-    reason="the Fig. 3 spring-damper minimum (k_mt 3530 N/m) is not "
-    "the reference's (about 3473 N/m); k~x lands 2.1 % above 74.5",
-)
-def test_fig3_fit_within_one_percent():
-    fit = xb.fit_crossbridge(REF, tendon="elastic", figure="fig3")
-    assert fit.crossbridge_stiffness_norm == pytest.approx(74.5, rel=1e-2)
+    assert fit.crossbridge_stiffness_norm == pytest.approx(ek, rel=1e-2)
+    assert fit.crossbridge_damping_norm == pytest.approx(eb, rel=1e-2)
+    assert fit.operating_point["tendon_force_N"] == pytest.approx(5.0, abs=1e-9)
 
 
 def test_rigid_tendon_inversion_is_affine_in_the_target():
@@ -122,3 +127,16 @@ def test_cli_fit_crossbridge(tmp_path):
     )
     rep = json.loads((tmp_path / "crossbridge_fig12_RT.json").read_text())
     assert abs(rep["expected"]["crossbridge_stiffness_norm"]["relative_error"]) < 0.01
+
+
+@needs_data
+def test_cli_fit_crossbridge_fig3_reports_the_objective(tmp_path):
+    from vexatlab.cli import main
+
+    args = ["fit", "crossbridge", "--reference-data", str(REF), "--figure", "fig3"]
+    res = CliRunner().invoke(main, [*args, "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    rep = json.loads((tmp_path / "crossbridge_fig3_ET.json").read_text())
+    for key in ("crossbridge_stiffness_norm", "crossbridge_damping_norm"):
+        assert abs(rep["expected"][key]["relative_error"]) < 0.01
+    assert "r_i^2" in json.dumps(rep)

@@ -512,7 +512,8 @@ def run_crossbridge(reference_data, out_dir, params_file, tendon, figure, prefit
 @_usage_errors
 def crossbridge_cmd(reference_data, out_dir, params_file, tendon, figure) -> None:
     """XE stiffness and damping from Kirsch et al. 1994 at 5 N (spec (e) step 4); expected
-    49.11 / 0.3466 (elastic, Fig. 12), 41.80 / 0.3382 (rigid, Fig. 12)."""
+    49.11 / 0.3466 (elastic, Fig. 12), 41.80 / 0.3382 (rigid, Fig. 12), 74.5 / 0.155 (elastic,
+    Fig. 3), 59.1 / 0.153 (rigid, Fig. 3)."""
     run_crossbridge(reference_data, out_dir, params_file, tendon, figure)
 
 

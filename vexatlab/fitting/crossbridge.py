@@ -6,9 +6,10 @@
    * Fig. 12 variant: first-order least-squares lines K(F), B(F) through the *soleus* series of
      Kirsch Fig. 12 (±0.8 mm, 35 Hz), evaluated at 5 N (2.475 N/mm, 0.0198 N·s/mm);
    * Fig. 3 variant: a spring-damper H(ω) = k + iωβ fitted to the 1.6 mm / 90 Hz gain and phase,
-     linearly interpolated at 4, 5, …, 90 Hz, minimising the reference's
-     SSE = Σ[((|H| − G)/G_end)² + ((∠H − φ)/φ_end)²]/N (Levenberg–Marquardt, two passes with
-     rescaling, as the reference).
+     linearly interpolated at 4, 5, …, 90 Hz. As in the reference, the residual handed to the
+     Levenberg–Marquardt solver is, per frequency, r_i = [((|H_i| − G_i)/G_end)² +
+     ((∠H_i − φ_i)/φ_end)²]/N, which the solver squares again: the objective is the quartic
+     Σ r_i², not the plain sum of squared errors (two passes with rescaling, as the reference).
 2. Operating point: the path with the fibre at ℓ_o under passive tension alone (the Kirsch
    protocol); the activation that makes the initialised tendon force 5 N, found here with a
    bracketed root find on the equilibrium initial state (the reference: a 10-step ±Δ search
@@ -90,9 +91,14 @@ def fig3_spring_damper(
 ) -> tuple[float, float, dict]:
     """Spring-damper (k [N/m], β [N·s/m]) fitted to one Kirsch Fig. 3 gain/phase series.
 
-    The reference's objective: SSE = Σ_i [((|H_i| − G_i)/G_end)² + ((∠H_i − φ_i)/φ_end)²]/N,
-    H = k + iωβ, minimised from (3000 N/m, 10 N·s/m) scaled to (1, 1), then again from the
-    first solution rescaled to (1, 1).
+    The reference's least-squares problem (spec experiments.md (e) step 4): the residual vector
+    has one entry per frequency, r_i = [((|H_i| − G_i)/G_end)² + ((∠H_i − φ_i)/φ_end)²]/N with
+    H = k + iωβ, and ``lsqnonlin`` (Levenberg–Marquardt) minimises Σ r_i² — a quartic in the
+    normalised errors, whose minimiser differs from that of Σ r_i (the mean squared error)
+    because it weights the large-error bins more. It starts from (3000 N/m, 10 N·s/m) scaled to
+    (1, 1), then again from the first solution rescaled to (1, 1). Solved to convergence
+    (MINPACK LM); an emulation of MATLAB's default stopping rules (FunctionTolerance and
+    StepTolerance 1e-6, λ₀ = 0.01) stops within 0.003 % of the same point.
     """
     f = np.arange(4.0, 91.0, 1.0) if freqs_Hz is None else np.asarray(freqs_Hz, float)
     g_s, p_s = _sorted(gain), _sorted(phase)
@@ -110,7 +116,7 @@ def fig3_spring_damper(
     def resid(x: np.ndarray, scale: np.ndarray) -> np.ndarray:
         k, b = x * scale
         h = k + 1j * w * b
-        return np.concatenate([(np.abs(h) - G) / G[-1], (np.angle(h) - P) / P[-1]]) / math.sqrt(n)
+        return (((np.abs(h) - G) / G[-1]) ** 2 + ((np.angle(h) - P) / P[-1]) ** 2) / n
 
     scale = np.array([3000.0, 10.0])
     passes = []
@@ -130,12 +136,21 @@ def fig3_spring_damper(
             {
                 "k_N_per_m": float(kd[0]),
                 "d_Ns_per_m": float(kd[1]),
-                "sse": float(np.sum(sol.fun**2)),
+                "objective": float(np.sum(sol.fun**2)),
+                "mean_squared_error": float(np.sum(sol.fun)),
                 "nfev": int(sol.nfev),
             }
         )
         scale = np.maximum(np.abs(kd), 1.0)
-    return float(kd[0]), float(kd[1]), {"frequencies_Hz": [f[0], f[-1], len(f)], "passes": passes}
+    return (
+        float(kd[0]),
+        float(kd[1]),
+        {
+            "frequencies_Hz": [f[0], f[-1], len(f)],
+            "objective": "sum_i r_i^2, r_i = (((|H|-G)/G_end)^2 + ((angle H-phi)/phi_end)^2)/N",
+            "passes": passes,
+        },
+    )
 
 
 def prefit_parameters(tendon: str = "elastic"):

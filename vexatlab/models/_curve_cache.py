@@ -238,3 +238,10 @@ def _solve_u_from(bank, row, offx, x, u0):
             break
         u = un
     return u
+
+
+@njit(cache=True, inline="always")
+def curve_value(bank, row, x):
+    """``curve_eval(bank[row], x, 0)`` without the row view: the same cold-started arithmetic."""
+    f, _, _, _ = pair_from(bank, row, x, -1, math.nan)
+    return f

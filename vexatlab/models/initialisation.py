@@ -33,10 +33,10 @@ import numpy as np
 from numba import njit
 from scipy.optimize import brentq
 
-from vexatlab.curves.bezier import curve_eval
 from vexatlab.models import ModelError
 from vexatlab.models import hill as _hill
 from vexatlab.models import vexat as _vx
+from vexatlab.models._curve_cache import curve_value
 from vexatlab.models.kinematics import fiber_from_along_tendon
 
 #: Force-balance tolerance [normalised force] the initial state must meet (the reference's
@@ -45,7 +45,7 @@ RESIDUAL_TOLERANCE_NORM = 1e-8
 N_SCAN = 800
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _titin_l1HN(lceHN, c, bank):
     """ℓ̃^1_H with f1(ℓ̃1) = f2(ℓ̃^M/2 − ℓ̃1 − L̃fixed); f1 − f2 is increasing in ℓ̃1."""
     lfix = c[_vx.C_LTIFIXHN]
@@ -55,8 +55,8 @@ def _titin_l1HN(lceHN, c, bank):
     hi = 1.0 + abs(lceHN)
 
     def g(l1):
-        return sp * curve_eval(bank[_vx.CURVE_F1], l1, 0) - sd * curve_eval(
-            bank[_vx.CURVE_F2], lceHN - l1 - lfix, 0
+        return sp * curve_value(bank, _vx.CURVE_F1, l1) - sd * curve_value(
+            bank, _vx.CURVE_F2, lceHN - l1 - lfix
         )
 
     glo = g(lo)
@@ -85,7 +85,7 @@ def _titin_l1HN(lceHN, c, bank):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _crossbridge_lxHN(a, lceN, vSNN, fv, c, bank):
     """ℓ̃^X_H solving v̇^S = 0 (Eq. 16) with ṽ^X = 0, by fixed-point iteration."""
     kx = c[_vx.C_KX]
@@ -94,7 +94,7 @@ def _crossbridge_lxHN(a, lceN, vSNN, fv, c, bank):
     dcyc = c[_vx.C_DCYC]
     lx = fv / kx
     for _ in range(200):
-        fl = curve_eval(bank[_vx.CURVE_FL], lceN - 2.0 * lx, 0)
+        fl = curve_value(bank, _vx.CURVE_FL, lceN - 2.0 * lx)
         num = a * fl * fv / taus + dcyc * vSNN
         den = a * fl * kx / taus + ge
         lxn = num / den if den > 0.0 else 0.0
@@ -105,7 +105,7 @@ def _crossbridge_lxHN(a, lceN, vSNN, fv, c, bank):
     return lx
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def vexat_candidate(lceAT, a, lp, dlceAT, c, bank, x):
     """Fill the VEXAT state x for a candidate ℓ^M_AT and ℓ̇^M_AT; return the force residual.
 
@@ -120,7 +120,7 @@ def vexat_candidate(lceAT, a, lp, dlceAT, c, bank, x):
     dlce = dlceAT * cosA
     vSH = 0.5 * dlce
     vSNN = 2.0 * vSH / (lo * vmax)
-    fv = curve_eval(bank[_vx.CURVE_FV], vSNN * c[_vx.C_SV], 0)
+    fv = curve_value(bank, _vx.CURVE_FV, vSNN * c[_vx.C_SV])
     lceN = lce / lo
     lxHN = _crossbridge_lxHN(a, lceN, vSNN, fv, c, bank)
     laH = 0.5 * lce - c[_vx.C_LMHN] * lo - lxHN * lo
@@ -139,28 +139,28 @@ def vexat_candidate(lceAT, a, lp, dlceAT, c, bank, x):
     if not elastic:
         return 0.0
     # force balance at the assumed velocity (v^X = 0)
-    flN = curve_eval(bank[_vx.CURVE_FL], 2.0 * (c[_vx.C_LMHN] * lo + laH) / lo, 0)
+    flN = curve_value(bank, _vx.CURVE_FL, 2.0 * (c[_vx.C_LMHN] * lo + laH) / lo)
     l2HN = lceHN - l1HN - c[_vx.C_LTIFIXHN]
-    f2 = c[_vx.C_SCALED] * curve_eval(bank[_vx.CURVE_F2], l2HN, 0)
-    fe = c[_vx.C_SCALEECM] * curve_eval(bank[_vx.CURVE_ECM], lceHN, 0)
+    f2 = c[_vx.C_SCALED] * curve_value(bank, _vx.CURVE_F2, l2HN)
+    fe = c[_vx.C_SCALEECM] * curve_value(bank, _vx.CURVE_ECM, lceHN)
     betaE = c[_vx.C_BETAECM] * fe + c[_vx.C_BETAEPS]
-    fcp = curve_eval(bank[_vx.CURVE_KE], lceAT / lo, 0)
+    fcp = curve_value(bank, _vx.CURVE_KE, lceAT / lo)
     ltN = (lp - lceAT) / lts
-    ft = curve_eval(bank[_vx.CURVE_FT], ltN, 0)
+    ft = curve_value(bank, _vx.CURVE_FT, ltN)
     dlceHN = 0.5 * dlce / lo
     fiberAT = (a * flN * c[_vx.C_KX] * lxHN + f2 + fe + betaE * dlceHN) * cosA - fcp
     # elastic tendon force only: the tendon damping force is added by _vexat_residual
     return fiberAT - ft
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _vexat_residual(lceAT, a, lp, dlp, dlceAT, c, bank, x):
     lts = c[_vx.C_LTSLK]
     r = vexat_candidate(lceAT, a, lp, dlceAT, c, bank, x)
     # add the tendon damping force of the path/fiber velocity difference
     ltN = (lp - lceAT) / lts
     betaT = (
-        curve_eval(bank[_vx.CURVE_KT], ltN, 0) * c[_vx.C_UTDAMP]
+        curve_value(bank, _vx.CURVE_KT, ltN) * c[_vx.C_UTDAMP]
         + c[_vx.C_DFTMAX] * c[_vx.C_BETACT]
         + c[_vx.C_BETAEPS]
     )
@@ -311,17 +311,17 @@ def _check_vexat(sysm, x, a, lp, dlp) -> None:
 # ---- Hill ---------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _hill_residual(lceAT, a, lp, dlceAT, c, bank):
     lo = c[_hill.H_LOPT]
     lts = c[_hill.H_LTSLK]
     lce, cosA, _ = fiber_from_along_tendon(lceAT, c[_hill.H_H])
     vhat = dlceAT * cosA / (lo * c[_hill.H_VMAX])
     lceN = lce / lo
-    fpe = curve_eval(bank[_hill.CURVE_PE], lceN, 0)
-    fal = curve_eval(bank[_hill.CURVE_FL], lceN, 0)
-    fv = curve_eval(bank[_hill.CURVE_FV], vhat, 0)
-    ft = curve_eval(bank[_hill.CURVE_FT], (lp - lceAT) / lts, 0)
+    fpe = curve_value(bank, _hill.CURVE_PE, lceN)
+    fal = curve_value(bank, _hill.CURVE_FL, lceN)
+    fv = curve_value(bank, _hill.CURVE_FV, vhat)
+    ft = curve_value(bank, _hill.CURVE_FT, (lp - lceAT) / lts)
     return (a * fal * fv + fpe + c[_hill.H_BETA] * vhat) * cosA - ft
 
 

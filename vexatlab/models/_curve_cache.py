@@ -16,6 +16,12 @@ for bit; the model functions called without a cache are unchanged.
 
 The cache is a flat float64 array (:func:`new_curve_cache`); an empty array switches caching off.
 Its entries are only valid for one curve bank: make a fresh cache per bank.
+
+Allocation-free kernels on the integrator's hot path (here, the models' ``*_cached`` functions,
+the vector field and the Rosenbrock stages) are compiled with ``_nrt=False``: with numba's
+runtime every array argument and every row view is reference counted with an atomic
+increment/decrement pair, and those pairs were half of the time of an integrator step. Such a
+kernel must not allocate arrays or return them; the arrays it receives are owned by its caller.
 """
 
 from __future__ import annotations
@@ -45,7 +51,7 @@ def new_curve_cache(n_curves: int, n_extra: int = 0) -> np.ndarray:
     return np.full(STRIDE * n_curves + n_extra, np.nan)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False)
 def cached_pair(bank, row, x, cache):
     """``curve_eval_pair(bank[row], x)`` through the cache (no caching when it is empty).
 
@@ -76,7 +82,7 @@ def cached_pair(bank, row, x, cache):
     return f, d
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False)
 def cached_value(bank, row, x, cache):
     """``curve_eval(bank[row], x, 0)`` through the cache (the value of :func:`cached_pair`)."""
     if cache.shape[0] == 0:

@@ -113,6 +113,17 @@ def vexat_candidate(lceAT, a, lp, dlceAT, c, bank, x):
     velocity; with the tendon damping of :func:`_vexat_residual` this is spec §1.3 step 17's
     −C·ℓ̇^M − (A + B). x has 4 (ET) or 3 (RT) entries.
     """
+    r, _ = _vexat_candidate_l1(lceAT, a, lp, dlceAT, c, bank, x, math.nan)
+    return r
+
+
+@njit(cache=True, _nrt=False)
+def _vexat_candidate_l1(lceAT, a, lp, dlceAT, c, bank, x, l1HN_known):
+    """:func:`vexat_candidate` with the titin solution ℓ̃^1_H given (NaN: solve for it).
+
+    The titin balance depends on ℓ^M_AT alone, so a scan repeated at another fiber velocity
+    can reuse it. Returns (residual, ℓ̃^1_H).
+    """
     lo = c[_vx.C_LOPT]
     lts = c[_vx.C_LTSLK]
     vmax = c[_vx.C_VMAX]
@@ -125,7 +136,7 @@ def vexat_candidate(lceAT, a, lp, dlceAT, c, bank, x):
     lxHN = _crossbridge_lxHN(a, lceN, vSNN, fv, c, bank)
     laH = 0.5 * lce - c[_vx.C_LMHN] * lo - lxHN * lo
     lceHN = 0.5 * lceN
-    l1HN = _titin_l1HN(lceHN, c, bank)
+    l1HN = l1HN_known if np.isfinite(l1HN_known) else _titin_l1HN(lceHN, c, bank)
     elastic = c[_vx.C_ELASTIC] > 0.5
     if elastic:
         x[0] = lce
@@ -137,7 +148,7 @@ def vexat_candidate(lceAT, a, lp, dlceAT, c, bank, x):
         x[1] = laH
         x[2] = l1HN * lo
     if not elastic:
-        return 0.0
+        return 0.0, l1HN
     # force balance at the assumed velocity (v^X = 0)
     flN = curve_value(bank, _vx.CURVE_FL, 2.0 * (c[_vx.C_LMHN] * lo + laH) / lo)
     l2HN = lceHN - l1HN - c[_vx.C_LTIFIXHN]
@@ -150,13 +161,19 @@ def vexat_candidate(lceAT, a, lp, dlceAT, c, bank, x):
     dlceHN = 0.5 * dlce / lo
     fiberAT = (a * flN * c[_vx.C_KX] * lxHN + f2 + fe + betaE * dlceHN) * cosA - fcp
     # elastic tendon force only: the tendon damping force is added by _vexat_residual
-    return fiberAT - ft
+    return (fiberAT - ft), l1HN
 
 
 @njit(cache=True, _nrt=False)
 def _vexat_residual(lceAT, a, lp, dlp, dlceAT, c, bank, x):
+    r, _ = _vexat_residual_l1(lceAT, a, lp, dlp, dlceAT, c, bank, x, math.nan)
+    return r
+
+
+@njit(cache=True, _nrt=False)
+def _vexat_residual_l1(lceAT, a, lp, dlp, dlceAT, c, bank, x, l1HN_known):
     lts = c[_vx.C_LTSLK]
-    r = vexat_candidate(lceAT, a, lp, dlceAT, c, bank, x)
+    r, l1HN = _vexat_candidate_l1(lceAT, a, lp, dlceAT, c, bank, x, l1HN_known)
     # add the tendon damping force of the path/fiber velocity difference
     ltN = (lp - lceAT) / lts
     betaT = (
@@ -164,14 +181,16 @@ def _vexat_residual(lceAT, a, lp, dlp, dlceAT, c, bank, x):
         + c[_vx.C_DFTMAX] * c[_vx.C_BETACT]
         + c[_vx.C_BETAEPS]
     )
-    return r - betaT * (dlp - dlceAT) / lts
+    return r - betaT * (dlp - dlceAT) / lts, l1HN
 
 
 @njit(cache=True)
-def _vexat_scan(grid, a, lp, dlp, dlceAT, c, bank, res):
+def _vexat_scan(grid, a, lp, dlp, dlceAT, c, bank, res, l1):
+    """Residuals on the grid; l1 keeps each point's titin solution (NaN: not yet solved) so the
+    fixed-point iterations over the fiber velocity solve the titin balance once per point."""
     x = np.empty(4)
     for i in range(grid.shape[0]):
-        res[i] = _vexat_residual(grid[i], a, lp, dlp, dlceAT, c, bank, x)
+        res[i], l1[i] = _vexat_residual_l1(grid[i], a, lp, dlp, dlceAT, c, bank, x, l1[i])
 
 
 def _roots_on_grid(fun, grid: np.ndarray, values: np.ndarray) -> list[float]:
@@ -253,11 +272,12 @@ def vexat_initial_state(
     x = np.empty(4)
     dlceAT = 0.0
     lat = math.nan
+    hi = min(lp - 1e-6 * lts, 3.0 * lo)
+    grid = np.linspace(0.05 * lo, hi, N_SCAN)
+    l1 = np.full(N_SCAN, np.nan)
     for _ in range(50 if dlp != 0.0 else 1):
-        hi = min(lp - 1e-6 * lts, 3.0 * lo)
-        grid = np.linspace(0.05 * lo, hi, N_SCAN)
         res = np.empty_like(grid)
-        _vexat_scan(grid, a, lp, dlp, dlceAT, c, bank, res)
+        _vexat_scan(grid, a, lp, dlp, dlceAT, c, bank, res, l1)
 
         def fun(v, _d=dlceAT):
             return _vexat_residual(v, a, lp, dlp, _d, c, bank, x)

@@ -31,7 +31,6 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy.optimize import brentq
 
 from vexatlab.models import ModelError
 from vexatlab.models import hill as _hill
@@ -193,17 +192,126 @@ def _vexat_scan(grid, a, lp, dlp, dlceAT, c, bank, res, l1):
         res[i], l1[i] = _vexat_residual_l1(grid[i], a, lp, dlp, dlceAT, c, bank, x, l1[i])
 
 
-def _roots_on_grid(fun, grid: np.ndarray, values: np.ndarray) -> list[float]:
-    roots = []
-    for i in range(len(grid) - 1):
-        v0, v1 = values[i], values[i + 1]
+#: Residual selectors of :func:`_residual_of` (the compiled root finder serves both models).
+_RES_VEXAT = 0
+_RES_HILL = 1
+#: Brent tolerances of the root refinement (as the former ``scipy.optimize.brentq`` call).
+_BRENT_XTOL = 1e-16
+_BRENT_RTOL = 1e-15
+_BRENT_MAXITER = 100
+
+
+@njit(cache=True, _nrt=False)
+def _residual_of(which, v, a, lp, dlp, dlceAT, c, bank, x):
+    if which == _RES_VEXAT:
+        return _vexat_residual(v, a, lp, dlp, dlceAT, c, bank, x)
+    return _hill_residual(v, a, lp, dlceAT, c, bank)
+
+
+@njit(cache=True, _nrt=False)
+def _brentq(which, xa, xb, xtol, rtol, maxiter, a, lp, dlp, dlceAT, c, bank, x):
+    """Brent's root finder on [xa, xb], step for step scipy's ``brentq`` (``zeros.c``): the
+    same iterates, stopping rule |sbis| < (xtol + rtol |x|)/2 and result for the same function
+    values. Returns NaN if f(xa), f(xb) have one sign or it does not converge in maxiter."""
+    xpre = xa
+    xcur = xb
+    xblk = 0.0
+    fblk = 0.0
+    spre = 0.0
+    scur = 0.0
+    fpre = _residual_of(which, xpre, a, lp, dlp, dlceAT, c, bank, x)
+    fcur = _residual_of(which, xcur, a, lp, dlp, dlceAT, c, bank, x)
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    if (fpre < 0.0) == (fcur < 0.0):
+        return math.nan
+    for _ in range(maxiter):
+        if fpre != 0.0 and fcur != 0.0 and (fpre < 0.0) != (fcur < 0.0):
+            xblk = xpre
+            fblk = fpre
+            spre = xcur - xpre
+            scur = spre
+        if abs(fblk) < abs(fcur):
+            xpre = xcur
+            xcur = xblk
+            xblk = xpre
+            fpre = fcur
+            fcur = fblk
+            fblk = fpre
+        delta = (xtol + rtol * abs(xcur)) / 2.0
+        sbis = (xblk - xcur) / 2.0
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)  # interpolate
+            else:
+                dpre = (fpre - fcur) / (xpre - xcur)  # extrapolate
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre = scur  # good short step
+                scur = stry
+            else:
+                spre = sbis  # bisect
+                scur = sbis
+        else:
+            spre = sbis
+            scur = sbis
+        xpre = xcur
+        fpre = fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0.0 else -delta
+        fcur = _residual_of(which, xcur, a, lp, dlp, dlceAT, c, bank, x)
+    return math.nan
+
+
+@njit(cache=True, _nrt=False)
+def _roots_kernel(which, grid, values, a, lp, dlp, dlceAT, c, bank, x, roots):
+    """Every sign change of values on grid refined by :func:`_brentq`; returns how many roots
+    were written to roots (a NaN root: Brent did not converge)."""
+    nr = 0
+    for i in range(grid.shape[0] - 1):
+        v0 = values[i]
+        v1 = values[i + 1]
         if not (np.isfinite(v0) and np.isfinite(v1)):
             continue
         if v0 == 0.0:
-            roots.append(float(grid[i]))
+            roots[nr] = grid[i]
+            nr += 1
         elif v0 * v1 < 0.0:
-            roots.append(float(brentq(fun, grid[i], grid[i + 1], xtol=1e-16, rtol=1e-15)))
-    return roots
+            roots[nr] = _brentq(
+                which,
+                grid[i],
+                grid[i + 1],
+                _BRENT_XTOL,
+                _BRENT_RTOL,
+                _BRENT_MAXITER,
+                a,
+                lp,
+                dlp,
+                dlceAT,
+                c,
+                bank,
+                x,
+            )
+            nr += 1
+    return nr
+
+
+def _roots_on_grid(which, grid, values, a, lp, dlp, dlceAT, c, bank) -> list[float]:
+    """Roots of the residual bracketed by sign changes on the grid (compiled Brent)."""
+    x = np.empty(4)
+    roots = np.empty(grid.shape[0])
+    nr = _roots_kernel(which, grid, values, a, lp, dlp, dlceAT, c, bank, x, roots)
+    out = [float(r) for r in roots[:nr]]
+    if any(not math.isfinite(r) for r in out):
+        raise ModelError("initialisation: Brent's method did not converge on a bracketed root")
+    return out
 
 
 def _pick(roots: list[float], h: float, target_fiber_length_m: float) -> float:
@@ -279,10 +387,7 @@ def vexat_initial_state(
         res = np.empty_like(grid)
         _vexat_scan(grid, a, lp, dlp, dlceAT, c, bank, res, l1)
 
-        def fun(v, _d=dlceAT):
-            return _vexat_residual(v, a, lp, dlp, _d, c, bank, x)
-
-        roots = _roots_on_grid(fun, grid, res)
+        roots = _roots_on_grid(_RES_VEXAT, grid, res, a, lp, dlp, dlceAT, c, bank)
         if not roots:
             raise ModelError(
                 f"no VEXAT equilibrium for activation {a:.6g}, path length {lp:.9g} m, path "
@@ -389,10 +494,7 @@ def hill_initial_state(
         res = np.empty_like(grid)
         _hill_scan(grid, a, lp, dlceAT, c, bank, res)
 
-        def fun(v, _d=dlceAT):
-            return _hill_residual(v, a, lp, _d, c, bank)
-
-        roots = _roots_on_grid(fun, grid, res)
+        roots = _roots_on_grid(_RES_HILL, grid, res, a, lp, dlp, dlceAT, c, bank)
         if not roots:
             raise ModelError(
                 f"no Hill equilibrium for activation {a:.6g}, path length {lp:.9g} m: the force "

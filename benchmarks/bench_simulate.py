@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/bench_simulate.py [--repeats 5] [--scipy] [--accuracy]
+    python benchmarks/bench_simulate.py [--repeats 5] [--scipy] [--accuracy] [--output step|dense]
 
 Prints the median (and min/max) wall time of ``vexatlab.simulate.simulate`` with the reference
 settings (compiled Rosenbrock, rtol = atol = 1e-6, max step 1 ms) on the 1.6 mm / 90 Hz
@@ -13,7 +13,10 @@ shared: read every number next to it). The first call of each variant is timed s
 the median. ``--scipy`` also runs scipy's ``solve_ivp`` Radau on the same trial at the same
 settings and prints the ratio. ``--accuracy`` runs the Radau oracle (rtol 1e-10, atol 1e-12) on
 the full trial and prints the largest tendon-force difference of the compiled path at the
-reference tolerances and at rtol = atol = 1e-10. Speed is measured here, never asserted in tests.
+reference tolerances and at rtol = atol = 1e-10. ``--output`` selects how the compiled path
+produces its samples (``simulate``'s ``output``: ``step``, the default, lands a step on every
+output time; ``dense`` steps freely and interpolates with the continuous extension). Speed is
+measured here, never asserted in tests.
 """
 
 from __future__ import annotations
@@ -42,10 +45,14 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--scipy", action="store_true", help="time scipy Radau at the same settings")
     ap.add_argument("--accuracy", action="store_true")
+    ap.add_argument("--output", choices=("step", "dense"), default="step")
     args = ap.parse_args()
     ws = perturbations.reference_waveforms()
     w = ws.get(1.6, 90)
-    print(f"cpu_count = {os.cpu_count()}; Kirsch trial 1.6 mm / 90 Hz, 5 N, 2048 samples")
+    print(
+        f"cpu_count = {os.cpu_count()}; Kirsch trial 1.6 mm / 90 Hz, 5 N, 2048 samples; "
+        f"output = {args.output}"
+    )
     print(f"before: {_load()}")
     print(
         f"{'model':6s} {'tendon':8s} {'first s':>8s} {'median s':>9s} {'min s':>8s} {'max s':>8s}"
@@ -59,12 +66,13 @@ def main() -> None:
             damping = 0.1 if tendon == "elastic" else 0.0
             call = (model, p, ws.time_s, lp0 + w.length_m, w.velocity_m_per_s, a)
             t0 = time.perf_counter()
-            r = simulate(*call, hill_fiber_damping=damping)  # compiles or loads the cache
+            kw = {"hill_fiber_damping": damping, "output": args.output}
+            r = simulate(*call, **kw)  # compiles or loads the cache
             first = time.perf_counter() - t0
             times = []
             for _ in range(args.repeats):
                 t0 = time.perf_counter()
-                r = simulate(*call, hill_fiber_damping=damping)
+                r = simulate(*call, **kw)
                 times.append(time.perf_counter() - t0)
             s = r.solver
             med = statistics.median(times)
@@ -90,7 +98,7 @@ def main() -> None:
                     *call, hill_fiber_damping=damping, method="scipy", rtol=1e-10, atol=1e-12
                 )
                 t_oracle = time.perf_counter() - t0
-                tight = simulate(*call, hill_fiber_damping=damping, rtol=1e-10, atol=1e-10)
+                tight = simulate(*call, **kw, rtol=1e-10, atol=1e-10)
                 scale = np.max(np.abs(o.tendon_force_N))
                 e_ref = np.max(np.abs(r.tendon_force_N - o.tendon_force_N)) / scale
                 e_tight = np.max(np.abs(tight.tendon_force_N - o.tendon_force_N)) / scale

@@ -76,12 +76,42 @@ def test_compiled_path_matches_scipy_radau_oracle(waves, model, tendon):
     k0 = oracle.outputs["musculotendon_stiffness_N_per_m"]
     k1 = fast.outputs["musculotendon_stiffness_N_per_m"]
     assert np.max(np.abs(k1 - k0)) / np.max(np.abs(k0)) < 1e-4
+    assert fast.solver["output"] == "step"  # the default: a step ends on every output time
     if model == "vexat":
         ref = simulate(*args)  # rtol = atol = 1e-6, max step 1 ms
         assert np.max(np.abs(ref.tendon_force_N - f0)) / np.max(np.abs(f0)) < 1e-5
     # the second-order ode23s scheme runs the same vector field
     o23 = simulate(*args, hill_fiber_damping=damping, rtol=1e-9, atol=1e-9, scheme="ros23")
     assert np.max(np.abs(o23.tendon_force_N - f0)) / np.max(np.abs(f0)) < 1e-4
+
+
+@pytest.mark.parametrize(
+    ("model", "bound", "bound23"), [("vexat", 1e-6, 1e-5), ("hill", 1e-4, 1e-3)]
+)
+def test_dense_output_matches_oracle_on_a_ramp(model, bound, bound23):
+    """output="dense": free steps, the samples from the continuous extension (RODAS order 3,
+    ode23s order 2). Elastic tendon, a = 0.3, +2 mm at 40 mm/s on a 0.25 ms output grid: the
+    inputs kink only at the ramp's corners, so the steps outgrow the output spacing (with
+    output="step" every sample is a step end). Hill's state is a length in metres, controlled
+    to ~rtol m (see the oracle test above), hence its looser bounds."""
+    p = cat_soleus("elastic", model)
+    lp0 = kirsch_operating_point(p)
+    t = np.linspace(0.0, 0.3, 1201)
+    length, vel = ramp(t, lp0, lp0 + 2e-3, 0.1, 0.15)
+    args = (model, p, t, length, vel, 0.3)
+    oracle = simulate(*args, method="scipy", rtol=1e-10, atol=1e-12)
+    f0 = oracle.tendon_force_N
+    assert np.ptp(f0) > 1.0
+    step = simulate(*args, rtol=1e-8, atol=1e-8)
+    dense = simulate(*args, rtol=1e-8, atol=1e-8, output="dense")
+    assert dense.solver["output"] == "dense" and step.solver["output"] == "step"
+    assert dense.solver["n_steps"] < 0.5 * step.solver["n_steps"]
+    assert np.max(np.abs(dense.tendon_force_N - f0)) / np.max(np.abs(f0)) < bound
+    d23 = simulate(*args, rtol=1e-9, atol=1e-9, scheme="ros23", output="dense")
+    assert np.max(np.abs(d23.tendon_force_N - f0)) / np.max(np.abs(f0)) < bound23
+    # the first and last samples are the initial state and the final step end
+    np.testing.assert_array_equal(dense.states[0], step.states[0])
+    assert np.all(np.isfinite(dense.states))
 
 
 def test_full_kirsch_trial_at_reference_settings(waves):
@@ -142,6 +172,22 @@ def test_step_excitation_compiled_matches_scipy_callable():
     assert 0.25 < fast.activation[20] < 0.4  # rising toward 0.4 with τ = τ_A(0.5 + 1.5a)
     assert fast.activation[-1] < fast.activation[30]
     np.testing.assert_allclose(fast.activation, slow.activation, rtol=0, atol=1e-6)
+    # dense output: the steps still end on the excitation's breakpoints
+    for scheme in ("rodas4", "ros23"):
+        dense = simulate(
+            "hill",
+            p,
+            t,
+            lp,
+            np.zeros_like(t),
+            step,
+            hill_fiber_damping=0.0,
+            rtol=1e-10,
+            atol=1e-10,
+            scheme=scheme,
+            output="dense",
+        )
+        np.testing.assert_allclose(dense.activation, slow.activation, rtol=0, atol=1e-6)
     with pytest.raises(ModelError, match="callable"):
         simulate("hill", p, t, lp, np.zeros_like(t), lambda s: 0.2)
 
@@ -172,6 +218,8 @@ def test_bad_inputs_name_the_field():
         simulate("vexat", p, t[::-1], lp, v, 0.2)
     with pytest.raises(ModelError, match="rtol"):
         simulate("vexat", p, t, lp, v, 0.2, rtol=-1.0)
+    with pytest.raises(ModelError, match="output = 'spline'"):
+        simulate("vexat", p, t, lp, v, 0.2, output="spline")
     with pytest.raises(ModelError, match="target_force_N"):
         kirsch_activation(p, 0.073, -1.0)
 

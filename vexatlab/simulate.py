@@ -45,6 +45,8 @@ from vexatlab.simulation import system as _sys
 MODELS = ("vexat", "hill")
 METHODS = ("compiled", "scipy")
 SCHEMES = ("rodas4", "ros23")
+#: Compiled path: how the output samples are produced (see :func:`simulate`).
+OUTPUTS = ("step", "dense")
 
 STATE_NAMES = {
     ("vexat", "elastic"): (
@@ -303,6 +305,7 @@ def simulate(
     initial_state=None,
     max_steps: int = 5_000_000,
     scheme: str = "rodas4",
+    output: str = "step",
 ) -> SimulationResult:
     """Simulate one prescribed-path trial.
 
@@ -336,6 +339,16 @@ def simulate(
     scheme : {"rodas4", "ros23"}
         Compiled path: the stepper -- RODAS (order 4, stiffly accurate, Hairer & Wanner) or
         the Shampine-Reichelt ``ode23s`` W-method (order 2).
+    output : {"step", "dense"}
+        Compiled path: ``"step"`` (default) clips the steps so every output time is a step end
+        (no interpolation error; every output interval costs at least ⌈Δt/max_step_s⌉ steps);
+        ``"dense"`` lets the integrator step freely (max step ``max_step_s``; steps still end
+        on excitation breakpoints) and evaluates the stepper's continuous extension at the
+        output times (RODAS: third order, Hairer & Wanner code ``rodas``; ode23s: MATLAB
+        ``ntrp23s``). The path inputs are interpolated linearly between their samples, so
+        their velocity kinks at every sample time; with inputs sampled on the output grid
+        (the Kirsch trials) "step" lands on every kink while "dense" steps across them, is
+        rejected more often and is slower there.
 
     Returns
     -------
@@ -352,6 +365,8 @@ def simulate(
         raise ModelError(f"method = {method!r} is not allowed; allowed: {', '.join(METHODS)}")
     if scheme not in SCHEMES:
         raise ModelError(f"scheme = {scheme!r} is not allowed; allowed: {', '.join(SCHEMES)}")
+    if output not in OUTPUTS:
+        raise ModelError(f"output = {output!r} is not allowed; allowed: {', '.join(OUTPUTS)}")
     for name, v, lo in (("rtol", rtol, 0.0), ("atol", atol, 0.0), ("max_step_s", max_step_s, 0.0)):
         if not (np.isfinite(v) and v > lo):
             raise ModelError(f"{name} = {v!r}; allowed range (0, inf)")
@@ -414,6 +429,7 @@ def simulate(
             stats,
             _ros.SCHEME_RODAS4 if scheme == "rodas4" else _ros.SCHEME_ROS23,
             y_state,
+            _ros.OUTPUT_DENSE if output == "dense" else _ros.OUTPUT_STEP,
         )
         if status != _ros.STATUS_OK:
             why = {
@@ -440,6 +456,7 @@ def simulate(
             "n_rhs": int(stats[2]),
             "n_jacobian": int(stats[3]),
             "norm_control": bool(norm_control),
+            "output": output,
         }
     else:
         y_out, solver = _scipy_integrate(

@@ -22,9 +22,11 @@ The pieces are separate so they can be swapped (diffrax style):
 * the step-size controller is :func:`_propose_step` (elementary controller, safety 0.8,
   growth in [0.1, 5]) with the error norm :func:`_error_norm` (MATLAB ``NormControl`` 2-norm,
   or the per-component max norm);
-* the driver :func:`integrate` clips steps to the output times and to input breakpoints so
-  every output sample is a step end (no interpolation error) and no step straddles an
-  excitation step.
+* the driver :func:`integrate` clips steps to input breakpoints (no step straddles an
+  excitation step) and either to the output times too (``OUTPUT_STEP``: every output sample
+  is a step end, no interpolation error) or not (``OUTPUT_DENSE``: free steps, the output
+  samples from the stepper's continuous extension, RODAS's third-order dense output of code
+  ``rodas``).
 
 References
 ----------
@@ -70,12 +72,33 @@ _RC = (
     ),
 )
 _RALPHA = (0.0, 0.386, 0.21, 0.63, 1.0, 1.0)
+# continuous extension of RODAS (Hairer & Wanner, code ``rodas``, coefficients D2j, D3j):
+# y(t0 + s h) = (1 − s) y0 + s (y1 + (1 − s)(Σ D2j U_j + s Σ D3j U_j)), j = 1..5, order 3
+_RD2 = (
+    10.12623508344586,
+    -7.487995877610167,
+    -34.80091861555747,
+    -7.992771707568823,
+    1.025137723295662,
+)
+_RD3 = (
+    -0.6762803392801253,
+    6.087714651680015,
+    16.43084320892478,
+    24.76722511418386,
+    -6.594389125716872,
+)
 _RD = (0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0)
 
 SCHEME_ROS23 = 0
 SCHEME_RODAS4 = 1
 #: Exponent of the step-size controller: 1/(order of the error estimate).
 SCHEME_ERROR_ORDER = {SCHEME_ROS23: 3, SCHEME_RODAS4: 4}
+
+#: Output modes of :func:`integrate`: every output time a step end, or free steps with the
+#: stepper's continuous extension evaluated at the output times.
+OUTPUT_STEP = 0
+OUTPUT_DENSE = 1
 
 STATUS_OK = 0
 STATUS_STEP_TOO_SMALL = 1
@@ -316,6 +339,40 @@ def _rodas4_step(
     return True
 
 
+@njit(cache=True, _nrt=False)
+def _rodas4_dense(y, ynew, K, s, y_out, k):
+    """RODAS continuous extension at θ = s of the step y → ynew into row k of y_out."""
+    n = y.shape[0]
+    s1 = 1.0 - s
+    for i in range(n):
+        c2 = (
+            _RD2[0] * K[0, i]
+            + _RD2[1] * K[1, i]
+            + _RD2[2] * K[2, i]
+            + _RD2[3] * K[3, i]
+            + _RD2[4] * K[4, i]
+        )
+        c3 = (
+            _RD3[0] * K[0, i]
+            + _RD3[1] * K[1, i]
+            + _RD3[2] * K[2, i]
+            + _RD3[3] * K[3, i]
+            + _RD3[4] * K[4, i]
+        )
+        y_out[k, i] = y[i] * s1 + s * (ynew[i] + s1 * (c2 + s * c3))
+
+
+@njit(cache=True, _nrt=False)
+def _ros23_dense(y, h, k1, k2, s, y_out, k):
+    """ode23s continuous extension (MATLAB ``ntrp23s``) at θ = s into row k of y_out:
+    y0 + h (k1 s(1 − s) + k2 s(s − 2d))/(1 − 2d), second order."""
+    n = y.shape[0]
+    w1 = s * (1.0 - s) / (1.0 - 2.0 * _D)
+    w2 = s * (s - 2.0 * _D) / (1.0 - 2.0 * _D)
+    for i in range(n):
+        y_out[k, i] = y[i] + h * (k1[i] * w1 + k2[i] * w2)
+
+
 @njit(cache=True)
 def _finish(stats, naccept, nreject, nrhs, njac, y, y_state):
     """Record the work counters and the current state on every exit of :func:`integrate`."""
@@ -349,6 +406,7 @@ def integrate(
     stats,
     scheme,
     y_state,
+    output_mode,
 ):
     """Integrate from t_out[0] to t_out[-1], writing the state at every t_out into y_out.
 
@@ -373,6 +431,13 @@ def integrate(
         :data:`SCHEME_RODAS4` (order 4) or :data:`SCHEME_ROS23` (ode23s, order 2).
     y_state : float64[n]
         Receives the state at t_reached (on failure: the last accepted state, for the message).
+    output_mode : int
+        :data:`OUTPUT_STEP`: steps are clipped so every output time is a step end (no
+        interpolation error; with max step h_max an output interval Δ costs ≥ ⌈Δ/h_max⌉ steps).
+        :data:`OUTPUT_DENSE`: steps end only at input breakpoints and t_out[-1]; the states at
+        the output times inside a step come from the stepper's continuous extension (RODAS:
+        order 3, Hairer & Wanner ``rodas``; ode23s: MATLAB ``ntrp23s``). A step ending exactly
+        on an output time gives that sample its end state.
 
     Returns
     -------
@@ -431,8 +496,9 @@ def integrate(
     while ibrk < nb and breaks[ibrk] <= t:
         ibrk += 1
     m = t_out.shape[0]
+    dense = output_mode == OUTPUT_DENSE
     while iout < m:
-        t_target = t_out[iout]
+        t_target = t_out[m - 1] if dense else t_out[iout]
         if ibrk < nb and breaks[ibrk] < t_target:
             t_target = breaks[ibrk]
         _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, cache)
@@ -534,7 +600,17 @@ def integrate(
         # accept
         naccept += 1
         h_used = h
+        t_old = t
         t = t_target if hit else t + h_used
+        if dense:
+            # samples inside (t_old, t): continuous extension; a sample at t: the step end
+            while iout < m and t_out[iout] < t:
+                sk = (t_out[iout] - t_old) / h_used
+                if scheme == SCHEME_RODAS4:
+                    _rodas4_dense(y, ynew, K, sk, y_out, iout)
+                else:
+                    _ros23_dense(y, h_used, k1, k2, sk, y_out, iout)
+                iout += 1
         for i in range(n):
             y[i] = ynew[i]
             f0[i] = f2[i]
@@ -545,7 +621,7 @@ def integrate(
                 # the vector field may jump at a breakpoint: restart from a fresh derivative
                 system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out, cache, False)
                 nrhs += 1
-            if t >= t_out[iout]:
+            if iout < m and t >= t_out[iout]:
                 for i in range(n):
                     y_out[iout, i] = y[i]
                 iout += 1

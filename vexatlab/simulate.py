@@ -38,7 +38,7 @@ from vexatlab.models import ModelError
 from vexatlab.models import hill as _hill
 from vexatlab.models import vexat as _vx
 from vexatlab.models.initialisation import hill_initial_state, vexat_initial_state
-from vexatlab.models.kinematics import fiber_from_along_tendon
+from vexatlab.models.kinematics import fiber_from_along_tendon, fixed_width_m
 from vexatlab.simulation import rosenbrock as _ros
 from vexatlab.simulation import system as _sys
 
@@ -146,8 +146,7 @@ def _tendon(params) -> str:
 
 def _fixed_width(params) -> float:
     arch = params.architecture
-    lo, alpha = float(arch.optimal_fiber_length_m), float(arch.pennation_angle_rad)
-    return lo * math.sin(alpha) if alpha > math.sqrt(np.finfo(float).eps) else 0.0
+    return fixed_width_m(float(arch.optimal_fiber_length_m), float(arch.pennation_angle_rad))
 
 
 def kirsch_operating_point(params) -> float:

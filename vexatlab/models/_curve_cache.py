@@ -46,6 +46,12 @@ from vexatlab.curves.bezier import (
 STRIDE = 9
 
 
+def curve_bank(curves) -> np.ndarray:
+    """Stack the packed rows of ``curves`` (in the model's row order) into one C-contiguous
+    float64 bank, the layout every compiled model kernel addresses as ``(bank, row)``."""
+    return np.ascontiguousarray(np.stack([c.packed for c in curves]).astype(np.float64))
+
+
 def new_curve_cache(n_curves: int, n_extra: int = 0) -> np.ndarray:
     """An empty cache for ``n_curves`` rows followed by ``n_extra`` model-specific slots (NaN)."""
     return np.full(STRIDE * n_curves + n_extra, np.nan)

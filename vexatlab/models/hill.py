@@ -31,8 +31,8 @@ from numba import njit
 
 from vexatlab.curves.bezier import curve_eval_pair
 from vexatlab.models import ModelError
-from vexatlab.models._curve_cache import STRIDE, cached_pair
-from vexatlab.models.kinematics import dalpha_dlce, fiber_from_along_tendon
+from vexatlab.models._curve_cache import STRIDE, cached_pair, curve_bank
+from vexatlab.models.kinematics import dalpha_dlce, fiber_from_along_tendon, fixed_width_m
 
 CURVE_FL = 0
 CURVE_FV = 1
@@ -119,14 +119,13 @@ def build_hill_system(params, tendon: str | None = None, fiber_damping: float = 
     arch = params.architecture
     cv = params.curves
     rows = [None] * N_CURVES
-    rows[CURVE_FL] = cv["active_force_length"].packed
-    rows[CURVE_FV] = cv["force_velocity"].packed
-    rows[CURVE_PE] = cv["fiber_force_length"].packed
-    rows[CURVE_FT] = cv["tendon_force_length"].packed
-    bank = np.ascontiguousarray(np.stack(rows).astype(np.float64))
+    rows[CURVE_FL] = cv["active_force_length"]
+    rows[CURVE_FV] = cv["force_velocity"]
+    rows[CURVE_PE] = cv["fiber_force_length"]
+    rows[CURVE_FT] = cv["tendon_force_length"]
+    bank = curve_bank(rows)
     lo = float(arch.optimal_fiber_length_m)
-    alpha_o = float(arch.pennation_angle_rad)
-    h = lo * math.sin(alpha_o) if alpha_o > math.sqrt(np.finfo(float).eps) else 0.0
+    h = fixed_width_m(lo, float(arch.pennation_angle_rad))
     c = np.zeros(N_CONSTANTS)
     c[H_FISO] = arch.max_isometric_force_N
     c[H_LOPT] = lo

@@ -19,6 +19,14 @@ from numba import njit
 SQRT_EPS = math.sqrt(2.220446049250313e-16)
 
 
+def fixed_width_m(optimal_fiber_length_m: float, pennation_angle_rad: float) -> float:
+    """Height h = ℓo sin αo [m] of the fixed-width fiber; 0 when αo ≤ √eps, which the reference
+    treats as unpennated (the rabbit fibril)."""
+    if pennation_angle_rad > SQRT_EPS:
+        return float(optimal_fiber_length_m) * math.sin(pennation_angle_rad)
+    return 0.0
+
+
 @njit(cache=True)
 def fiber_along_tendon(fiber_length_m, fixed_width_m):
     """Return (ℓ^M_AT [m], cos α, sin α) of a fiber of length ℓ^M [m] and height h [m].

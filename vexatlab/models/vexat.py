@@ -33,8 +33,13 @@ import numpy as np
 from numba import njit
 
 from vexatlab.models import ModelError
-from vexatlab.models._curve_cache import cached_pair, cached_value
-from vexatlab.models.kinematics import dalpha_dlce, fiber_along_tendon, fiber_from_along_tendon
+from vexatlab.models._curve_cache import cached_pair, cached_value, curve_bank
+from vexatlab.models.kinematics import (
+    dalpha_dlce,
+    fiber_along_tendon,
+    fiber_from_along_tendon,
+    fixed_width_m,
+)
 
 # ---- curve bank rows --------------------------------------------------------------------------
 CURVE_FL = 0  # active force-length (calibrated when use_calibrated_curves)
@@ -216,21 +221,19 @@ def build_vexat_system(params, tendon: str | None = None, initialization: bool =
     fl = cv["active_force_length_calibrated"] if calibrated else cv["active_force_length"]
     fv = cv["force_velocity_calibrated"] if calibrated else cv["force_velocity"]
     rows = [None] * N_CURVES
-    rows[CURVE_FL] = fl.packed
-    rows[CURVE_FV] = fv.packed
-    rows[CURVE_ECM] = cv["ecm_half"].packed
-    rows[CURVE_F1] = cv["titin_proximal"].packed
-    rows[CURVE_F2] = cv["titin_distal"].packed
-    rows[CURVE_FT] = cv["tendon_force_length"].packed
-    rows[CURVE_KT] = cv["tendon_stiffness"].packed
-    rows[CURVE_KE] = cv["compressive"].packed
-    rows[CURVE_PE] = cv["fiber_force_length"].packed
-    bank = np.ascontiguousarray(np.stack(rows).astype(np.float64))
+    rows[CURVE_FL] = fl
+    rows[CURVE_FV] = fv
+    rows[CURVE_ECM] = cv["ecm_half"]
+    rows[CURVE_F1] = cv["titin_proximal"]
+    rows[CURVE_F2] = cv["titin_distal"]
+    rows[CURVE_FT] = cv["tendon_force_length"]
+    rows[CURVE_KT] = cv["tendon_stiffness"]
+    rows[CURVE_KE] = cv["compressive"]
+    rows[CURVE_PE] = cv["fiber_force_length"]
+    bank = curve_bank(rows)
 
     lo = float(arch.optimal_fiber_length_m)
-    alpha_o = float(arch.pennation_angle_rad)
-    # the reference treats α_o ≤ √eps as unpennated (rabbit fibril)
-    h = lo * math.sin(alpha_o) if alpha_o > math.sqrt(np.finfo(float).eps) else 0.0
+    h = fixed_width_m(lo, float(arch.pennation_angle_rad))
     c = np.zeros(N_CONSTANTS)
     c[C_FISO] = arch.max_isometric_force_N
     c[C_LOPT] = lo

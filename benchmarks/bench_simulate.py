@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/bench_simulate.py [--repeats 5] [--scipy] [--accuracy] [--output step|dense]
+        [--jacobian analytic|finite-difference]
 
 Prints the median (and min/max) wall time of ``vexatlab.simulate.simulate`` with the reference
 settings (compiled Rosenbrock, rtol = atol = 1e-6, max step 1 ms) on the 1.6 mm / 90 Hz
@@ -46,12 +47,13 @@ def main() -> None:
     ap.add_argument("--scipy", action="store_true", help="time scipy Radau at the same settings")
     ap.add_argument("--accuracy", action="store_true")
     ap.add_argument("--output", choices=("step", "dense"), default="step")
+    ap.add_argument("--jacobian", choices=("analytic", "finite-difference"), default="analytic")
     args = ap.parse_args()
     ws = perturbations.reference_waveforms()
     w = ws.get(1.6, 90)
     print(
         f"cpu_count = {os.cpu_count()}; Kirsch trial 1.6 mm / 90 Hz, 5 N, 2048 samples; "
-        f"output = {args.output}"
+        f"output = {args.output}; jacobian = {args.jacobian}"
     )
     print(f"before: {_load()}")
     print(
@@ -66,7 +68,7 @@ def main() -> None:
             damping = 0.1 if tendon == "elastic" else 0.0
             call = (model, p, ws.time_s, lp0 + w.length_m, w.velocity_m_per_s, a)
             t0 = time.perf_counter()
-            kw = {"hill_fiber_damping": damping, "output": args.output}
+            kw = {"hill_fiber_damping": damping, "output": args.output, "jacobian": args.jacobian}
             r = simulate(*call, **kw)  # compiles or loads the cache
             first = time.perf_counter() - t0
             times = []

@@ -47,6 +47,7 @@ METHODS = ("compiled", "scipy")
 SCHEMES = ("rodas4", "ros23")
 #: Compiled path: how the output samples are produced (see :func:`simulate`).
 OUTPUTS = ("step", "dense")
+JACOBIANS = ("analytic", "finite-difference")
 
 STATE_NAMES = {
     ("vexat", "elastic"): (
@@ -305,6 +306,7 @@ def simulate(
     max_steps: int = 5_000_000,
     scheme: str = "rodas4",
     output: str = "step",
+    jacobian: str = "analytic",
 ) -> SimulationResult:
     """Simulate one prescribed-path trial.
 
@@ -348,6 +350,12 @@ def simulate(
         their velocity kinks at every sample time; with inputs sampled on the output grid
         (the Kirsch trials) "step" lands on every kink while "dense" steps across them, is
         rejected more often and is slower there.
+    jacobian : {"analytic", "finite-difference"}
+        Compiled path: the models' analytic Jacobian (default; one chain-rule pass per step,
+        :mod:`vexatlab.models.jacobians`, falling back to finite differences where it is not
+        defined, e.g. a Hill fiber at its length clamp) or forward differences (n + 1
+        vector-field calls per step, as MATLAB's solvers do without a Jacobian function).
+        ``solver["n_jacobian_finite_difference"]`` counts the finite-difference ones.
 
     Returns
     -------
@@ -366,6 +374,8 @@ def simulate(
         raise ModelError(f"scheme = {scheme!r} is not allowed; allowed: {', '.join(SCHEMES)}")
     if output not in OUTPUTS:
         raise ModelError(f"output = {output!r} is not allowed; allowed: {', '.join(OUTPUTS)}")
+    if jacobian not in JACOBIANS:
+        raise ModelError(f"jacobian = {jacobian!r} is not allowed; allowed: {', '.join(JACOBIANS)}")
     for name, v, lo in (("rtol", rtol, 0.0), ("atol", atol, 0.0), ("max_step_s", max_step_s, 0.0)):
         if not (np.isfinite(v) and v > lo):
             raise ModelError(f"{name} = {v!r}; allowed range (0, inf)")
@@ -404,7 +414,7 @@ def simulate(
     wall0 = time.perf_counter()
     if method == "compiled":
         y_out = np.empty((t.size, y0.size))
-        stats = np.zeros(4, dtype=np.int64)
+        stats = np.zeros(5, dtype=np.int64)
         y_state = np.empty(y0.size)
         brk = np.array(sorted(b for b in breaks if t[0] < b < t[-1]), dtype=float)
         status, t_reached = _ros.integrate(
@@ -429,6 +439,7 @@ def simulate(
             _ros.SCHEME_RODAS4 if scheme == "rodas4" else _ros.SCHEME_ROS23,
             y_state,
             _ros.OUTPUT_DENSE if output == "dense" else _ros.OUTPUT_STEP,
+            _ros.JACOBIAN_ANALYTIC if jacobian == "analytic" else _ros.JACOBIAN_FD,
         )
         if status != _ros.STATUS_OK:
             why = {
@@ -454,6 +465,8 @@ def simulate(
             "n_rejected": int(stats[1]),
             "n_rhs": int(stats[2]),
             "n_jacobian": int(stats[3]),
+            "n_jacobian_finite_difference": int(stats[4]),
+            "jacobian": jacobian,
             "norm_control": bool(norm_control),
             "output": output,
         }

@@ -8,9 +8,10 @@ Two steppers share one driver:
 * the **Shampine-Reichelt** modified Rosenbrock triple (MATLAB ``ode23s``): a second-order
   L-stable W-method with a third-order error estimate, d = 1/(2 + √2).
 
-Both use one LU factorisation of the iteration matrix per step, a forward-difference Jacobian
-∂f/∂y refreshed every step and a forward-difference ∂f/∂t (the inputs are time-dependent); the
-last stage evaluation is reused as the first of the next step.
+Both use one LU factorisation of the iteration matrix per step and a Jacobian ∂f/∂y and ∂f/∂t
+(the inputs are time-dependent) refreshed every step: analytic by default
+(:func:`vexatlab.simulation.system.system_jacobian`), or forward differences; the last stage
+evaluation is reused as the first of the next step.
 
 The pieces are separate so they can be swapped (diffrax style):
 
@@ -43,7 +44,12 @@ import math
 import numpy as np
 from numba import njit
 
-from vexatlab.simulation.system import CACHE_SIZE, EXC_CONSTANT, system_eval, system_rhs
+from vexatlab.simulation.system import (
+    CACHE_SIZE,
+    EXC_CONSTANT,
+    system_eval,
+    system_jacobian,
+)
 
 _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
@@ -99,6 +105,12 @@ SCHEME_ERROR_ORDER = {SCHEME_ROS23: 3, SCHEME_RODAS4: 4}
 #: stepper's continuous extension evaluated at the output times.
 OUTPUT_STEP = 0
 OUTPUT_DENSE = 1
+
+#: Jacobian of :func:`integrate`: forward differences (n + 1 vector-field calls per step), or
+#: the models' analytic Jacobian (:func:`vexatlab.simulation.system.system_jacobian`; falls back
+#: to forward differences where it is not defined).
+JACOBIAN_FD = 0
+JACOBIAN_ANALYTIC = 1
 
 STATUS_OK = 0
 STATUS_STEP_TOO_SMALL = 1
@@ -374,12 +386,13 @@ def _ros23_dense(y, h, k1, k2, s, y_out, k):
 
 
 @njit(cache=True)
-def _finish(stats, naccept, nreject, nrhs, njac, y, y_state):
+def _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state):
     """Record the work counters and the current state on every exit of :func:`integrate`."""
     stats[0] = naccept
     stats[1] = nreject
     stats[2] = nrhs
     stats[3] = njac
+    stats[4] = njac_fd
     for i in range(y.shape[0]):
         y_state[i] = y[i]
 
@@ -407,6 +420,7 @@ def integrate(
     scheme,
     y_state,
     output_mode,
+    jacobian_mode,
 ):
     """Integrate from t_out[0] to t_out[-1], writing the state at every t_out into y_out.
 
@@ -425,8 +439,9 @@ def integrate(
     n_out_scratch : int
         Size of the model-output scratch buffer.
     y_out : float64[m, n]
-    stats : int64[4]
-        Receives [accepted steps, rejected steps, rhs evaluations, jacobian evaluations].
+    stats : int64[5]
+        Receives [accepted steps, rejected steps, rhs evaluations, jacobian evaluations,
+        of those by finite differences].
     scheme : int
         :data:`SCHEME_RODAS4` (order 4) or :data:`SCHEME_ROS23` (ode23s, order 2).
     y_state : float64[n]
@@ -438,6 +453,8 @@ def integrate(
         the output times inside a step come from the stepper's continuous extension (RODAS:
         order 3, Hairer & Wanner ``rodas``; ode23s: MATLAB ``ntrp23s``). A step ending exactly
         on an output time gives that sample its end state.
+    jacobian_mode : int
+        :data:`JACOBIAN_ANALYTIC` or :data:`JACOBIAN_FD`.
 
     Returns
     -------
@@ -465,6 +482,11 @@ def integrate(
     tmp = np.empty(n)
     K = np.empty((6, n))
     fs = np.empty(n)
+    dfda = np.empty(n)
+    dfdlp = np.empty(n)
+    dfddlp = np.empty(n)
+    analytic = jacobian_mode == JACOBIAN_ANALYTIC
+    njac_fd = 0
     err_order = 4.0 if scheme == SCHEME_RODAS4 else 3.0
     naccept = 0
     nreject = 0
@@ -478,7 +500,7 @@ def integrate(
     nrhs += 1
     for i in range(n):
         if not np.isfinite(f0[i]):
-            _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
+            _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state)
             return STATUS_NOT_FINITE, t
     if n == 1 and ex[0] == EXC_CONSTANT and breaks.shape[0] == 0 and f0[0] == 0.0:
         # activation is the only state (rigid-tendon Hill) and the excitation is constant, so
@@ -486,7 +508,7 @@ def integrate(
         # every Rosenbrock step returns (f and ∂f/∂t vanish, so every stage vector is 0)
         for k in range(1, t_out.shape[0]):
             y_out[k, 0] = y[0]
-        _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
+        _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state)
         return STATUS_OK, t_out[t_out.shape[0] - 1]
     nonfinite = False
     h = min(max_step, 1e-5)
@@ -501,13 +523,21 @@ def integrate(
         t_target = t_out[m - 1] if dense else t_out[iout]
         if ibrk < nb and breaks[ibrk] < t_target:
             t_target = breaks[ibrk]
-        _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, cache)
         njac += 1
-        nrhs += n + 1
+        if not (
+            analytic
+            and system_jacobian(
+                kind, t, y, c, bank, tin, lpv, dlpv, ex, J, ft, dfda, dfdlp, dfddlp, cache
+            )
+        ):
+            _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, cache)
+            njac_fd += 1
+            nrhs += n + 1
         en = 0.0
         hit = False
         while True:
             h = min(h, max_step)
+            h_want = h
             hit = False
             if t + h >= t_target - 1e-12 * max(1.0, abs(t_target)):
                 h = t_target - t
@@ -516,7 +546,7 @@ def integrate(
                 # avoid a sliver step before the target: split the remainder evenly
                 h = 0.5 * (t_target - t)
             if h <= 1e-14 * max(1.0, abs(t)):
-                _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
+                _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state)
                 # the steps shrank because the stages kept leaving the finite numbers
                 return (STATUS_NOT_FINITE if nonfinite else STATUS_STEP_TOO_SMALL), t
             if scheme == SCHEME_RODAS4:
@@ -595,7 +625,7 @@ def integrate(
             nreject += 1
             h = _propose_step(h, en, err_order)
             if naccept + nreject > max_steps:
-                _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
+                _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state)
                 return STATUS_MAX_STEPS, t
         # accept
         naccept += 1
@@ -615,6 +645,10 @@ def integrate(
             y[i] = ynew[i]
             f0[i] = f2[i]
         h = _propose_step(h_used, en, err_order)
+        if h_used < h_want:
+            # a step shortened to land on a target says little about the next one: its small
+            # error would over-grow the proposal (and the next step be rejected)
+            h = min(h, h_want)
         if hit:
             if ibrk < nb and t >= breaks[ibrk]:
                 ibrk += 1
@@ -626,9 +660,9 @@ def integrate(
                     y_out[iout, i] = y[i]
                 iout += 1
         if naccept + nreject > max_steps:
-            _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
+            _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state)
             return STATUS_MAX_STEPS, t
-    _finish(stats, naccept, nreject, nrhs, njac, y, y_state)
+    _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state)
     return STATUS_OK, t
 
 
@@ -640,10 +674,15 @@ def evaluate_outputs(kind, t_out, y_out, c, bank, tin, lpv, dlpv, ex, n_out, tab
     dy = np.empty(n)
     out = np.empty(n_out)
     y = np.empty(n)
+    # consecutive samples are close: warm-start the curve inversions (and the Hill velocity
+    # solve) from the previous sample, as inside the integration
+    cache = np.full(CACHE_SIZE, np.nan)
     for k in range(m):
         for i in range(n):
             y[i] = y_out[k, i]
-        ac, u, lp, dlp = system_rhs(kind, t_out[k], y, c, bank, tin, lpv, dlpv, ex, dy, out)
+        ac, u, lp, dlp = system_eval(
+            kind, t_out[k], y, c, bank, tin, lpv, dlpv, ex, dy, out, cache, True
+        )
         for j in range(n_out):
             table[k, j] = out[j]
         extra[k, 0] = ac

@@ -23,6 +23,7 @@ from vexatlab.models import hill as _hill
 from vexatlab.models import vexat as _vx
 from vexatlab.models._curve_cache import STRIDE
 from vexatlab.models.activation import activation_derivative
+from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
 
 KIND_VEXAT = 0
 KIND_HILL = 1
@@ -73,6 +74,19 @@ def interp_linear_pair(t, ts, vs, ws):
     hi = lo + 1
     w = (t - ts[lo]) / (ts[hi] - ts[lo])
     return vs[lo] + w * (vs[hi] - vs[lo]), ws[lo] + w * (ws[hi] - ws[lo])
+
+
+@njit(cache=True, inline="always")
+def interp_slopes_forward(t, ts, vs, ws):
+    """Slopes of the linear interpolants of vs and ws on the interval that starts at or
+    before t (the one a step from t lies in); 0 outside the sample range, where the inputs are
+    held constant."""
+    n = ts.shape[0]
+    if t < ts[0] or t >= ts[n - 1]:
+        return 0.0, 0.0
+    lo = _bracket(t, ts)
+    dt = ts[lo + 1] - ts[lo]
+    return (vs[lo + 1] - vs[lo]) / dt, (ws[lo + 1] - ws[lo]) / dt
 
 
 @njit(cache=True, inline="always")
@@ -128,3 +142,51 @@ def system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out, cache, want_ou
             _hill.hill_evaluate_cached(y, ac, lp, dlp, c, bank, dy, out, cache, want_outputs, 0)
             dy[0] = dadt
     return ac, u, lp, dlp
+
+
+#: Relative perturbation of the activation column (the finite-difference Jacobian's).
+_SQRT_EPS = 1.4901161193847656e-08
+
+
+@njit(cache=True, _nrt=False)
+def system_jacobian(kind, t, y, c, bank, tin, lpv, dlpv, ex, J, ft, dfda, dfdlp, dfddlp, cache):
+    """Analytic ∂f/∂y (into J) and ∂f/∂t (into ft) of :func:`system_eval` at (t, y).
+
+    The muscle rows come from the model's analytic Jacobian
+    (:mod:`vexatlab.models.jacobians`), chained through the activation clamp (∂a_c/∂a = 1 on
+    [a_min, 1), else 0, the side a forward difference sees) and through the interpolated inputs
+    (∂f/∂t = ∂f/∂ℓ^P · dℓ^P/dt + ∂f/∂ℓ̇^P · dℓ̇^P/dt with the slopes of the sample interval
+    the step lies in; the excitation is piecewise constant and no step straddles a breakpoint).
+    The activation row ȧ(a) is a one-dimensional function with branch switches, so it gets the
+    same forward difference as the finite-difference Jacobian (a scalar evaluation, not a
+    model call).
+
+    ``dfda``, ``dfdlp``, ``dfddlp`` are float64[n] scratch arrays. Returns False where the
+    model has no analytic Jacobian at this point (the caller uses finite differences).
+    """
+    n = y.shape[0]
+    if n < 2:
+        return False
+    lp, dlp = interp_linear_pair(t, tin, lpv, dlpv)
+    slp, sdlp = interp_slopes_forward(t, tin, lpv, dlpv)
+    u = excitation_at(t, ex)
+    tau_a, tau_d, amin = activation_constants(kind, c)
+    a = y[0]
+    dadt, ac = activation_derivative(u, a, tau_a, tau_d, amin)
+    delta = _SQRT_EPS * max(abs(a), 1e-5)
+    dadt_p, _ = activation_derivative(u, a + delta, tau_a, tau_d, amin)
+    if kind == KIND_VEXAT:
+        ok = vexat_jacobian_cached(y, ac, lp, dlp, c, bank, cache, 1, J, dfda, dfdlp, dfddlp)
+    else:
+        ok = hill_jacobian_cached(y, ac, lp, dlp, c, bank, cache, 1, J, dfda, dfdlp, dfddlp)
+    if not ok:
+        return False
+    J[0, 0] = (dadt_p - dadt) / delta
+    ft[0] = 0.0
+    dac = 1.0 if amin <= a < 1.0 else 0.0
+    for j in range(1, n):
+        J[0, j] = 0.0
+    for i in range(1, n):
+        J[i, 0] = dfda[i] * dac
+        ft[i] = dfdlp[i] * slp + dfddlp[i] * sdlp
+    return True

@@ -1,0 +1,211 @@
+"""Analytic Jacobians (vexatlab.models.jacobians, system_jacobian) against central differences
+of the model functions, and the integrator with analytic vs finite-difference Jacobians."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import perturbations
+from vexatlab import presets
+from vexatlab.models import ModelError
+from vexatlab.models import hill as H
+from vexatlab.models import vexat as V
+from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
+from vexatlab.simulate import _system, kirsch_activation, kirsch_operating_point, simulate
+from vexatlab.simulation.system import CACHE_SIZE, system_eval, system_jacobian
+
+
+@pytest.fixture(scope="module")
+def waves():
+    return perturbations.reference_waveforms()
+
+
+def _trial(waves, model, tendon, params=None, n=900):
+    p = params if params is not None else presets.cat_soleus(tendon=tendon, model=model)
+    lp0 = kirsch_operating_point(p)
+    a = kirsch_activation(p, lp0, 5.0)
+    w = waves.get(1.6, 90)
+    damping = 0.1 if tendon == "elastic" else 0.0
+    r = simulate(
+        model,
+        p,
+        waves.time_s[:n],
+        lp0 + w.length_m[:n],
+        w.velocity_m_per_s[:n],
+        a,
+        hill_fiber_damping=damping,
+        tendon=tendon,
+    )
+    return p, r, damping
+
+
+def _central(F, x, a, lp, dlp, rel):
+    """Central differences of F in every state and in a, ℓ^P, ℓ̇^P."""
+    cols = []
+    for j in range(x.size):
+        d = rel * max(abs(x[j]), 1e-6)
+        xp, xm = x.copy(), x.copy()
+        xp[j] += d
+        xm[j] -= d
+        cols.append((F(xp, a, lp, dlp) - F(xm, a, lp, dlp)) / (2 * d))
+    cols.append((F(x, a + rel, lp, dlp) - F(x, a - rel, lp, dlp)) / (2 * rel))
+    d = rel * lp
+    cols.append((F(x, a, lp + d, dlp) - F(x, a, lp - d, dlp)) / (2 * d))
+    d = rel * 0.01
+    cols.append((F(x, a, lp, dlp + d) - F(x, a, lp, dlp - d)) / (2 * d))
+    return np.column_stack(cols)
+
+
+def _check_model_jacobian(model, sysm, states, path_m, vel_m_s, activations, initialization=False):
+    c, bank = sysm.constants, sysm.curves
+    evaluate = V.vexat_evaluate_cached if model == "vexat" else H.hill_evaluate_cached
+    jac = vexat_jacobian_cached if model == "vexat" else hill_jacobian_cached
+    n_out = V.N_OUTPUTS if model == "vexat" else H.N_OUTPUTS
+    n = states.shape[1]
+    no_cache = np.empty(0)
+
+    def F(x, a, lp, dlp):
+        d = np.empty(n)
+        evaluate(x, a, lp, dlp, c, bank, d, np.empty(n_out), no_cache, False, 0)
+        return d
+
+    worst = 0.0
+    for x, lp, dlp in zip(states, path_m, vel_m_s, strict=True):
+        for a in activations:
+            cache = np.full(CACHE_SIZE, np.nan)
+            d0 = np.empty(n)
+            evaluate(x, a, lp, dlp, c, bank, d0, np.empty(n_out), cache, False, 0)
+            J = np.full((n, n), np.nan)
+            da, dp, dd = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+            assert jac(x, a, lp, dlp, c, bank, cache, 0, J, da, dp, dd)
+            analytic = np.column_stack([J, da, dp, dd])
+            numeric = _central(F, x, a, lp, dlp, 1e-7)
+            scale = np.maximum(np.abs(numeric).max(axis=1, keepdims=True), 1e-300)
+            worst = max(worst, float(np.max(np.abs(analytic - numeric) / scale)))
+    # central differences at 1e-7 relative step are accurate to ~1e-8 here (measured: their
+    # error falls as step^2 from 1e-4 to 1e-7, to 1e-8 where the curves bend most, with ~1e-9
+    # of rounding and Hill-solver noise); a wrong chain-rule term shows up at 1e-3 or more
+    assert worst < 1e-6, worst
+    return worst
+
+
+@pytest.mark.parametrize(
+    ("model", "tendon"), [("vexat", "elastic"), ("vexat", "rigid"), ("hill", "elastic")]
+)
+def test_model_jacobian_matches_central_differences_on_a_kirsch_trial(waves, model, tendon):
+    p, r, damping = _trial(waves, model, tendon)
+    kind, sysm, _ = _system(model, p, tendon, damping)
+    idx = np.arange(250, 900, 59)
+    _check_model_jacobian(
+        model,
+        sysm,
+        r.states[idx],
+        r.path_length_m[idx],
+        r.path_velocity_m_per_s[idx],
+        (float(r.activation[0]), 0.6, 1.0 - 1e-3),
+    )
+
+
+def test_vexat_jacobian_in_initialisation_mode_and_on_the_descending_limb():
+    p = presets.cat_soleus(tendon="elastic", model="vexat")
+    sysm = V.build_vexat_system(p, "elastic", initialization=True)
+    lo = p.architecture.optimal_fiber_length_m
+    lts = p.architecture.tendon_slack_length_m
+    states, paths, vels = [], [], []
+    for stretch in (0.8, 1.0, 1.25):
+        lce = stretch * lo
+        # a state off equilibrium on purpose: every term of the force balance is non-zero
+        states.append([lce, 0.01 * lo, 0.35 * lce * 0.5, 0.2 * lce * 0.5])
+        paths.append(lce * 0.99 + 1.02 * lts)
+        vels.append(0.05 * lo)
+    _check_model_jacobian("vexat", sysm, np.array(states), paths, vels, (0.05, 0.5, 1.0))
+
+
+def test_unpennated_zero_slack_rigid_fibril_jacobian():
+    p = presets.rabbit_psoas_fibril("linear")
+    sysm = V.build_vexat_system(p, "rigid")
+    lo = p.architecture.optimal_fiber_length_m
+    states = np.array([[0.0, 0.3 * lo, 0.2 * lo], [0.02 * lo, 0.33 * lo, 0.25 * lo]])
+    _check_model_jacobian("vexat", sysm, states, [lo, 1.4 * lo], [0.0, 0.1 * lo], (0.3, 1.0))
+
+
+@pytest.mark.parametrize(("model", "tendon"), [("vexat", "elastic"), ("hill", "elastic")])
+def test_system_jacobian_time_column_is_the_input_chain(waves, model, tendon):
+    """∂f/∂t from the interpolation slopes equals a central difference in t inside a sample
+    interval, and the activation row is ȧ's own (forward) derivative."""
+    p, r, damping = _trial(waves, model, tendon)
+    kind, sysm, names = _system(model, p, tendon, damping)
+    w = waves.get(1.6, 90)
+    t_in = waves.time_s
+    lp = kirsch_operating_point(p) + w.length_m
+    dlp = w.velocity_m_per_s
+    ex = np.array([0.0, float(r.activation[0]), 0.0, 0.0, 0.0])
+    c, bank = sysm.constants, sysm.curves
+    n = 1 + r.states.shape[1]
+    out = np.empty(len(names))
+
+    def F(t, y):
+        d = np.empty(n)
+        system_eval(kind, t, y, c, bank, t_in, lp, dlp, ex, d, out, np.empty(0), False)
+        return d
+
+    for k in (300, 555, 800):
+        y = np.concatenate([[r.activation[k]], r.states[k]])
+        t = t_in[k] + 0.4 * (t_in[k + 1] - t_in[k])
+        cache = np.full(CACHE_SIZE, np.nan)
+        f0 = np.empty(n)
+        system_eval(kind, t, y, c, bank, t_in, lp, dlp, ex, f0, out, cache, False)
+        J, ft = np.zeros((n, n)), np.zeros(n)
+        s = [np.zeros(n) for _ in range(3)]
+        assert system_jacobian(kind, t, y, c, bank, t_in, lp, dlp, ex, J, ft, *s, cache)
+        dt = 1e-4 * (t_in[k + 1] - t_in[k])
+        ft_num = (F(t + dt, y) - F(t - dt, y)) / (2 * dt)
+        np.testing.assert_allclose(ft, ft_num, rtol=1e-5, atol=1e-9 * np.max(np.abs(ft_num)))
+        assert ft[0] == 0.0
+        assert np.all(J[0, 1:] == 0.0)
+        delta = 1.4901161193847656e-08 * max(abs(y[0]), 1e-5)
+        yp = y.copy()
+        yp[0] += delta
+        assert J[0, 0] == (F(t, yp)[0] - f0[0]) / delta
+
+
+@pytest.mark.parametrize(
+    ("model", "tendon"),
+    [("vexat", "elastic"), ("vexat", "rigid"), ("hill", "elastic"), ("hill", "rigid")],
+)
+def test_analytic_and_finite_difference_jacobians_integrate_to_the_same_trial(waves, model, tendon):
+    p = presets.cat_soleus(tendon=tendon, model=model)
+    lp0 = kirsch_operating_point(p)
+    a = kirsch_activation(p, lp0, 5.0)
+    w = waves.get(1.6, 90)
+    n = 700
+    args = (model, p, waves.time_s[:n], lp0 + w.length_m[:n], w.velocity_m_per_s[:n], a)
+    damping = 0.1 if tendon == "elastic" else 0.0
+    kw = {"hill_fiber_damping": damping, "rtol": 1e-9, "atol": 1e-9}
+    fast = simulate(*args, **kw)
+    fd = simulate(*args, **kw, jacobian="finite-difference")
+    assert fast.solver["jacobian"] == "analytic"
+    assert fd.solver["jacobian"] == "finite-difference"
+    if tendon == "elastic" or model == "vexat":
+        # the analytic path really ran: no finite-difference fallback on this trial
+        assert fast.solver["n_jacobian"] > 0
+        assert fast.solver["n_jacobian_finite_difference"] == 0
+        assert fd.solver["n_jacobian_finite_difference"] == fd.solver["n_jacobian"]
+    f0, f1 = fd.tendon_force_N, fast.tendon_force_N
+    assert np.max(np.abs(f1 - f0)) / np.max(np.abs(f0)) < 1e-6
+
+
+def test_unknown_jacobian_is_a_clear_error(waves):
+    p = presets.cat_soleus(tendon="elastic", model="vexat")
+    t = waves.time_s[:10]
+    with pytest.raises(ModelError, match="jacobian = 'exact' is not allowed"):
+        simulate(
+            "vexat",
+            p,
+            t,
+            np.full(10, kirsch_operating_point(p)),
+            np.zeros(10),
+            0.2,
+            jacobian="exact",
+        )

@@ -45,6 +45,14 @@ from vexatlab.simulation import system as _sys
 MODELS = ("vexat", "hill")
 METHODS = ("compiled", "scipy")
 SCHEMES = ("rodas4", "ros23")
+_SCHEME_CODES = {
+    "rodas4": _ros.SCHEME_RODAS4,
+    "ros23": _ros.SCHEME_ROS23,
+}
+_SCHEME_NAMES = {
+    "rodas4": "RODAS order 4(3) Rosenbrock (Hairer-Wanner), numba",
+    "ros23": "Rosenbrock W-method order 2(3) (Shampine-Reichelt ode23s), numba",
+}
 #: Compiled path: how the output samples are produced (see :func:`simulate`).
 OUTPUTS = ("step", "dense")
 JACOBIANS = ("analytic", "finite-difference")
@@ -436,7 +444,7 @@ def simulate(
             n_out,
             y_out,
             stats,
-            _ros.SCHEME_RODAS4 if scheme == "rodas4" else _ros.SCHEME_ROS23,
+            _SCHEME_CODES[scheme],
             y_state,
             _ros.OUTPUT_DENSE if output == "dense" else _ros.OUTPUT_STEP,
             _ros.JACOBIAN_ANALYTIC if jacobian == "analytic" else _ros.JACOBIAN_FD,
@@ -456,11 +464,7 @@ def simulate(
             )
         solver = {
             "method": "compiled",
-            "scheme": (
-                "RODAS order 4(3) Rosenbrock (Hairer-Wanner), numba"
-                if scheme == "rodas4"
-                else "Rosenbrock W-method order 2(3) (Shampine-Reichelt ode23s), numba"
-            ),
+            "scheme": _SCHEME_NAMES[scheme],
             "n_steps": int(stats[0]),
             "n_rejected": int(stats[1]),
             "n_rhs": int(stats[2]),

@@ -57,7 +57,7 @@ def new_curve_cache(n_curves: int, n_extra: int = 0) -> np.ndarray:
     return np.full(STRIDE * n_curves + n_extra, np.nan)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def cached_pair(bank, row, x, cache):
     """``curve_eval_pair(bank[row], x)`` through the cache (no caching when it is empty).
 
@@ -88,7 +88,7 @@ def cached_pair(bank, row, x, cache):
     return f, d
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def cached_value(bank, row, x, cache):
     """``curve_eval(bank[row], x, 0)`` through the cache (the value of :func:`cached_pair`)."""
     if cache.shape[0] == 0:

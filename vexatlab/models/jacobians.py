@@ -347,6 +347,7 @@ def hill_jacobian_cached(x, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfd
     fpe, kpe = cached_pair(bank, _h.CURVE_PE, lceN, cache)
     fal, kal = cached_pair(bank, _h.CURVE_FL, lceN, cache)
     ft, kft = cached_pair(bank, _h.CURVE_FT, ltN, cache)
+    # the last solution is the base point's (the integrator evaluated f there last)
     v0 = cache[_h.CACHE_VHAT] if cache.shape[0] > _h.CACHE_VHAT else math.nan
     vhat, _r, fv, kfv = _h.solve_damped_equilibrium_warm(
         v0, a * fal, fpe * cosA, ft, cosA, beta, bank, cache

@@ -310,9 +310,10 @@ def _rodas4_step(
 ):
     """One RODAS step (order 4, embedded order 3) from (t, y) with f0 = f(t, y).
 
-    K is a (6, n) work array of the transformed stage vectors U_i. Fills ynew, err (= U_6, the
-    difference between the order-4 and the embedded order-3 solution) and fs = f(t + h, ynew).
-    Returns False if W is singular.
+    K is a (6, n) work array of the transformed stage vectors U_i. Fills ynew and err (= U_6,
+    the difference between the order-4 and the embedded order-3 solution); f(t + h, ynew) is
+    left to the driver, which needs it only if the step is accepted. Returns False if W is
+    singular.
     """
     n = y.shape[0]
     inv_hg = 1.0 / (h * _RG)
@@ -347,7 +348,6 @@ def _rodas4_step(
         # stiffly accurate: y1 = (y0 + Σ a5j U_j + U_5) + U_6
         ynew[i] = tmp[i] + K[5, i]
         err[i] = K[5, i]
-    system_eval(kind, t + h, ynew, c, bank, tin, lpv, dlpv, ex, fs, out, cache, False)
     return True
 
 
@@ -574,9 +574,7 @@ def integrate(
                     out,
                     cache,
                 )
-                for i in range(n):
-                    f2[i] = fs[i]
-                nrhs += 6
+                nrhs += 5
             else:
                 ok = _ros23_step(
                     kind,
@@ -632,6 +630,10 @@ def integrate(
         h_used = h
         t_old = t
         t = t_target if hit else t + h_used
+        if scheme == SCHEME_RODAS4:
+            # the next step's f(t, y), only for accepted steps
+            system_eval(kind, t, ynew, c, bank, tin, lpv, dlpv, ex, f2, out, cache, False)
+            nrhs += 1
         if dense:
             # samples inside (t_old, t): continuous extension; a sample at t: the step end
             while iout < m and t_out[iout] < t:

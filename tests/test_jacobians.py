@@ -3,6 +3,8 @@ of the model functions, and the integrator with analytic vs finite-difference Ja
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -13,7 +15,7 @@ from vexatlab.models import hill as H
 from vexatlab.models import vexat as V
 from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
 from vexatlab.simulate import _system, kirsch_activation, kirsch_operating_point, simulate
-from vexatlab.simulation.system import CACHE_SIZE, system_eval, system_jacobian
+from vexatlab.simulation.system import _SQRT_EPS, CACHE_SIZE, system_eval, system_jacobian
 
 
 @pytest.fixture(scope="module")
@@ -164,7 +166,7 @@ def test_system_jacobian_time_column_is_the_input_chain(waves, model, tendon):
         np.testing.assert_allclose(ft, ft_num, rtol=1e-5, atol=1e-9 * np.max(np.abs(ft_num)))
         assert ft[0] == 0.0
         assert np.all(J[0, 1:] == 0.0)
-        delta = 1.4901161193847656e-08 * max(abs(y[0]), 1e-5)
+        delta = _SQRT_EPS * max(abs(y[0]), 1e-5)
         yp = y.copy()
         yp[0] += delta
         assert J[0, 0] == (F(t, yp)[0] - f0[0]) / delta
@@ -209,3 +211,61 @@ def test_unknown_jacobian_is_a_clear_error(waves):
             0.2,
             jacobian="exact",
         )
+
+
+def test_unpennated_elastic_tendon_jacobian():
+    """The h = 0 branch of the kinematics (cos α = 1) with an elastic tendon: the cat soleus
+    preset with its fixed width set to zero."""
+    p = presets.cat_soleus(tendon="elastic", model="vexat")
+    sysm = V.build_vexat_system(p, "elastic")
+    c = sysm.constants.copy()
+    c[V.C_H] = 0.0
+    flat = dataclasses.replace(sysm, constants=c)
+    lo = p.architecture.optimal_fiber_length_m
+    lts = p.architecture.tendon_slack_length_m
+    states = np.array(
+        [[lce, 0.02 * lo, 0.35 * lce * 0.5, 0.2 * lce * 0.5] for lce in (0.9 * lo, 1.1 * lo)]
+    )
+    paths = [0.9 * lo + 1.03 * lts, 1.1 * lo + 1.02 * lts]
+    _check_model_jacobian("vexat", flat, states, paths, [0.01, -0.02], (0.2, 0.9))
+
+
+def test_degenerate_states_fall_back_to_finite_differences():
+    # an unpennated rigid-tendon fibril of zero length: no derivative of the kinematics
+    p = presets.rabbit_psoas_fibril("linear")
+    sysm = V.build_vexat_system(p, "rigid")
+    lo = p.architecture.optimal_fiber_length_m
+    x = np.array([0.0, 0.3 * lo, 0.2 * lo])
+    J = np.zeros((3, 3))
+    s = [np.zeros(3) for _ in range(3)]
+    cache = np.full(CACHE_SIZE, np.nan)
+    lp = p.architecture.tendon_slack_length_m  # fiber length 0
+    assert not vexat_jacobian_cached(x, 0.5, lp, 0.0, sysm.constants, sysm.curves, cache, 0, J, *s)
+
+
+@pytest.mark.parametrize(("a", "inside"), [(0.5, True), (1.0, False), (1.2, False)])
+def test_activation_column_follows_the_clamp(waves, a, inside):
+    """∂f/∂a is the model's ∂f/∂a_c inside [a_min, 1) and 0 where the clamp holds a_c fixed --
+    the side a forward difference sees."""
+    p, r, damping = _trial(waves, "vexat", "elastic", n=300)
+    kind, sysm, names = _system("vexat", p, "elastic", damping)
+    w = waves.get(1.6, 90)
+    t_in = waves.time_s
+    lp = kirsch_operating_point(p) + w.length_m
+    ex = np.array([0.0, 1.0, 0.0, 0.0, 0.0])
+    y = np.concatenate([[a], r.states[200]])
+    n = y.size
+    cache = np.full(CACHE_SIZE, np.nan)
+    f0 = np.empty(n)
+    out = np.empty(len(names))
+    t = t_in[200]
+    args = (kind, t, y, sysm.constants, sysm.curves, t_in, lp, w.velocity_m_per_s, ex)
+    system_eval(*args, f0, out, cache, False)
+    J, ft = np.zeros((n, n)), np.zeros(n)
+    s = [np.zeros(n) for _ in range(3)]
+    assert system_jacobian(*args, J, ft, *s, cache)
+    if inside:
+        np.testing.assert_array_equal(J[1:, 0], s[0][1:])
+        assert np.max(np.abs(J[1:, 0])) > 0.0
+    else:
+        assert np.all(J[1:, 0] == 0.0)

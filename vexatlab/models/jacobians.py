@@ -1,10 +1,11 @@
 """Analytic Jacobians of the VEXAT and Hill state derivatives (the integrator's fast path).
 
 For a Rosenbrock step the integrator needs ∂f/∂x and, because the path is time-dependent,
-∂f/∂t. A forward-difference Jacobian costs one model evaluation per state plus one for t; the
-functions here return the same matrix from one pass of the chain rule through the closed-form
-model (curve slopes come from the curve cache, which already holds the base point's values and
-slopes), so a step needs no extra model evaluation.
+∂f/∂t. A forward-difference Jacobian costs one model evaluation per state plus one for t and
+carries its O(√eps) truncation error; the functions here return the exact derivative from one
+pass of the chain rule through the closed-form model (curve slopes come from the curve cache,
+which already holds the base point's values and slopes), so a step needs no extra model
+evaluation.
 
 Each function writes the *muscle* rows of the system Jacobian and three partial-derivative
 columns with respect to the model's inputs:
@@ -17,7 +18,9 @@ The activation row and the chain through the interpolated inputs and the activat
 assembled by :func:`vexatlab.simulation.system.system_jacobian`.
 
 They return False where the derivative is not defined by the smooth formulas (a Hill fiber at
-its length clamp, a non-finite value); the caller then falls back to finite differences.
+its length clamp, a degenerate zero-length or undamped state, a non-finite value, and the
+rigid-tendon Hill model, which has no muscle state); the caller then falls back to finite
+differences.
 
 Correctness is checked against central differences of the model functions in
 ``tests/test_jacobians.py``; the finite-difference Jacobian stays available
@@ -79,6 +82,9 @@ def vexat_jacobian_cached(x, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, df
         l1H = x[off + 2]
         lat_path = lp - lts
         lce, _ca, _sa = fiber_from_along_tendon(lat_path, h)
+        if not lce > 0.0:
+            # an unpennated fiber of zero length: the kinematics have no derivative there
+            return False
         # ℓ^M = √(h² + ℓ_AT²) with ℓ_AT = ℓ^P − ℓsT (sign lost as in the model)
         lce_P = lat_path / lce
 
@@ -90,6 +96,8 @@ def vexat_jacobian_cached(x, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, df
     l2HN = (0.5 * lce - (l1H + c[_v.C_LTIFIXHN] * lo)) / lo
 
     lceAT, cosA, sinA = fiber_along_tendon(lce, h)
+    if not (lce > 0.0 and cosA > 0.0):
+        return False
     lceAT_L = 1.0 / cosA
     cosA_L = sinA * sinA / (lce * cosA)
     # a rigid tendon may have zero slack length (rabbit fibril): no tendon terms then
@@ -353,6 +361,9 @@ def hill_jacobian_cached(x, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfd
         v0, a * fal, fpe * cosA, ft, cosA, beta, bank, cache
     )
     R_v = (a * fal * kfv + beta) * cosA
+    if not R_v > 0.0:
+        # undamped fiber with no active force-velocity slope: v̂ is not a function of the state
+        return False
     force = a * fal * fv + beta * vhat + fpe
     R_X = (a * kal * fv + kpe) * (lce_X / lo) * cosA + force * cosA_X + kft / lts
     R_A = fal * fv * cosA

@@ -10,15 +10,18 @@ Two steppers share one driver:
 
 Both use one LU factorisation of the iteration matrix per step and a Jacobian ∂f/∂y and ∂f/∂t
 (the inputs are time-dependent) refreshed every step: analytic by default
-(:func:`vexatlab.simulation.system.system_jacobian`), or forward differences; the last stage
-evaluation is reused as the first of the next step.
+(:func:`vexatlab.simulation.system.system_jacobian`), or forward differences. The vector field
+at an accepted step's end is the next step's first stage (ode23s evaluates it as part of its
+error estimate; RODAS only once the step is accepted).
 
 The pieces are separate so they can be swapped (diffrax style):
 
 * the vector field is :func:`vexatlab.simulation.system.system_eval` (model + inputs) without
   the model outputs (those are evaluated once per output sample, :func:`evaluate_outputs`) and
-  with a per-trial curve cache, so a finite-difference column only re-evaluates the curves whose
-  argument the perturbed state changes (bit-identical to evaluating them afresh);
+  with a per-trial curve cache (repeated arguments are not re-evaluated, and new ones warm-start
+  their Bézier inversion from the last one, which agrees with a cold evaluation to the inversion
+  tolerance; see :mod:`vexatlab.models._curve_cache`), so a finite-difference column only
+  re-evaluates the curves whose argument the perturbed state changes;
 * the steppers are :func:`_rodas4_step` and :func:`_ros23_step`;
 * the step-size controller is :func:`_propose_step` (elementary controller, safety 0.8,
   growth in [0.1, 5]) with the error norm :func:`_error_norm` (MATLAB ``NormControl`` 2-norm,
@@ -45,6 +48,7 @@ import numpy as np
 from numba import njit
 
 from vexatlab.simulation.system import (
+    _SQRT_EPS,
     CACHE_SIZE,
     EXC_CONSTANT,
     system_eval,
@@ -53,7 +57,6 @@ from vexatlab.simulation.system import (
 
 _D = 1.0 / (2.0 + math.sqrt(2.0))
 _E32 = 6.0 + math.sqrt(2.0)
-_SQRT_EPS = math.sqrt(2.220446049250313e-16)
 
 # RODAS (Hairer & Wanner 1996, §IV.7, Table 7.2 "RODAS"): order 4, stiffly accurate, with an
 # embedded order-3 solution; transformed (U_i) formulation with W = I/(hγ) − J.
@@ -647,16 +650,19 @@ def integrate(
             y[i] = ynew[i]
             f0[i] = f2[i]
         h = _propose_step(h_used, en, err_order)
-        if h_used < h_want:
+        if hit and h_used < h_want:
             # a step shortened to land on a target says little about the next one: its small
             # error would over-grow the proposal (and the next step be rejected)
             h = min(h, h_want)
         if hit:
             if ibrk < nb and t >= breaks[ibrk]:
                 ibrk += 1
-                # the vector field may jump at a breakpoint: restart from a fresh derivative
-                system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out, cache, False)
-                nrhs += 1
+                if scheme != SCHEME_RODAS4:
+                    # the vector field may jump at a breakpoint: ode23s evaluated it at t_old + h,
+                    # which may differ from the breakpoint t in the last bit (RODAS already
+                    # evaluated it at t after accepting the step)
+                    system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out, cache, False)
+                    nrhs += 1
             if iout < m and t >= t_out[iout]:
                 for i in range(n):
                     y_out[iout, i] = y[i]

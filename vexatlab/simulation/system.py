@@ -11,7 +11,8 @@ State y = [a, muscle states...] (the reference wrapper
 
 Model kinds: :data:`KIND_VEXAT` and :data:`KIND_HILL` (the tendon type is in the constants).
 Everything here is numba-compiled and allocation-free; the integrator calls
-:func:`system_eval` with a curve cache and without outputs.
+:func:`system_eval` with a curve cache and without outputs, and :func:`system_jacobian` for the
+analytic ∂f/∂y and ∂f/∂t.
 """
 
 from __future__ import annotations
@@ -27,6 +28,10 @@ from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cache
 
 KIND_VEXAT = 0
 KIND_HILL = 1
+
+#: Relative perturbation of a forward difference (√eps), shared by the finite-difference
+#: Jacobian and the activation row of :func:`system_jacobian`.
+_SQRT_EPS = 1.4901161193847656e-08
 
 EXC_CONSTANT = 0.0
 EXC_STEP = 1.0
@@ -144,10 +149,6 @@ def system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out, cache, want_ou
     return ac, u, lp, dlp
 
 
-#: Relative perturbation of the activation column (the finite-difference Jacobian's).
-_SQRT_EPS = 1.4901161193847656e-08
-
-
 @njit(cache=True, _nrt=False)
 def system_jacobian(kind, t, y, c, bank, tin, lpv, dlpv, ex, J, ft, dfda, dfdlp, dfddlp, cache):
     """Analytic ∂f/∂y (into J) and ∂f/∂t (into ft) of :func:`system_eval` at (t, y).
@@ -156,7 +157,9 @@ def system_jacobian(kind, t, y, c, bank, tin, lpv, dlpv, ex, J, ft, dfda, dfdlp,
     (:mod:`vexatlab.models.jacobians`), chained through the activation clamp (∂a_c/∂a = 1 on
     [a_min, 1), else 0, the side a forward difference sees) and through the interpolated inputs
     (∂f/∂t = ∂f/∂ℓ^P · dℓ^P/dt + ∂f/∂ℓ̇^P · dℓ̇^P/dt with the slopes of the sample interval
-    the step lies in; the excitation is piecewise constant and no step straddles a breakpoint).
+    that starts at or before t, the one a forward difference sees; with output="step" and
+    inputs sampled on the output grid that is the interval the whole step lies in. The
+    excitation is piecewise constant and no step straddles a breakpoint, so ∂u/∂t = 0).
     The activation row ȧ(a) is a one-dimensional function with branch switches, so it gets the
     same forward difference as the finite-difference Jacobian (a scalar evaluation, not a
     model call).
@@ -165,16 +168,19 @@ def system_jacobian(kind, t, y, c, bank, tin, lpv, dlpv, ex, J, ft, dfda, dfdlp,
     model has no analytic Jacobian at this point (the caller uses finite differences).
     """
     n = y.shape[0]
-    if n < 2:
-        return False
-    lp, dlp = interp_linear_pair(t, tin, lpv, dlpv)
-    slp, sdlp = interp_slopes_forward(t, tin, lpv, dlpv)
     u = excitation_at(t, ex)
     tau_a, tau_d, amin = activation_constants(kind, c)
     a = y[0]
     dadt, ac = activation_derivative(u, a, tau_a, tau_d, amin)
     delta = _SQRT_EPS * max(abs(a), 1e-5)
     dadt_p, _ = activation_derivative(u, a + delta, tau_a, tau_d, amin)
+    if n == 1:
+        # activation is the only state (rigid-tendon Hill): ȧ depends on a and u alone
+        J[0, 0] = (dadt_p - dadt) / delta
+        ft[0] = 0.0
+        return True
+    lp, dlp = interp_linear_pair(t, tin, lpv, dlpv)
+    slp, sdlp = interp_slopes_forward(t, tin, lpv, dlpv)
     if kind == KIND_VEXAT:
         ok = vexat_jacobian_cached(y, ac, lp, dlp, c, bank, cache, 1, J, dfda, dfdlp, dfddlp)
     else:

@@ -126,43 +126,58 @@ def _bernstein3(p0, p1, p2, p3, u):
     return v**3 * p0 + 3.0 * u * v * v * p1 + 3.0 * u * u * v * p2 + u**3 * p3
 
 
-@njit(cache=True)
-def _seg_value(c, off, u):
-    return _bernstein5(c[off], c[off + 1], c[off + 2], c[off + 3], c[off + 4], c[off + 5], u)
+# The kernels address a curve as (bank, row) -- row ``row`` of a 2-D bank of packed curves, the
+# layout of the models' compiled code -- rather than taking the packed row as a 1-D argument:
+# every such row would be a new array view, whose reference counting costs more than the
+# arithmetic on an integrator's hot path. The 1-D API below (curve_eval, curve_eval_pair)
+# views a single packed curve as a one-row bank.
 
 
-@njit(cache=True)
-def _seg_d1(c, off, u):
+@njit(cache=True, inline="always")
+def _seg_value(bank, row, off, u):
+    return _bernstein5(
+        bank[row, off],
+        bank[row, off + 1],
+        bank[row, off + 2],
+        bank[row, off + 3],
+        bank[row, off + 4],
+        bank[row, off + 5],
+        u,
+    )
+
+
+@njit(cache=True, inline="always")
+def _seg_d1(bank, row, off, u):
     return 5.0 * _bernstein4(
-        c[off + 1] - c[off],
-        c[off + 2] - c[off + 1],
-        c[off + 3] - c[off + 2],
-        c[off + 4] - c[off + 3],
-        c[off + 5] - c[off + 4],
+        bank[row, off + 1] - bank[row, off],
+        bank[row, off + 2] - bank[row, off + 1],
+        bank[row, off + 3] - bank[row, off + 2],
+        bank[row, off + 4] - bank[row, off + 3],
+        bank[row, off + 5] - bank[row, off + 4],
         u,
     )
 
 
-@njit(cache=True)
-def _seg_d2(c, off, u):
+@njit(cache=True, inline="always")
+def _seg_d2(bank, row, off, u):
     return 20.0 * _bernstein3(
-        c[off + 2] - 2.0 * c[off + 1] + c[off],
-        c[off + 3] - 2.0 * c[off + 2] + c[off + 1],
-        c[off + 4] - 2.0 * c[off + 3] + c[off + 2],
-        c[off + 5] - 2.0 * c[off + 4] + c[off + 3],
+        bank[row, off + 2] - 2.0 * bank[row, off + 1] + bank[row, off],
+        bank[row, off + 3] - 2.0 * bank[row, off + 2] + bank[row, off + 1],
+        bank[row, off + 4] - 2.0 * bank[row, off + 3] + bank[row, off + 2],
+        bank[row, off + 5] - 2.0 * bank[row, off + 4] + bank[row, off + 3],
         u,
     )
 
 
-@njit(cache=True)
-def _find_segment(c, x):
+@njit(cache=True, inline="always")
+def _find_segment(bank, row, x):
     """Last segment whose [P0.x, P5.x) holds x (right-hand segment wins at a shared knot)."""
-    nseg = int(c[0])
+    nseg = int(bank[row, 0])
     found = 0
     for i in range(nseg):
         off = _HEADER + 6 * i
-        a = c[off]
-        b = c[off + 5]
+        a = bank[row, off]
+        b = bank[row, off + 5]
         lo = min(a, b)
         hi = max(a, b)
         if (lo <= x < hi) or abs(x - a) < _EPS or abs(x - b) < _EPS:
@@ -170,45 +185,50 @@ def _find_segment(c, x):
     return found
 
 
-@njit(cache=True)
-def _local_x(c, offx, u):
+@njit(cache=True, inline="always")
+def _local_x(bank, row, offx, u):
     """x(u) − P0.x, evaluated on control points shifted to the segment's own origin.
 
     Working relative to P0.x keeps the rounding error proportional to the segment width rather
     than to |x| (x(u) of a tendon segment over [1, 1.035] would otherwise lose ~5 digits of u).
     """
-    x0 = c[offx]
+    x0 = bank[row, offx]
     return _bernstein5(
         0.0,
-        c[offx + 1] - x0,
-        c[offx + 2] - x0,
-        c[offx + 3] - x0,
-        c[offx + 4] - x0,
-        c[offx + 5] - x0,
+        bank[row, offx + 1] - x0,
+        bank[row, offx + 2] - x0,
+        bank[row, offx + 3] - x0,
+        bank[row, offx + 4] - x0,
+        bank[row, offx + 5] - x0,
         u,
     )
 
 
-@njit(cache=True)
-def _solve_u(c, offx, x):
+@njit(cache=True, inline="always")
+def _solve_u(bank, row, offx, x, u0):
     """u in [0, 1] with x(u) = x: Newton safeguarded by bisection (x(u) is monotone).
 
+    Starts from u0 when it is finite (a nearby earlier solution, the warm start of
+    :mod:`vexatlab.models._curve_cache`), else from the linear guess (x − x₀)/width.
     Deterministic: a Newton step that leaves the current bracket is replaced by bisection
     (the reference adds a random kick instead).
     """
-    x0 = c[offx]
-    width = c[offx + 5] - x0
+    x0 = bank[row, offx]
+    width = bank[row, offx + 5] - x0
     if width == 0.0:
         return 0.0
     target = x - x0
-    u = min(max(target / width, 0.0), 1.0)
+    if np.isfinite(u0):
+        u = min(max(u0, 0.0), 1.0)
+    else:
+        u = min(max(target / width, 0.0), 1.0)
     lo = 0.0
     hi = 1.0
     increasing = width > 0.0
     tol = 2.0 * _EPS * abs(width)
     for _ in range(100):
-        f = _local_x(c, offx, u) - target
-        df = _seg_d1(c, offx, u)
+        f = _local_x(bank, row, offx, u) - target
+        df = _seg_d1(bank, row, offx, u)
         if abs(f) <= tol:
             # one Newton polish step: the derivatives are sensitive to the last bits of u
             if df != 0.0:
@@ -231,44 +251,92 @@ def _solve_u(c, offx, x):
     return u
 
 
+@njit(cache=True, _nrt=False)
+def pair_from(bank, row, x, seg_hint, u_hint):
+    """Value and slope of the packed curve ``bank[row]`` at x, optionally warm-started.
+
+    Parameters
+    ----------
+    bank : float64[n_curves, PACKED_SIZE]
+        Packed curves (:func:`pack` layout), one per row.
+    row : int
+    x : float
+    seg_hint : int
+        Segment of a previous, nearby argument (−1: none -- a cold evaluation).
+    u_hint : float
+        Its Bézier parameter u (NaN: none).
+
+    Returns
+    -------
+    (value, slope, segment, u)
+        segment is −1 and u NaN on the linear extrapolations outside the curve's domain. A
+        warm start converges to the same tolerance as a cold one (a few ulp of u apart).
+    """
+    if x <= bank[row, 1] or x > bank[row, 2]:
+        i = 0 if x <= bank[row, 1] else 1
+        return (
+            bank[row, 3 + i] + bank[row, 5 + i] * (x - bank[row, 1 + i]),
+            bank[row, 5 + i],
+            -1,
+            math.nan,
+        )
+    seg = -1
+    u0 = math.nan
+    if seg_hint >= 0 and np.isfinite(u_hint):
+        off = _HEADER + 6 * seg_hint
+        lo = min(bank[row, off], bank[row, off + 5])
+        hi = max(bank[row, off], bank[row, off + 5])
+        # strictly inside the hinted segment; arguments at a shared knot take the full search,
+        # which decides which segment owns them
+        margin = 4.0 * _EPS * max(1.0, abs(lo), abs(hi))
+        if lo + margin < x < hi - margin:
+            seg = seg_hint
+            u0 = u_hint
+    if seg < 0:
+        seg = _find_segment(bank, row, x)
+    offx = _HEADER + 6 * seg
+    offy = _HEADER + 6 * MAX_SEGMENTS + 6 * seg
+    u = _solve_u(bank, row, offx, x, u0)
+    value = _seg_value(bank, row, offy, u)
+    return value, _seg_d1(bank, row, offy, u) / _seg_d1(bank, row, offx, u), seg, u
+
+
+@njit(cache=True)
+def row_eval(bank, row, x, der):
+    """:func:`curve_eval` of the packed curve ``bank[row]`` (no row view)."""
+    if x <= bank[row, 1] or x > bank[row, 2]:
+        i = 0 if x <= bank[row, 1] else 1
+        if der == 0:
+            return bank[row, 3 + i] + bank[row, 5 + i] * (x - bank[row, 1 + i])
+        if der == 1:
+            return bank[row, 5 + i]
+        return 0.0
+    seg = _find_segment(bank, row, x)
+    offx = _HEADER + 6 * seg
+    offy = _HEADER + 6 * MAX_SEGMENTS + 6 * seg
+    u = _solve_u(bank, row, offx, x, math.nan)
+    if der == 0:
+        return _seg_value(bank, row, offy, u)
+    dx = _seg_d1(bank, row, offx, u)
+    dy = _seg_d1(bank, row, offy, u)
+    if der == 1:
+        return dy / dx
+    ddx = _seg_d2(bank, row, offx, u)
+    ddy = _seg_d2(bank, row, offy, u)
+    return (ddy / dx - dy * ddx / (dx * dx)) / dx
+
+
 @njit(cache=True)
 def curve_eval(c, x, der):
     """Evaluate a packed curve: value (der=0), dy/dx (1) or d²y/dx² (2) at a scalar x."""
-    xe0 = c[1]
-    xe1 = c[2]
-    if x <= xe0 or x > xe1:
-        i = 0 if x <= xe0 else 1
-        if der == 0:
-            return c[3 + i] + c[5 + i] * (x - c[1 + i])
-        if der == 1:
-            return c[5 + i]
-        return 0.0
-    seg = _find_segment(c, x)
-    offx = _HEADER + 6 * seg
-    offy = _HEADER + 6 * MAX_SEGMENTS + 6 * seg
-    u = _solve_u(c, offx, x)
-    if der == 0:
-        return _seg_value(c, offy, u)
-    dx = _seg_d1(c, offx, u)
-    dy = _seg_d1(c, offy, u)
-    if der == 1:
-        return dy / dx
-    ddx = _seg_d2(c, offx, u)
-    ddy = _seg_d2(c, offy, u)
-    return (ddy / dx - dy * ddx / (dx * dx)) / dx
+    return row_eval(c.reshape((1, c.shape[0])), 0, x, der)
 
 
 @njit(cache=True)
 def curve_eval_pair(c, x):
     """Value and slope of a packed curve at x in one segment search and one u solve."""
-    if x <= c[1] or x > c[2]:
-        i = 0 if x <= c[1] else 1
-        return c[3 + i] + c[5 + i] * (x - c[1 + i]), c[5 + i]
-    seg = _find_segment(c, x)
-    offx = _HEADER + 6 * seg
-    offy = _HEADER + 6 * MAX_SEGMENTS + 6 * seg
-    u = _solve_u(c, offx, x)
-    return _seg_value(c, offy, u), _seg_d1(c, offy, u) / _seg_d1(c, offx, u)
+    f, d, _, _ = pair_from(c.reshape((1, c.shape[0])), 0, x, -1, math.nan)
+    return f, d
 
 
 @njit(cache=True)

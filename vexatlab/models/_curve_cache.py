@@ -54,11 +54,12 @@ def cached_pair(bank, row, x, cache):
     """``curve_eval_pair(bank[row], x)`` through the cache (no caching when it is empty).
 
     A repeated argument returns the stored numbers; a new one is evaluated by
-    :func:`pair_from`, warm-started from the row's last evaluation.
+    :func:`_cache_miss`, warm-started from the row's last evaluation. Only this lookup is
+    inlined into the model kernels (a hit is a few loads, and a call costs more than that); the
+    miss path stays one compiled function, which keeps the kernels' compile time down.
     """
     if cache.shape[0] == 0:
-        f, d, _, _ = pair_from(bank, row, x, -1, math.nan)
-        return f, d
+        return _cold_pair(bank, row, x)
     j = STRIDE * row
     # NaN (an unused entry) never compares equal, so the first call always evaluates
     if cache[j] == x:
@@ -67,6 +68,19 @@ def cached_pair(bank, row, x, cache):
     if cache[j + 3] == x:
         cache[j + 6] = 1.0
         return cache[j + 4], cache[j + 5]
+    return _cache_miss(bank, row, x, cache)
+
+
+@njit(cache=True, _nrt=False)
+def _cold_pair(bank, row, x):
+    f, d, _, _ = pair_from(bank, row, x, -1, math.nan)
+    return f, d
+
+
+@njit(cache=True, _nrt=False)
+def _cache_miss(bank, row, x, cache):
+    """Evaluate ``bank[row]`` at a new argument x from the row's warm start and store it."""
+    j = STRIDE * row
     seg_hint = cache[j + 7]
     f, d, seg, u = pair_from(bank, row, x, int(seg_hint) if seg_hint >= 0.0 else -1, cache[j + 8])
     cache[j + 7] = seg

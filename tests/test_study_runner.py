@@ -58,3 +58,16 @@ def test_cache_files_are_complete_json(tmp_path):
     for p in (tmp_path / "trials").glob("*.json"):
         json.loads(p.read_text())
     assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_warm_up_runs_once_in_the_parent_before_the_workers(tmp_path):
+    calls = []
+    rows, counts = run_trials(
+        _specs(4), toy_trial, tmp_path, jobs=2, progress=False, warm_up=lambda: calls.append(1)
+    )
+    assert calls == [1] and counts["computed"] == 4
+    # nothing left to do: no warm-up
+    run_trials(
+        _specs(4), toy_trial, tmp_path, jobs=2, progress=False, warm_up=lambda: calls.append(1)
+    )
+    assert calls == [1]

@@ -578,3 +578,23 @@ __all__ = [
     "ramp",
     "simulate",
 ]
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) every kernel a simulation uses.
+
+    Runs a 20-sample isometric hold of each model × tendon variant of the cat soleus presets
+    (the integrator is one compiled function for every model, scheme and option; the models'
+    initialisation kernels are separate). A study calls this once in its main process before
+    starting worker processes (:func:`vexatlab.study.run_trials`), so that on a fresh install
+    the kernels are compiled once rather than by every worker at the same time; with a warm
+    cache it takes about a second.
+    """
+    from vexatlab.presets import cat_soleus
+
+    t = np.linspace(0.0, 0.019, 20)
+    for model in MODELS:
+        for tendon in ("elastic", "rigid"):
+            p = cat_soleus(tendon=tendon, model=model)
+            lp = np.full_like(t, kirsch_operating_point(p))
+            simulate(model, p, t, lp, np.zeros_like(t), 0.2)

@@ -117,6 +117,7 @@ def run_trials(
     progress: bool = True,
     label: str = "trials",
     stop_after: int | None = None,
+    warm_up: Callable[[], None] | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, int]]:
     """Run every trial not yet in the cache and return all rows in ``specs`` order.
 
@@ -137,6 +138,11 @@ def run_trials(
     stop_after : int, optional
         Stop (raising :class:`StudyInterrupted`) once this many new trials finished; a hook for
         testing resume, equivalent to killing the process at that point.
+    warm_up : callable, optional
+        Called once in this process before the worker pool starts (only when there is work
+        for more than one worker): it compiles, or loads, the numba kernels the trials use, so
+        the workers load them from numba's on-disk cache instead of each compiling the same
+        code at the same time (on a fresh install that would double the wait).
 
     Returns
     -------
@@ -173,6 +179,15 @@ def run_trials(
                 if stop_after is not None and done >= stop_after:
                     raise StudyInterrupted(f"stopped after {done} trials")
         else:
+            if warm_up is not None:
+                t0 = time.perf_counter()
+                warm_up()
+                if time.perf_counter() - t0 > 5.0:
+                    click.echo(
+                        f"\ncompiled the numerical kernels in {time.perf_counter() - t0:.0f} s "
+                        "(cached for later runs)",
+                        err=True,
+                    )
             with ProcessPoolExecutor(max_workers=jobs) as pool:
                 futures = [pool.submit(_execute, run_trial, spec, root) for _, spec in todo]
                 try:

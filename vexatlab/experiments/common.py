@@ -444,6 +444,7 @@ def run_experiment(
     dict
         The manifest (also written to ``manifest.json``).
     """
+    from vexatlab.simulate import warm_up
     from vexatlab.study import run_trials
 
     started = time.perf_counter()
@@ -459,6 +460,7 @@ def run_experiment(
         jobs=max(1, int(jobs)),
         progress=progress,
         label=experiment.NAME,
+        warm_up=warm_up,
     )
     ctx = ExperimentContext(
         out_dir=out_dir,

@@ -13,6 +13,7 @@ from typing import Any
 import pandas as pd
 
 from vexatlab.experiments import kirsch1994 as k94
+from vexatlab.simulate import warm_up
 from vexatlab.study import atomic_write_text, run_trials
 
 TRIAL_COLUMNS = [
@@ -104,6 +105,7 @@ def run_study(
         progress=progress,
         label="kirsch1994",
         stop_after=stop_after,
+        warm_up=warm_up,
     )
     return write_outputs(
         out_dir,

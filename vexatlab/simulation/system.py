@@ -82,16 +82,22 @@ def interp_linear_pair(t, ts, vs, ws):
 
 
 @njit(cache=True, inline="always")
-def interp_slopes_forward(t, ts, vs, ws):
-    """Slopes of the linear interpolants of vs and ws on the interval that starts at or
-    before t (the one a step from t lies in); 0 outside the sample range, where the inputs are
-    held constant."""
+def interp_pair_and_slopes(t, ts, vs, ws):
+    """:func:`interp_linear_pair` of vs and ws at t together with their slopes on the interval
+    that starts at or before t (the one a step from t lies in), from one search; the slopes are
+    0 outside the sample range, where the inputs are held constant."""
     n = ts.shape[0]
     if t < ts[0] or t >= ts[n - 1]:
-        return 0.0, 0.0
+        v, w = interp_linear_pair(t, ts, vs, ws)
+        return v, w, 0.0, 0.0
     lo = _bracket(t, ts)
-    dt = ts[lo + 1] - ts[lo]
-    return (vs[lo + 1] - vs[lo]) / dt, (ws[lo + 1] - ws[lo]) / dt
+    hi = lo + 1
+    dt = ts[hi] - ts[lo]
+    r = (t - ts[lo]) / dt
+    dv = vs[hi] - vs[lo]
+    dw = ws[hi] - ws[lo]
+    # the same arithmetic as interp_linear_pair (t == ts[0] lands here with r = 0)
+    return vs[lo] + r * dv, ws[lo] + r * dw, dv / dt, dw / dt
 
 
 @njit(cache=True, inline="always")
@@ -179,8 +185,7 @@ def system_jacobian(kind, t, y, c, bank, tin, lpv, dlpv, ex, J, ft, dfda, dfdlp,
         J[0, 0] = (dadt_p - dadt) / delta
         ft[0] = 0.0
         return True
-    lp, dlp = interp_linear_pair(t, tin, lpv, dlpv)
-    slp, sdlp = interp_slopes_forward(t, tin, lpv, dlpv)
+    lp, dlp, slp, sdlp = interp_pair_and_slopes(t, tin, lpv, dlpv)
     if kind == KIND_VEXAT:
         ok = vexat_jacobian_cached(y, ac, lp, dlp, c, bank, cache, 1, J, dfda, dfdlp, dfddlp)
     else:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -28,6 +29,30 @@ from reports._io import atomic_savefig
 DPI = 150
 MODEL_LABEL: dict[str, str] = {"vexat": "VEXAT", "hill": "Hill", "kirsch": "Kirsch et al."}
 MODEL_COLOR: dict[str, str] = {"vexat": "tab:blue", "hill": "tab:red", "kirsch": "0.45"}
+#: Colours for models without an entry in MODEL_COLOR (picked by a stable hash of the name).
+EXTRA_COLORS: tuple[str, ...] = (
+    "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:orange",
+)  # fmt: skip
+#: Models drawn first, in this order; any other model follows, sorted by name.
+MODEL_ORDER: tuple[str, ...] = ("vexat", "hill")
+
+
+def model_label(model: str) -> str:
+    """The label of a model in figures (its name when it has no entry in MODEL_LABEL)."""
+    return MODEL_LABEL.get(model, model)
+
+
+def model_color(model: str) -> str:
+    """The colour of a model in every figure (a stable pick for a model without one)."""
+    if model in MODEL_COLOR:
+        return MODEL_COLOR[model]
+    return EXTRA_COLORS[zlib.crc32(model.encode()) % len(EXTRA_COLORS)]
+
+
+def ordered_models(models) -> list[str]:
+    """The distinct simulated models of ``models`` (no ``kirsch``), in drawing order."""
+    present = {str(m) for m in models} - {"kirsch"}
+    return [m for m in MODEL_ORDER if m in present] + sorted(present - set(MODEL_ORDER))
 TENDON_SHORT: dict[str, str] = {"elastic": "ET", "rigid": "RT"}
 FIG_FILES: dict[str, str] = {
     "fig5": "fig5_waveforms.png",
@@ -155,7 +180,7 @@ def _frequency_panels(
 ) -> None:
     ax_t, ax_g, ax_p = axes
     bw = float(trial["bandwidth_hz"])
-    name = f"{MODEL_LABEL.get(trial['model'], trial['model'])} {bw:g} Hz"
+    name = f"{model_label(trial['model'])} {bw:g} Hz"
     if trace is None:
         for ax in axes:
             _note(ax, f"{name}: no trace")
@@ -179,8 +204,8 @@ def _frequency_panels(
     f_hz = trace["freq_hz"][lo : hi + 1]
     gain = trace["gain_N_per_m"][lo : hi + 1] / 1000.0
     phase = np.degrees(trace["phase_rad"][lo : hi + 1])
-    ax_g.plot(f_hz, gain, color=MODEL_COLOR.get(trial["model"], "k"), label="model")
-    ax_p.plot(f_hz, phase, color=MODEL_COLOR.get(trial["model"], "k"), label="model")
+    ax_g.plot(f_hz, gain, color=model_color(trial["model"]), label="model")
+    ax_p.plot(f_hz, phase, color=model_color(trial["model"]), label="model")
     if fig3 is not None:
         for ax, kind, y, unit, fmt in (
             (ax_g, "gain", gain, "N/mm", "%1.2f"),
@@ -234,8 +259,7 @@ def fig_frequency_response(
     ]
     if sel.empty:
         return placeholder(out_path, title, f"no successful fig3 trials for the {tendon} tendon")
-    models = [m for m in ("vexat", "hill") if m in set(sel["model"])]
-    models += sorted(set(sel["model"]) - set(models))
+    models = ordered_models(sel["model"])
     bandwidths = sorted(set(sel["bandwidth_hz"].astype(float)))[:2]
     fig = _figure(15.0, 2.9 * len(models))
     axes = np.atleast_2d(fig.subplots(len(models), 3 * len(bandwidths)))
@@ -246,7 +270,7 @@ def fig_frequency_response(
             rows = sel[(sel["model"] == model) & np.isclose(sel["bandwidth_hz"], bw)]
             if rows.empty:
                 for ax in panels:
-                    _note(ax, f"{MODEL_LABEL.get(model, model)} {bw:g} Hz: no trial")
+                    _note(ax, f"{model_label(model)} {bw:g} Hz: no trial")
                 continue
             trial = rows.sort_values("trial_id").iloc[0]
             trace = load_trace(traces_dir, str(trial["trial_id"]))
@@ -298,16 +322,16 @@ def fig7_stiffness_damping(
                             edgecolor="0.6", label=f"Kirsch Fig. 12 {muscle}",
                         )  # fmt: skip
             notes = []
-            for model in ("vexat", "hill"):
+            for model in ordered_models(sel["model"]):
                 rows = sel[(sel["tendon"] == tendon) & (sel["model"] == model)]
                 if rows.empty:
                     continue
                 ax.scatter(
                     rows["nominal_force_N"], rows[column].astype(float) * scale, s=16,
-                    color=MODEL_COLOR[model], label=MODEL_LABEL[model],
+                    color=model_color(model), label=model_label(model),
                 )  # fmt: skip
                 vaf = 100.0 * rows["vaf"].astype(float)
-                notes.append(f"{MODEL_LABEL[model]} VAF {vaf.min():.0f}-{vaf.max():.0f}%")
+                notes.append(f"{model_label(model)} VAF {vaf.min():.0f}-{vaf.max():.0f}%")
             if not notes:
                 notes.append(f"no {tendon}-tendon model trials")
             ax.text(0.02, 0.97, "\n".join(notes), transform=ax.transAxes, va="top", fontsize=7)
@@ -319,6 +343,7 @@ def fig7_stiffness_damping(
 
 
 # --------------------------------------------------------------------------------- Fig 8
+#: The paper's bars; any other model of the summary adds its own (one per tendon it has).
 BAR_SERIES: tuple[tuple[str, str], ...] = (
     ("kirsch", "elastic"),
     ("vexat", "elastic"),
@@ -326,6 +351,17 @@ BAR_SERIES: tuple[tuple[str, str], ...] = (
     ("hill", "elastic"),
     ("hill", "rigid"),
 )
+
+
+def bar_series(summary: pd.DataFrame) -> list[tuple[str, str]]:
+    """:data:`BAR_SERIES` plus a (model, tendon) bar for every other model in ``summary``."""
+    series = list(BAR_SERIES)
+    for model in ordered_models(summary["model"]):
+        for tendon in pv.TENDONS:
+            has = ((summary["model"] == model) & (summary["tendon"] == tendon)).any()
+            if (model, tendon) not in series and has:
+                series.append((model, tendon))
+    return series
 BAR_ROWS: tuple[tuple[str, str], ...] = (
     ("norm_stiffness_per_mm", "Norm. stiffness K/F (1/mm)"),
     ("norm_damping_s_per_mm", "Norm. damping \u03b2/F (s/mm)"),
@@ -334,9 +370,9 @@ BAR_ROWS: tuple[tuple[str, str], ...] = (
 
 
 def _bar_label(model: str, tendon: str) -> str:
-    return (
-        MODEL_LABEL[model] if model == "kirsch" else f"{MODEL_LABEL[model]} {TENDON_SHORT[tendon]}"
-    )
+    if model == "kirsch":
+        return model_label(model)
+    return f"{model_label(model)} {TENDON_SHORT[tendon]}"
 
 
 def fig8_vaf_bars(
@@ -354,7 +390,8 @@ def fig8_vaf_bars(
     fig = _figure(12.0, 8.0)
     axes = fig.subplots(3, 3)
     fig.suptitle("Fig. 8: stiffness, damping and VAF (mean over forces, min-max)", fontsize=10)
-    width = 0.8 / len(BAR_SERIES)
+    series = bar_series(summary)
+    width = 0.8 / len(series)
     x_amp = np.arange(len(pv.AMPLITUDES_MM), dtype=float)
     for i, (quantity, ylabel) in enumerate(BAR_ROWS):
         for j, bw in enumerate(pv.BANDWIDTHS_HZ):
@@ -362,13 +399,13 @@ def fig8_vaf_bars(
             if quantity == "vaf_percent":
                 lo, hi = pv.KIRSCH_VAF_RANGE_PERCENT
                 ax.axhspan(lo, hi, color="0.9", zorder=0, label="Kirsch VAF 78-99%")
-            for k, (model, tendon) in enumerate(BAR_SERIES):
+            for k, (model, tendon) in enumerate(series):
                 mean, low, high = _bar_values(summary, kirsch_points, model, tendon, quantity, bw)
                 if not np.isfinite(mean).any():
                     continue
-                xs = x_amp + (k - (len(BAR_SERIES) - 1) / 2) * width
+                xs = x_amp + (k - (len(series) - 1) / 2) * width
                 err = np.clip(np.nan_to_num(np.vstack([mean - low, high - mean])), 0.0, None)
-                color = MODEL_COLOR[model]
+                color = model_color(model)
                 ax.bar(
                     xs, mean, width, yerr=err, capsize=2,
                     color=color, alpha=1.0 if tendon == "elastic" else 0.5,

@@ -25,8 +25,19 @@ import pandas as pd
 from reports import paper_values as pv
 from reports._io import atomic_write_csv, atomic_write_text
 
+#: The paper's columns; any other model in a summary gets a column after them.
 COLUMNS: tuple[str, ...] = ("kirsch", "vexat", "hill")
 COLUMN_TITLE: dict[str, str] = {"kirsch": "Kirsch et al.", "vexat": "Model (VEXAT)", "hill": "Hill"}
+
+
+def table_columns(summary: pd.DataFrame) -> tuple[str, ...]:
+    """The paper's columns followed by every other model of ``summary`` (sorted)."""
+    extra = sorted(set(summary["model"].astype(str)) - set(COLUMNS)) if len(summary) else []
+    return (*COLUMNS, *extra)
+
+
+def _columns_of(cells: pd.DataFrame) -> tuple[str, ...]:
+    return tuple(dict.fromkeys(cells["column"]))
 FORMATS: dict[str, str] = {"A": "%1.2f", "B": "%1.4f", "C": "%1.0f", "D": "%1.0f"}
 VAF_BOLD_BELOW_PERCENT = 78.0
 TABLE_STEM: dict[str, str] = {"elastic": "table4_elastic_tendon", "rigid": "table5_rigid_tendon"}
@@ -141,7 +152,7 @@ def table_cells(summary: pd.DataFrame, tendon: str) -> pd.DataFrame:
     rows = []
     for block in pv.BLOCKS:
         for amp in pv.AMPLITUDES_MM:
-            for column in COLUMNS:
+            for column in table_columns(summary):
                 for bw in pv.BANDWIDTHS_HZ:
                     row = _lookup(summary, tendon, column, amp, bw)
                     value = lo = hi = math.nan
@@ -172,11 +183,14 @@ def _cell_grid(cells: pd.DataFrame) -> dict[tuple[str, float, str, float], Cell]
 def table_html(cells: pd.DataFrame, caption: str = "") -> str:
     """The table as an HTML ``<table>`` fragment in the paper's layout (bold as ``<b>``)."""
     grid = _cell_grid(cells)
-    bw_heads = "".join(f"<th>{bw:g} Hz</th>" for _ in COLUMNS for bw in pv.BANDWIDTHS_HZ)
+    columns = _columns_of(cells)
+    bw_heads = "".join(f"<th>{bw:g} Hz</th>" for _ in columns for bw in pv.BANDWIDTHS_HZ)
     out = ['<table class="paper-table">']
     if caption:
         out.append(f"<caption>{html.escape(caption)}</caption>")
-    heads = "".join(f'<th colspan="3">{COLUMN_TITLE[c]}</th>' for c in COLUMNS)
+    heads = "".join(
+        f'<th colspan="3">{html.escape(COLUMN_TITLE.get(c, c))}</th>' for c in columns
+    )
     out.append(f"<thead><tr><th></th>{heads}</tr></thead>")
     for block in pv.BLOCKS:
         out.append(f'<tbody><tr class="block"><th>{html.escape(pv.BLOCK_TITLE[block])}</th>')
@@ -184,7 +198,7 @@ def table_html(cells: pd.DataFrame, caption: str = "") -> str:
         for amp in pv.AMPLITUDES_MM:
             tds = "".join(
                 f"<td>{grid[(block, amp, c, bw)].to_html()}</td>"
-                for c in COLUMNS
+                for c in columns
                 for bw in pv.BANDWIDTHS_HZ
             )
             out.append(f"<tr><th>{amp:g} mm</th>{tds}</tr>")
@@ -196,20 +210,22 @@ def table_html(cells: pd.DataFrame, caption: str = "") -> str:
 def table_tex(cells: pd.DataFrame, caption: str = "") -> str:
     """The table as a LaTeX ``tabular`` (in a ``table`` float), bold as ``\\textbf``."""
     grid = _cell_grid(cells)
-    bw_heads = " & ".join(f"{bw:g}Hz" for _ in COLUMNS for bw in pv.BANDWIDTHS_HZ)
+    columns = _columns_of(cells)
+    bw_heads = " & ".join(f"{bw:g}Hz" for _ in columns for bw in pv.BANDWIDTHS_HZ)
     lines = [
         r"\begin{table}[h]",
         r"\centering",
-        r"\begin{tabular}{l|rrr|rrr|rrr}",
+        r"\begin{tabular}{l" + "|rrr" * len(columns) + "}",
         r"\hline",
-        " & " + " & ".join(rf"\multicolumn{{3}}{{c}}{{{COLUMN_TITLE[c]}}}" for c in COLUMNS)
-        + r" \\",
+        " & " + " & ".join(
+            rf"\multicolumn{{3}}{{c}}{{{COLUMN_TITLE.get(c, c)}}}" for c in columns
+        ) + r" \\",
     ]  # fmt: skip
     for block in pv.BLOCKS:
         lines += [r"\hline", f"{TEX_BLOCK_TITLE[block]} & {bw_heads} \\\\", r"\hline"]
         for amp in pv.AMPLITUDES_MM:
             tds = " & ".join(
-                grid[(block, amp, c, bw)].to_tex() for c in COLUMNS for bw in pv.BANDWIDTHS_HZ
+                grid[(block, amp, c, bw)].to_tex() for c in columns for bw in pv.BANDWIDTHS_HZ
             )
             lines.append(f"{amp:g} mm & {tds} \\\\")
     lines += [r"\hline", r"\end{tabular}"]

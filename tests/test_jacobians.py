@@ -14,8 +14,23 @@ from vexatlab.models import ModelError
 from vexatlab.models import hill as H
 from vexatlab.models import vexat as V
 from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
-from vexatlab.simulate import _system, kirsch_activation, kirsch_operating_point, simulate
-from vexatlab.simulation.system import _SQRT_EPS, CACHE_SIZE, system_eval, system_jacobian
+from vexatlab.models.registry import CACHE_SIZE
+from vexatlab.simulate import build_problem, kirsch_activation, kirsch_operating_point, simulate
+from vexatlab.simulation.system import _SQRT_EPS, system_eval, system_jacobian
+
+
+def _system(model, p, tendon, damping):
+    """The packed model (VexatSystem/HillSystem) and the output names of a trial's model."""
+    if model == "vexat":
+        return V.build_vexat_system(p, tendon), V.OUTPUT_NAMES
+    return H.build_hill_system(p, tendon, damping), H.OUTPUT_NAMES
+
+
+def _problem(model, p, tendon, damping, t_in, lp, dlp, excitation):
+    opts = {"fiber_damping": damping} if model == "hill" else {}
+    prob, _ = build_problem(model, p, t_in, lp, dlp, excitation, tendon=tendon,
+                            model_options=opts)  # fmt: skip
+    return prob
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +112,7 @@ def _check_model_jacobian(model, sysm, states, path_m, vel_m_s, activations, ini
 )
 def test_model_jacobian_matches_central_differences_on_a_kirsch_trial(waves, model, tendon):
     p, r, damping = _trial(waves, model, tendon)
-    kind, sysm, _ = _system(model, p, tendon, damping)
+    sysm, _ = _system(model, p, tendon, damping)
     idx = np.arange(250, 900, 59)
     _check_model_jacobian(
         model,
@@ -137,19 +152,18 @@ def test_system_jacobian_time_column_is_the_input_chain(waves, model, tendon):
     """∂f/∂t from the interpolation slopes equals a central difference in t inside a sample
     interval, and the activation row is ȧ's own (forward) derivative."""
     p, r, damping = _trial(waves, model, tendon)
-    kind, sysm, names = _system(model, p, tendon, damping)
+    _, names = _system(model, p, tendon, damping)
     w = waves.get(1.6, 90)
     t_in = waves.time_s
     lp = kirsch_operating_point(p) + w.length_m
     dlp = w.velocity_m_per_s
-    ex = np.array([0.0, float(r.activation[0]), 0.0, 0.0, 0.0])
-    c, bank = sysm.constants, sysm.curves
+    prob = _problem(model, p, tendon, damping, t_in, lp, dlp, float(r.activation[0]))
     n = 1 + r.states.shape[1]
     out = np.empty(len(names))
 
     def F(t, y):
         d = np.empty(n)
-        system_eval(kind, t, y, c, bank, t_in, lp, dlp, ex, d, out, np.empty(0), False)
+        system_eval(prob, t, y, d, out, np.empty(0), False)
         return d
 
     for k in (300, 555, 800):
@@ -157,10 +171,10 @@ def test_system_jacobian_time_column_is_the_input_chain(waves, model, tendon):
         t = t_in[k] + 0.4 * (t_in[k + 1] - t_in[k])
         cache = np.full(CACHE_SIZE, np.nan)
         f0 = np.empty(n)
-        system_eval(kind, t, y, c, bank, t_in, lp, dlp, ex, f0, out, cache, False)
+        system_eval(prob, t, y, f0, out, cache, False)
         J, ft = np.zeros((n, n)), np.zeros(n)
         s = [np.zeros(n) for _ in range(3)]
-        assert system_jacobian(kind, t, y, c, bank, t_in, lp, dlp, ex, J, ft, *s, cache)
+        assert system_jacobian(prob, t, y, J, ft, *s, cache)
         dt = 1e-4 * (t_in[k + 1] - t_in[k])
         ft_num = (F(t + dt, y) - F(t - dt, y)) / (2 * dt)
         np.testing.assert_allclose(ft, ft_num, rtol=1e-5, atol=1e-9 * np.max(np.abs(ft_num)))
@@ -248,22 +262,21 @@ def test_activation_column_follows_the_clamp(waves, a, inside):
     """∂f/∂a is the model's ∂f/∂a_c inside [a_min, 1) and 0 where the clamp holds a_c fixed --
     the side a forward difference sees."""
     p, r, damping = _trial(waves, "vexat", "elastic", n=300)
-    kind, sysm, names = _system("vexat", p, "elastic", damping)
+    _, names = _system("vexat", p, "elastic", damping)
     w = waves.get(1.6, 90)
     t_in = waves.time_s
     lp = kirsch_operating_point(p) + w.length_m
-    ex = np.array([0.0, 1.0, 0.0, 0.0, 0.0])
+    prob = _problem("vexat", p, "elastic", damping, t_in, lp, w.velocity_m_per_s, 1.0)
     y = np.concatenate([[a], r.states[200]])
     n = y.size
     cache = np.full(CACHE_SIZE, np.nan)
     f0 = np.empty(n)
     out = np.empty(len(names))
     t = t_in[200]
-    args = (kind, t, y, sysm.constants, sysm.curves, t_in, lp, w.velocity_m_per_s, ex)
-    system_eval(*args, f0, out, cache, False)
+    system_eval(prob, t, y, f0, out, cache, False)
     J, ft = np.zeros((n, n)), np.zeros(n)
     s = [np.zeros(n) for _ in range(3)]
-    assert system_jacobian(*args, J, ft, *s, cache)
+    assert system_jacobian(prob, t, y, J, ft, *s, cache)
     if inside:
         np.testing.assert_array_equal(J[1:, 0], s[0][1:])
         assert np.max(np.abs(J[1:, 0])) > 0.0

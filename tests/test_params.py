@@ -269,12 +269,25 @@ def test_activation_validation():
             dataclasses.replace(a, **{field: value})
 
 
+def test_a_muscle_file_must_name_a_registered_muscle_model(tmp_path):
+    """The model name is checked against the registry where a file is read (the params layer
+    sits below the models and cannot know them)."""
+    from vexatlab.models import registry
+
+    path = tmp_path / "x.toml"
+    dataclasses.replace(cat_soleus(), model="x").to_toml(path)
+    with pytest.raises(ValueError, match=r"\[muscle\] model = 'x'; allowed: vexat, hill"):
+        registry.load_parameters(path)
+    cat_soleus(model="hill").to_toml(path)
+    assert registry.load_parameters(path) == cat_soleus(model="hill")
+
+
 def test_muscle_level_validation():
     p = cat_soleus()
     with pytest.raises(ValueError, match="tendon = 'soft'; allowed values: elastic, rigid"):
         dataclasses.replace(p, tendon="soft")
-    with pytest.raises(ValueError, match="model = 'x'"):
-        dataclasses.replace(p, model="x")
+    with pytest.raises(ValueError, match="model = ''"):
+        dataclasses.replace(p, model="")
     with pytest.raises(ValueError, match=r"tendon_slack_length_m = 0.0 .*elastic tendon"):
         p.replace(tendon_slack_length_m=0.0)
     with pytest.raises(ValueError, match="use_wlc_titin = 1; allowed: true or false"):

@@ -12,18 +12,30 @@ import pytest
 from vexatlab.simulation import rosenbrock as R
 
 
+def _tables(tab):
+    """The (s, s) matrices and vectors of a RosenbrockTableau, exactly as the stage loop reads
+    them (strictly lower triangular a and c)."""
+    s = len(tab.alpha)
+    A = np.zeros((s, s))
+    C = np.zeros((s, s))
+    for i in range(s):
+        A[i, :i] = tab.a[i][:i]
+        C[i, :i] = tab.c[i][:i]
+    return A, C, np.array(tab.m), np.array(tab.e), np.array(tab.alpha), np.array(tab.d)
+
+
+def test_rodas4_is_stiffly_accurate_in_the_tableau():
+    """Stage 6 sits at the embedded solution (a_6j = m_j for j < 6, a_65 = 1), y1 adds U_6, and
+    U_6 is the error estimate."""
+    A, C, M, E, alpha, d = _tables(R.RODAS4)
+    np.testing.assert_array_equal(A[5, :5], M[:5])
+    assert M[5] == 1.0 and A[5, 4] == 1.0
+    np.testing.assert_array_equal(E, [0, 0, 0, 0, 0, 1])
+    assert R.RODAS4.error_order == 4.0
+
+
 def _rodas4_tables():
-    A = np.zeros((6, 6))
-    C = np.zeros((6, 6))
-    for i, row in enumerate(R._RA):
-        A[i + 1, : len(row)] = row
-    A[5, :4] = R._RA[3]
-    A[5, 4] = 1.0  # stage 6 sits at the embedded solution
-    for i, row in enumerate(R._RC):
-        C[i + 1, : len(row)] = row
-    M = np.r_[A[5, :4], 1.0, 1.0]
-    E = np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
-    return A, C, M, E, np.array(R._RALPHA), np.array(R._RD)
+    return _tables(R.RODAS4)
 
 
 TABLES = {"rodas4": (*_rodas4_tables(), 4)}

@@ -97,7 +97,7 @@ def test_dense_output_matches_oracle_on_a_ramp(model, bound, bound23):
     p = cat_soleus("elastic", model)
     lp0 = kirsch_operating_point(p)
     t = np.linspace(0.0, 0.3, 1201)
-    length, vel = ramp(t, lp0, lp0 + 2e-3, 0.1, 0.15)
+    length, vel = ramp(t, 0.1, 0.15, lp0, lp0 + 2e-3)
     args = (model, p, t, length, vel, 0.3)
     oracle = simulate(*args, method="scipy", rtol=1e-10, atol=1e-12)
     f0 = oracle.tendon_force_N
@@ -194,7 +194,7 @@ def test_step_excitation_compiled_matches_scipy_callable():
 
 def test_ramp_input_and_velocity():
     t = np.linspace(0.0, 1.0, 11)
-    length, vel = ramp(t, 0.0, 0.002, 0.2, 0.6)
+    length, vel = ramp(t, 0.2, 0.6, 0.0, 0.002)
     np.testing.assert_allclose(length[[0, 2, 4, 6, 10]], [0, 0, 0.001, 0.002, 0.002], atol=1e-15)
     assert vel[3] == pytest.approx(0.005) and vel[0] == 0 and vel[8] == 0
     p = cat_soleus("elastic", "hill")
@@ -301,7 +301,7 @@ def test_integrator_failure_names_time_and_state():
     lp0 = kirsch_operating_point(p)
     t = np.linspace(0.0, 0.2, 201)
     # crushing the path to a fifth of its length drives the fiber out of the model's domain
-    length, vel = ramp(t, lp0, 0.2 * lp0, 0.05, 0.1)
+    length, vel = ramp(t, 0.05, 0.1, lp0, 0.2 * lp0)
     with pytest.raises(ModelError) as info:
         simulate("vexat", p, t, length, vel, 0.5, max_steps=2000)
     msg = str(info.value)
@@ -324,7 +324,7 @@ def test_constant_activation_rigid_hill_needs_no_steps():
     p = cat_soleus("rigid", "hill")
     lp0 = kirsch_operating_point(p)
     t = np.linspace(0.0, 0.3, 101)
-    length, vel = ramp(t, lp0, lp0 + 1e-3, 0.1, 0.2)
+    length, vel = ramp(t, 0.1, 0.2, lp0, lp0 + 1e-3)
     r = simulate("hill", p, t, length, vel, 0.3, hill_fiber_damping=0.0)
     assert r.solver["n_steps"] == 0
     assert np.all(r.activation == 0.3)

@@ -324,7 +324,7 @@ def test_compiled_matches_oracle_on_a_ramp_onto_the_descending_limb(model):
     lo = p.architecture.optimal_fiber_length_m
     lp0 = kirsch_operating_point(p)
     t = np.linspace(0.0, 0.4, 134)
-    dx, v = ramp(t, 0.0, 0.008, 0.05, 0.25)
+    dx, v = ramp(t, 0.05, 0.25, 0.0, 0.008)
     args = (model, p, t, lp0 + dx, v, 0.5)
     oracle = simulate(*args, method="scipy", rtol=1e-10, atol=1e-12)
     fast = simulate(*args, rtol=1e-8, atol=1e-8)

@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "report": (f"{_PKG}.report", "command", "(Re)build report.html from results on disk."),
     "fit": (f"{_PKG}.fit", "command", "Fit model parameters to experimental data (App. B)."),
     "muscle": (f"{_PKG}.muscle", "command", "Build a parameter set for your own muscle."),
+    "models": (f"{_PKG}.models", "command", "List the registered models; show one's parameters."),
 }
 
 

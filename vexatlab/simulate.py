@@ -1,10 +1,12 @@
 """Prescribed-length, prescribed-excitation simulation of one musculotendon trial.
 
-:func:`simulate` integrates a model (VEXAT or Hill, elastic or rigid tendon) driven by a
+:func:`simulate` integrates any registered model (:mod:`vexatlab.models.registry`: VEXAT,
+Hill, spring-damper, ...; elastic or rigid tendon where the model has one) driven by a
 sampled path length ℓ^P(t) and a separately sampled path velocity ℓ̇^P(t) (each interpolated
 linearly, as the reference's ``calcOffsetWaveform`` does) and an excitation (constant, a step, or
 any callable with the scipy path). The initial state is the model's equilibrium at t₀
-(:mod:`vexatlab.models.initialisation`), with the activation starting at the excitation u(t₀).
+(the model's :meth:`~vexatlab.models.contract.Model.initial_state`), with the activation
+starting at the excitation u(t₀).
 
 Two integrators run the *same* compiled vector field:
 
@@ -15,8 +17,8 @@ Two integrators run the *same* compiled vector field:
 * ``method="scipy"``: :func:`scipy.integrate.solve_ivp` with ``Radau`` -- slow and obviously
   correct; with tight tolerances it is the oracle the tests check the fast path against.
 
-:func:`kirsch_operating_point` and :func:`kirsch_activation` give the Kirsch et al. (1994)
-operating point and excitation of spec kirsch1994 §2.2.
+:func:`kirsch_operating_point` and :func:`kirsch_activation` (from :mod:`vexatlab.protocols`)
+give the Kirsch et al. (1994) operating point and excitation of spec kirsch1994 §2.2.
 
 References
 ----------
@@ -26,23 +28,18 @@ Kirsch, R. F., Boskov, D., & Rymer, W. Z. (1994). IEEE Trans. Biomed. Eng. 41(8)
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from vexatlab.models import ModelError
-from vexatlab.models import hill as _hill
-from vexatlab.models import vexat as _vx
-from vexatlab.models.initialisation import hill_initial_state, vexat_initial_state
-from vexatlab.models.kinematics import fiber_from_along_tendon, fixed_width_m
+from vexatlab.models import ModelError, registry
+from vexatlab.protocols import StepExcitation, kirsch_activation, kirsch_operating_point, ramp
 from vexatlab.simulation import rosenbrock as _ros
 from vexatlab.simulation import system as _sys
 
-MODELS = ("vexat", "hill")
 METHODS = ("compiled", "scipy")
 SCHEMES = ("rodas4", "ros23")
 _SCHEME_CODES = {
@@ -57,36 +54,6 @@ _SCHEME_NAMES = {
 OUTPUTS = ("step", "dense")
 JACOBIANS = ("analytic", "finite-difference")
 
-STATE_NAMES = {
-    ("vexat", "elastic"): (
-        "fiber_length_m",
-        "sliding_velocity_half_m_per_s",
-        "sliding_length_half_m",
-        "titin1_length_half_m",
-    ),
-    ("vexat", "rigid"): (
-        "sliding_velocity_half_m_per_s",
-        "sliding_length_half_m",
-        "titin1_length_half_m",
-    ),
-    ("hill", "elastic"): ("fiber_length_along_tendon_m",),
-    ("hill", "rigid"): (),
-}
-
-
-@dataclass(frozen=True)
-class StepExcitation:
-    """Excitation ``magnitude`` for t_on ≤ t ≤ t_off (inclusive), ``baseline`` otherwise
-    (reference ``calcStepFunction``)."""
-
-    magnitude: float
-    t_on_s: float = -math.inf
-    t_off_s: float = math.inf
-    baseline: float = 0.0
-
-    def __call__(self, t: float) -> float:
-        return self.magnitude if self.t_on_s <= t <= self.t_off_s else self.baseline
-
 
 @dataclass
 class SimulationResult:
@@ -98,9 +65,10 @@ class SimulationResult:
     time_s : numpy.ndarray
         Output times [s].
     path_length_m, path_velocity_m_per_s, excitation, activation : numpy.ndarray
-        Inputs and the (clamped) activation at the output times.
+        Inputs and the (clamped) activation at the output times (for a model without
+        activation dynamics: the clamped excitation).
     states : numpy.ndarray, shape (n_times, n_states)
-        Muscle states (activation excluded), columns named by ``state_names``.
+        Model states (activation excluded), columns named by ``state_names``.
     outputs : dict[str, numpy.ndarray]
         Every model output (names carry units), e.g. ``tendon_force_N``,
         ``musculotendon_stiffness_N_per_m``.
@@ -141,108 +109,6 @@ class SimulationResult:
         for name, values in self.outputs.items():
             cols.setdefault(name, values)
         return pd.DataFrame(cols)
-
-
-# ---- Kirsch operating point ---------------------------------------------------------------------
-
-
-def _tendon(params) -> str:
-    t = getattr(params, "tendon", "elastic")
-    if t not in ("elastic", "rigid"):
-        raise ModelError(f"params.tendon = {t!r}; allowed 'elastic' or 'rigid'")
-    return t
-
-
-def _fixed_width(params) -> float:
-    arch = params.architecture
-    return fixed_width_m(float(arch.optimal_fiber_length_m), float(arch.pennation_angle_rad))
-
-
-def kirsch_operating_point(params) -> float:
-    """Path length ℓ^P_0 [m] of the Kirsch protocol (spec kirsch1994 §2.2 steps 1-4).
-
-    The fiber sits at ℓo under passive force alone: ℓ^M_AT = ℓo cos α, the passive force
-    f^PE(1) cos α stretches the tendon (inverse tendon curve; a rigid tendon stays at ℓsT), and
-    ℓ^P_0 = ℓ^M_AT + ℓ̃^T ℓsT.
-    """
-    arch = params.architecture
-    lo = float(arch.optimal_fiber_length_m)
-    h = _fixed_width(params)
-    lat0 = math.sqrt(lo * lo - h * h)
-    cos_a = lat0 / lo
-    if _tendon(params) == "elastic":
-        ft0 = params.curves["fiber_force_length"](1.0) * cos_a
-        ltN0 = params.curves["tendon_force_length"].x_given_y(ft0)
-    else:
-        ltN0 = 1.0
-    return lat0 + ltN0 * float(arch.tendon_slack_length_m)
-
-
-def kirsch_activation(params, path_length_m: float, target_force_N: float) -> float:
-    """Excitation for a nominal tendon force (spec kirsch1994 §2.2 steps 5-6).
-
-    Closed-form static Hill equilibrium with the *uncalibrated* f^L and f^V of the parameter set
-    being simulated (as the reference does for both models): the target force fixes the tendon
-    length, the path length then fixes the fiber, and
-    a = max((f_T/cos α − f^PE(ℓ̃^M)) / (f^L(ℓ̃^M) f^V(0)), 0). The realised force of a VEXAT
-    model differs from the target (it runs with the calibrated curves).
-
-    Parameters
-    ----------
-    params : MuscleParameters
-    path_length_m : float
-        ℓ^P_0 [m], usually :func:`kirsch_operating_point`.
-    target_force_N : float
-        Nominal tendon force [N], > 0.
-    """
-    if not (np.isfinite(target_force_N) and target_force_N > 0):
-        raise ModelError(f"target_force_N = {target_force_N!r}; allowed range (0, inf) N")
-    arch = params.architecture
-    lo = float(arch.optimal_fiber_length_m)
-    fiso = float(arch.max_isometric_force_N)
-    ft1 = float(target_force_N) / fiso
-    if _tendon(params) == "elastic":
-        ltN1 = params.curves["tendon_force_length"].x_given_y(ft1)
-    else:
-        ltN1 = 1.0
-    lat1 = float(path_length_m) - ltN1 * float(arch.tendon_slack_length_m)
-    lce1, cos_a, _ = fiber_from_along_tendon(lat1, _fixed_width(params))
-    lceN = lce1 / lo
-    cv = params.curves
-    num = ft1 / cos_a - cv["fiber_force_length"](lceN)
-    den = cv["active_force_length"](lceN) * cv["force_velocity"](0.0)
-    if num <= 0.0:
-        return 0.0
-    if not den > 0.0:
-        raise ModelError(
-            f"target_force_N = {target_force_N!r}: at path length {path_length_m!r} m the fiber "
-            f"({lceN:.4g} ℓo) develops no active force, so no activation reaches the target"
-        )
-    return num / den
-
-
-# ---- inputs -------------------------------------------------------------------------------------
-
-
-def ramp(time_s, start_length_m: float, end_length_m: float, t_start_s: float, t_end_s: float):
-    """Path length and velocity of a sharp ramp on a time grid (reference
-    ``calcRampStateSharp``): ℓ0 before t_start, linear to ℓ1 at t_end, held after.
-
-    Returns
-    -------
-    (length_m, velocity_m_per_s) : tuple of numpy.ndarray
-    """
-    t = np.asarray(time_s, dtype=float)
-    if not t_end_s > t_start_s:
-        raise ModelError(f"ramp t_end_s = {t_end_s!r} must be > t_start_s = {t_start_s!r}")
-    slope = (end_length_m - start_length_m) / (t_end_s - t_start_s)
-    length = np.where(
-        t < t_start_s,
-        start_length_m,
-        np.where(t > t_end_s, end_length_m, start_length_m + slope * (t - t_start_s)),
-    )
-    vel = np.where((t >= t_start_s) & (t <= t_end_s), slope, 0.0)
-    return length, vel
 
 
 def _encode_excitation(excitation) -> tuple[np.ndarray, list[float]]:
@@ -287,12 +153,53 @@ def _check_inputs(time_s, path_length_m, path_velocity_m_per_s):
     return t, lp, dlp
 
 
-def _system(model: str, params, tendon: str, hill_fiber_damping: float):
-    if model == "vexat":
-        sysm = _vx.build_vexat_system(params, tendon)
-        return _sys.KIND_VEXAT, sysm, _vx.OUTPUT_NAMES
-    sysm = _hill.build_hill_system(params, tendon, hill_fiber_damping)
-    return _sys.KIND_HILL, sysm, _hill.OUTPUT_NAMES
+def build_problem(
+    model: str,
+    params,
+    time_s,
+    path_length_m,
+    path_velocity_m_per_s,
+    excitation: float | StepExcitation = 0.0,
+    *,
+    tendon: str | None = None,
+    model_options: Mapping[str, float] | None = None,
+):
+    """The compiled problem of one trial (for the simulator and for tests of its kernels).
+
+    Returns
+    -------
+    (problem, packed) : (vexatlab.simulation.system.Problem, vexatlab.models.contract.PackedModel)
+    """
+    spec = registry.get(model)
+    tendon = tendon if tendon is not None else getattr(params, "tendon", spec.tendons[0])
+    try:
+        spec.check_parameters(params, tendon)
+        packed = spec.pack(params, tendon, **dict(model_options or {}))
+    except ValueError as exc:
+        raise ModelError(str(exc)) from None
+    t, lp, dlp = _check_inputs(time_s, path_length_m, path_velocity_m_per_s)
+    ex, breaks = (
+        _encode_excitation(excitation) if not callable(excitation) or isinstance(
+            excitation, StepExcitation) else (np.zeros(_sys.EXC_SIZE), [])
+    )  # fmt: skip
+    brk = np.array(sorted(b for b in breaks if t[0] < b < t[-1]), dtype=float)
+    act = packed.activation
+    problem = _sys.Problem(
+        kind=registry.kind(model),
+        offset=1 if act is not None else 0,
+        tau_act_s=act.activation_time_constant_s if act is not None else 1.0,
+        tau_deact_s=act.deactivation_time_constant_s if act is not None else 1.0,
+        min_activation=act.minimum_activation if act is not None else 0.0,
+        constants=np.ascontiguousarray(packed.constants, dtype=np.float64),
+        curves=np.ascontiguousarray(packed.curves, dtype=np.float64),
+        input_time_s=t,
+        path_length_m=lp,
+        path_velocity_m_per_s=dlp,
+        excitation=ex,
+        breaks_s=brk,
+        n_outputs=len(spec.output_names),
+    )
+    return problem, packed
 
 
 def simulate(
@@ -320,10 +227,11 @@ def simulate(
 
     Parameters
     ----------
-    model : {"vexat", "hill"}
-    params : MuscleParameters
-        A parameter set for that model (its ``tendon`` selects the variant unless ``tendon`` is
-        given).
+    model : str
+        A registered model name (:func:`vexatlab.models.registry.names`).
+    params
+        A parameter set of that model's schema (its ``tendon`` selects the variant unless
+        ``tendon`` is given).
     time_s : array_like, shape (m,)
         Output times [s], strictly increasing; the trial runs from time_s[0] to time_s[-1].
     path_length_m, path_velocity_m_per_s : array_like, shape (m,)
@@ -331,7 +239,8 @@ def simulate(
     excitation : float, StepExcitation or callable
         Excitation u(t) in [0, 1]. A general callable needs ``method="scipy"``.
     hill_fiber_damping : float
-        Hill fiber damping β (0.1 Kirsch ET; 0 Kirsch RT, which sets a_min = 0.001).
+        Hill fiber damping β (0.1 Kirsch ET; 0 Kirsch RT, which sets a_min = 0.001); passed to
+        every model that has a ``fiber_damping`` option (see ``Model.options``).
     rtol, atol : float
         Integrator tolerances (reference Kirsch settings 1e-6 / 1e-6).
     max_step_s : float
@@ -342,7 +251,7 @@ def simulate(
         Compiled path: MATLAB ``NormControl`` error norm (as the reference) or the per-component
         max norm.
     initial_state : array_like, optional
-        Muscle state at time_s[0] (default: the equilibrium state).
+        Model state at time_s[0] (default: the model's equilibrium state).
     max_steps : int
         Compiled path: abort after this many attempted steps.
     scheme : {"rodas4", "ros23"}
@@ -374,149 +283,123 @@ def simulate(
     ModelError
         Bad input, no initial equilibrium, or integrator failure.
     """
-    if model not in MODELS:
-        raise ModelError(f"model = {model!r} is not allowed; allowed: {', '.join(MODELS)}")
-    if method not in METHODS:
-        raise ModelError(f"method = {method!r} is not allowed; allowed: {', '.join(METHODS)}")
-    if scheme not in SCHEMES:
-        raise ModelError(f"scheme = {scheme!r} is not allowed; allowed: {', '.join(SCHEMES)}")
-    if output not in OUTPUTS:
-        raise ModelError(f"output = {output!r} is not allowed; allowed: {', '.join(OUTPUTS)}")
-    if jacobian not in JACOBIANS:
-        raise ModelError(f"jacobian = {jacobian!r} is not allowed; allowed: {', '.join(JACOBIANS)}")
-    for name, v, lo in (("rtol", rtol, 0.0), ("atol", atol, 0.0), ("max_step_s", max_step_s, 0.0)):
-        if not (np.isfinite(v) and v > lo):
+    for name, value, allowed in (
+        ("method", method, METHODS),
+        ("scheme", scheme, SCHEMES),
+        ("output", output, OUTPUTS),
+        ("jacobian", jacobian, JACOBIANS),
+    ):
+        if value not in allowed:
+            raise ModelError(f"{name} = {value!r} is not allowed; allowed: {', '.join(allowed)}")
+    for name, v in (("rtol", rtol), ("atol", atol), ("max_step_s", max_step_s)):
+        if not (np.isfinite(v) and v > 0.0):
             raise ModelError(f"{name} = {v!r}; allowed range (0, inf)")
-    tendon = tendon if tendon is not None else _tendon(params)
-    if tendon not in ("elastic", "rigid"):
-        raise ModelError(f"tendon = {tendon!r}; allowed 'elastic' or 'rigid'")
-    t, lp, dlp = _check_inputs(time_s, path_length_m, path_velocity_m_per_s)
-    kind, sysm, out_names = _system(model, params, tendon, hill_fiber_damping)
+    spec = registry.get(model)
+    tendon = tendon if tendon is not None else getattr(params, "tendon", spec.tendons[0])
+    if tendon not in spec.tendons:
+        raise ModelError(
+            f"tendon = {tendon!r}; model {model!r} allows {', '.join(map(repr, spec.tendons))}"
+        )
     callable_exc = callable(excitation) and not isinstance(excitation, StepExcitation)
     if callable_exc and method == "compiled":
         raise ModelError(
             "excitation: a general callable needs method='scipy'; the compiled integrator takes "
             "a float or a StepExcitation"
         )
-    if callable_exc:
-        ex, breaks = np.zeros(_sys.EXC_SIZE), []
-        u0 = float(excitation(float(t[0])))
-    else:
-        ex, breaks = _encode_excitation(excitation)
-        u0 = float(_sys.excitation_at(float(t[0]), ex))
-
-    c, bank = sysm.constants, sysm.curves
-    amin = float(c[_vx.C_AMIN] if model == "vexat" else c[_hill.H_AMIN])
-    a0 = min(max(u0, amin), 1.0)
+    options = {"fiber_damping": hill_fiber_damping} if "fiber_damping" in spec.options else {}
+    problem, packed = build_problem(
+        model, params, time_s, path_length_m, path_velocity_m_per_s,
+        0.0 if callable_exc else excitation, tendon=tendon, model_options=options,
+    )  # fmt: skip
+    t = problem.input_time_s
+    lp, dlp = problem.path_length_m, problem.path_velocity_m_per_s
+    u0 = float(excitation(float(t[0]))) if callable_exc else float(
+        _sys.excitation_at(float(t[0]), problem.excitation))  # fmt: skip
+    has_activation = packed.activation is not None
+    a0 = min(max(u0, problem.min_activation), 1.0)
     if initial_state is None:
-        if model == "vexat":
-            x0 = vexat_initial_state(params, a0, lp[0], dlp[0], tendon=tendon, system=sysm)
-        else:
-            x0 = hill_initial_state(params, a0, lp[0], dlp[0], tendon=tendon, system=sysm)
+        x0 = spec.initial_state(params, packed, a0, float(lp[0]), float(dlp[0]), tendon)
     else:
         x0 = np.asarray(initial_state, dtype=float).reshape(-1)
-        if x0.shape != (sysm.n_states,):
-            raise ModelError(f"initial_state has shape {x0.shape}; expected ({sysm.n_states},)")
-    y0 = np.concatenate([[a0], x0])
-    n_out = len(out_names)
+        if x0.shape != (packed.n_states,):
+            raise ModelError(f"initial_state has shape {x0.shape}; expected ({packed.n_states},)")
+    y0 = np.concatenate([[a0], x0]) if has_activation else np.asarray(x0, dtype=float)
+    state_names = spec.state_names(tendon)
     wall0 = time.perf_counter()
-    if method == "compiled":
-        y_out = np.empty((t.size, y0.size))
-        stats = np.zeros(5, dtype=np.int64)
-        y_state = np.empty(y0.size)
-        brk = np.array(sorted(b for b in breaks if t[0] < b < t[-1]), dtype=float)
-        status, t_reached = _ros.integrate(
-            kind,
-            y0,
-            t,
-            brk,
-            c,
-            bank,
-            t,
-            lp,
-            dlp,
-            ex,
-            float(rtol),
-            float(atol),
-            float(max_step_s),
-            bool(norm_control),
-            int(max_steps),
-            n_out,
-            y_out,
-            stats,
-            _SCHEME_CODES[scheme],
-            y_state,
-            _ros.OUTPUT_DENSE if output == "dense" else _ros.OUTPUT_STEP,
-            _ros.JACOBIAN_ANALYTIC if jacobian == "analytic" else _ros.JACOBIAN_FD,
+    if y0.size == 0 or (method == "compiled" and _at_rest(problem, y0)):
+        # nothing to integrate: no states at all, or an activation at rest under a constant
+        # excitation as the only state (a Rosenbrock step would return it unchanged)
+        y_out = np.repeat(y0[None, :], t.size, axis=0)
+        solver = {
+            "method": method,
+            "scheme": "none: the state is constant (no states, or an activation at rest)",
+            "n_steps": 0,
+            "n_rejected": 0,
+            "n_rhs": 0 if y0.size == 0 else 1,
+            "n_jacobian": 0,
+            "n_jacobian_finite_difference": 0,
+            "jacobian": jacobian,
+            "norm_control": bool(norm_control),
+            "output": output,
+        }
+    elif method == "compiled":
+        opts = _ros.Options(
+            rtol=float(rtol),
+            atol=float(atol),
+            max_step_s=float(max_step_s),
+            norm_control=bool(norm_control),
+            max_steps=int(max_steps),
+            scheme=_SCHEME_CODES[scheme],
+            output_mode=_ros.OUTPUT_DENSE if output == "dense" else _ros.OUTPUT_STEP,
+            jacobian_mode=_ros.JACOBIAN_ANALYTIC if jacobian == "analytic" else _ros.JACOBIAN_FD,
         )
-        if status != _ros.STATUS_OK:
-            why = {
-                _ros.STATUS_STEP_TOO_SMALL: "step size underflow",
-                _ros.STATUS_NOT_FINITE: "non-finite state",
-                _ros.STATUS_MAX_STEPS: f"more than {max_steps} steps",
-                _ros.STATUS_SINGULAR: "singular iteration matrix",
-            }.get(status, f"status {status}")
-            names = ("activation", *STATE_NAMES[(model, tendon)])
-            state = ", ".join(f"{k} = {v:.9g}" for k, v in zip(names, y_state, strict=True))
+        sol = _ros.solve(problem, opts, y0, t)
+        if not sol.ok:
+            why = sol.message
+            if sol.status == _ros.STATUS_MAX_STEPS:
+                why = f"more than {max_steps} steps"
+            names = (("activation",) if has_activation else ()) + state_names
+            state = ", ".join(f"{k} = {v:.9g}" for k, v in zip(names, sol.last_state, strict=True))
             raise ModelError(
-                f"{model} {tendon}-tendon integration failed at t = {t_reached:.6g} s ({why}); "
-                f"state at that time: {state}"
+                f"{model} {tendon}-tendon integration failed at t = {sol.t_reached_s:.6g} s "
+                f"({why}); state at that time: {state}"
             )
+        y_out = sol.states
         solver = {
             "method": "compiled",
             "scheme": _SCHEME_NAMES[scheme],
-            "n_steps": int(stats[0]),
-            "n_rejected": int(stats[1]),
-            "n_rhs": int(stats[2]),
-            "n_jacobian": int(stats[3]),
-            "n_jacobian_finite_difference": int(stats[4]),
+            "n_steps": sol.n_steps,
+            "n_rejected": sol.n_rejected,
+            "n_rhs": sol.n_rhs,
+            "n_jacobian": sol.n_jacobian,
+            "n_jacobian_finite_difference": sol.n_jacobian_finite_difference,
             "jacobian": jacobian,
             "norm_control": bool(norm_control),
             "output": output,
         }
     else:
         y_out, solver = _scipy_integrate(
-            kind,
-            y0,
-            t,
-            c,
-            bank,
-            lp,
-            dlp,
-            ex,
-            excitation if callable_exc else None,
-            rtol,
-            atol,
-            max_step_s,
-            n_out,
+            problem, y0, excitation if callable_exc else None, rtol, atol, max_step_s
         )
     wall = time.perf_counter() - wall0
     solver.update(
         rtol=float(rtol), atol=float(atol), max_step_s=float(max_step_s), wall_time_s=wall
     )
+    n_out = problem.n_outputs
     table = np.empty((t.size, n_out))
     extra = np.empty((t.size, 4))
     if callable_exc:
         for k in range(t.size):
             ex_k = np.array([_sys.EXC_CONSTANT, float(excitation(float(t[k]))), 0, 0, 0])
             _ros.evaluate_outputs(
-                kind,
-                t[k : k + 1],
-                y_out[k : k + 1],
-                c,
-                bank,
-                t,
-                lp,
-                dlp,
-                ex_k,
-                n_out,
-                table[k : k + 1],
-                extra[k : k + 1],
-            )
+                problem._replace(excitation=ex_k), t[k : k + 1], y_out[k : k + 1],
+                table[k : k + 1], extra[k : k + 1],
+            )  # fmt: skip
     else:
-        _ros.evaluate_outputs(kind, t, y_out, c, bank, t, lp, dlp, ex, n_out, table, extra)
-    outputs = {name: table[:, i].copy() for i, name in enumerate(out_names)}
+        _ros.evaluate_outputs(problem, t, y_out, table, extra)
+    outputs = {name: table[:, i].copy() for i, name in enumerate(spec.output_names)}
     outputs["activation"] = extra[:, 0].copy()
+    first = 1 if has_activation else 0
     return SimulationResult(
         model=model,
         tendon=tendon,
@@ -525,27 +408,40 @@ def simulate(
         path_velocity_m_per_s=extra[:, 3].copy(),
         excitation=extra[:, 1].copy(),
         activation=extra[:, 0].copy(),
-        states=y_out[:, 1:].copy(),
-        state_names=STATE_NAMES[(model, tendon)],
+        states=y_out[:, first:].copy(),
+        state_names=state_names,
         outputs=outputs,
         solver=solver,
     )
 
 
-def _scipy_integrate(kind, y0, t, c, bank, lp, dlp, ex, exc_fun, rtol, atol, max_step, n_out):
+def _at_rest(problem, y0: np.ndarray) -> bool:
+    """Whether the activation is the only state, the excitation is constant and ȧ(t₀) = 0."""
+    if not (problem.offset == 1 and y0.size == 1 and problem.breaks_s.size == 0):
+        return False
+    if problem.excitation[0] != _sys.EXC_CONSTANT:
+        return False
+    dy = np.empty(1)
+    _sys.system_rhs(problem, float(problem.input_time_s[0]), y0.copy(), dy,
+                    np.empty(problem.n_outputs))  # fmt: skip
+    return dy[0] == 0.0
+
+
+def _scipy_integrate(problem, y0, exc_fun, rtol, atol, max_step):
     """The oracle: scipy Radau on the same compiled vector field."""
     from scipy.integrate import solve_ivp
 
-    out = np.empty(n_out)
-    nfev = [0]
+    t = problem.input_time_s
+    out = np.empty(problem.n_outputs)
 
     def fun(tt, y):
         dy = np.empty_like(y)
-        exk = ex
+        p = problem
         if exc_fun is not None:
-            exk = np.array([_sys.EXC_CONSTANT, float(exc_fun(tt)), 0.0, 0.0, 0.0])
-        _sys.system_rhs(kind, float(tt), np.ascontiguousarray(y), c, bank, t, lp, dlp, exk, dy, out)
-        nfev[0] += 1
+            p = problem._replace(
+                excitation=np.array([_sys.EXC_CONSTANT, float(exc_fun(tt)), 0.0, 0.0, 0.0])
+            )
+        _sys.system_rhs(p, float(tt), np.ascontiguousarray(y), dy, out)
         return dy
 
     sol = solve_ivp(
@@ -573,28 +469,31 @@ def _scipy_integrate(kind, y0, t, c, bank, lp, dlp, ex, exc_fun, rtol, atol, max
 __all__ = [
     "SimulationResult",
     "StepExcitation",
+    "build_problem",
     "kirsch_activation",
     "kirsch_operating_point",
     "ramp",
     "simulate",
+    "warm_up",
 ]
 
 
 def warm_up() -> None:
     """Compile (or load from numba's on-disk cache) every kernel a simulation uses.
 
-    Runs a 20-sample isometric hold of each model × tendon variant of the cat soleus presets
-    (the integrator is one compiled function for every model, scheme and option; the models'
-    initialisation kernels are separate). A study calls this once in its main process before
-    starting worker processes (:func:`vexatlab.study.run_trials`), so that on a fresh install
-    the kernels are compiled once rather than by every worker at the same time; with a warm
-    cache it takes about a second.
+    Runs a 20-sample isometric hold of every registered model and tendon variant on its
+    default parameters (the integrator is one compiled function for every model, scheme and
+    option; the models' initialisation kernels are separate). A study calls this once in its
+    main process before starting worker processes (:func:`vexatlab.study.run_trials`), so that
+    on a fresh install the kernels are compiled once rather than by every worker at the same
+    time; with a warm cache it takes about a second.
     """
-    from vexatlab.presets import cat_soleus
+    from vexatlab.protocols import operating_point
 
     t = np.linspace(0.0, 0.019, 20)
-    for model in MODELS:
-        for tendon in ("elastic", "rigid"):
-            p = cat_soleus(tendon=tendon, model=model)
-            lp = np.full_like(t, kirsch_operating_point(p))
-            simulate(model, p, t, lp, np.zeros_like(t), 0.2)
+    for spec in registry.MODELS:
+        for tendon in spec.tendons:
+            p = spec.default_parameters(tendon)
+            op = operating_point(spec.name, p, tendon, 5.0)
+            lp = np.full_like(t, op.path_length_m)
+            simulate(spec.name, p, t, lp, np.zeros_like(t), op.excitation, tendon=tendon)

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import click
 
+from vexatlab.experiments import common
+
 #: experiment name -> module
 EXPERIMENTS: dict[str, str] = {
     "herzog-leonard-2002": "vexatlab.experiments.herzog_leonard_2002",
@@ -27,7 +29,7 @@ REFERENCE_FOLDERS: dict[str, str] = {
     "herzog-leonard-2002": "herzog-leonard2002",
     "leonard-2010": "leonard2010",
 }
-MODELS = ("vexat", "hill")
+MODELS = common.MODELS
 TENDONS = ("elastic", "rigid")
 
 

@@ -16,6 +16,12 @@ from pathlib import Path
 
 import click
 
+from vexatlab.models import registry
+from vexatlab.params import MuscleParameters
+
+#: Registered models on the MuscleParameters schema (the ones a muscle file can be made for).
+_MUSCLE_MODELS = list(registry.names(MuscleParameters))
+
 
 def _usage_errors(fn):
     @functools.wraps(fn)
@@ -90,7 +96,7 @@ def command() -> None:
 )
 @click.option(
     "--model",
-    type=click.Choice(["vexat", "hill"]),
+    type=click.Choice(_MUSCLE_MODELS),
     default="vexat",
     show_default=True,
     help="Normalised defaults of the fitted VEXAT set or of the Hill model's set.",
@@ -187,7 +193,7 @@ def new_cmd(
 )
 @click.option(
     "--model",
-    type=click.Choice(["vexat", "hill"]),
+    type=click.Choice(_MUSCLE_MODELS),
     default="vexat",
     show_default=True,
     help="Normalised defaults of the VEXAT or the Hill set.",

@@ -147,8 +147,16 @@ def _load_waveform(path: str, column: str | None, velocity_column: str | None):
 
 
 @click.command(name="simulate", context_settings={"help_option_names": ["-h", "--help"]})
-@click.option("--model", default=None, help="vexat or hill (required).")
-@click.option("--tendon", default="elastic", show_default=True, help="elastic or rigid.")
+@click.option(
+    "--model",
+    default=None,
+    help="A registered model (`vexatlab models list`); default: the --params file's model.",
+)
+@click.option(
+    "--tendon",
+    default=None,
+    help="elastic or rigid [default: the --params file's tendon, else the model's first].",
+)
 @click.option(
     "--preset",
     default="fig12",
@@ -226,8 +234,29 @@ def _run(opts: dict) -> None:
     for name, key in (("--model", "model"), ("--out", "out_dir")):
         if opts[key] is None:
             _fail(f"{name} is required")
-    model = _choice("--model", opts["model"], ("vexat", "hill"))
-    tendon = _choice("--tendon", opts["tendon"], ("elastic", "rigid"))
+    from vexatlab.models import registry
+    from vexatlab.params import MuscleParameters
+
+    params = None
+    if opts["params_file"] is not None:
+        if not Path(opts["params_file"]).is_file():
+            _fail(f"--params = {opts['params_file']!r} is not a readable file")
+        try:
+            params = registry.load_parameters(opts["params_file"])
+        except Exception as exc:  # noqa: BLE001 - report the parser's message in one line
+            _fail(f"--params = {opts['params_file']!r}: {_first_line(exc)}")
+    file_model = getattr(params, "model", None) if params is not None else None
+    if opts["model"] is None and file_model is None:
+        _fail("--model is required (or give a --params file that names its model)")
+    model = _choice("--model", opts["model"] or file_model, registry.names())
+    spec = registry.get(model)
+    if params is not None and not isinstance(params, spec.parameter_type):
+        _fail(
+            f"--params = {opts['params_file']!r} is a {type(params).__name__} set; model "
+            f"{model!r} takes {spec.parameter_type.__name__}"
+        )
+    default_tendon = getattr(params, "tendon", None) or spec.tendons[0]
+    tendon = _choice("--tendon", opts["tendon"] or default_tendon, spec.tendons)
     method = _choice("--method", opts["method"], ("compiled", "scipy"))
     rtol = _number("--rtol", opts["rtol"], 0.0, 1.0, lo_open=True)
     atol = _number("--atol", opts["atol"], 0.0, lo_open=True)
@@ -238,32 +267,35 @@ def _run(opts: dict) -> None:
     if opts["waveform"] is not None and opts["ramp_change_m"] is not None:
         _fail("--waveform and --ramp-change-m are mutually exclusive; give one")
 
-    if opts["params_file"] is not None:
-        from vexatlab.params import MuscleParameters
-
-        if not Path(opts["params_file"]).is_file():
-            _fail(f"--params = {opts['params_file']!r} is not a readable file")
-        try:
-            params = MuscleParameters.from_toml(opts["params_file"])
-        except Exception as exc:  # noqa: BLE001 - report the parser's message in one line
-            _fail(f"--params = {opts['params_file']!r}: {_first_line(exc)}")
-        if getattr(params, "tendon", tendon) != tendon:
+    if params is not None:
+        if isinstance(params, MuscleParameters) and params.tendon != tendon:
             params = params.replace(tendon=tendon)
         preset = None
-    else:
+    elif issubclass(spec.parameter_type, MuscleParameters):
         from vexatlab.presets import cat_soleus
 
         preset = _choice("--preset", opts["preset"], ("fig12", "fig3"))
         params = cat_soleus(tendon=tendon, fit=preset, model=model)
+    else:
+        preset = "default"
+        params = spec.default_parameters(tendon)
+    muscle = isinstance(params, MuscleParameters)
 
     damping = _number("--hill-fiber-damping", opts["hill_fiber_damping"], 0.0)
     if damping is None:
         damping = 0.1 if tendon == "elastic" else 0.0
 
     try:
+        from vexatlab.protocols import operating_point
+
+        force_target = None
+        if opts["activation"] is None:
+            force_target = _number("--force", opts["force_N"] or 5.0, 0.0, lo_open=True)
         lp0 = _number("--path-length-m", opts["path_length_m"], 0.0, lo_open=True)
+        held = None if muscle else operating_point(model, params, tendon, force_target or 5.0)
         if lp0 is None:
-            lp0 = sim.kirsch_operating_point(params)
+            # a muscle's Kirsch path length does not depend on the force
+            lp0 = sim.kirsch_operating_point(params) if muscle else held.path_length_m
 
         velocity_source = None
         column = None
@@ -289,20 +321,22 @@ def _run(opts: dict) -> None:
                 change = _number("--ramp-change-m", opts["ramp_change_m"])
                 t0 = _number("--ramp-start-s", opts["ramp_start_s"] or 0.0, 0.0, t_end)
                 t1 = _number("--ramp-end-s", opts["ramp_end_s"] or t_end, t0, t_end, lo_open=True)
-                dx, v = sim.ramp(t, 0.0, change, t0, t1)
+                dx, v = sim.ramp(t, t0, t1, 0.0, change)
                 velocity_source = "ramp slope"
             else:
                 dx, v = np.zeros_like(t), np.zeros_like(t)
                 velocity_source = "constant path"
         path = lp0 + dx
-        _check_path(params, tendon, t, path)
+        if muscle:
+            _check_path(params, tendon, t, path)
 
         if opts["activation"] is not None:
             a = _number("--activation", opts["activation"], 0.0, 1.0)
-            force_target = None
         else:
-            force_target = _number("--force", opts["force_N"] or 5.0, 0.0, lo_open=True)
-            a = sim.kirsch_activation(params, lp0, force_target)
+            a = (
+                sim.kirsch_activation(params, lp0, force_target) if muscle
+                else held.excitation
+            )  # fmt: skip
             if not a <= 1.0:
                 _fail(
                     f"--force = {force_target} N needs excitation {a:.4g}; allowed range of the "
@@ -330,9 +364,10 @@ def _run(opts: dict) -> None:
                 atol=atol,
                 max_step_s=max_step,
                 method=method,
+                tendon=tendon,
             )
         except ModelError as exc:
-            _fail(_explain_model_error(exc, params, tendon, t, path))
+            _fail(_explain_model_error(exc, params, tendon, t, path) if muscle else str(exc))
     except ModelError as exc:
         _fail(_first_line(exc))
 
@@ -359,7 +394,7 @@ def _run(opts: dict) -> None:
         "path_velocity_source": velocity_source,
         "excitation": float(a),
         "target_force_N": force_target,
-        "hill_fiber_damping": damping if model == "hill" else None,
+        "hill_fiber_damping": damping if "fiber_damping" in spec.options else None,
         "solver": result.solver,
         "n_samples": int(t.size),
         "columns": list(df.columns),

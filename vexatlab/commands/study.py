@@ -51,7 +51,8 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
               help="Output folder (created; an existing study there is resumed).")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes [default: all cores].")
-@click.option("--models", default="vexat,hill", show_default=True, help="Comma list: vexat,hill.")
+@click.option("--models", default="vexat,hill", show_default=True,
+              help="Comma list of registered models (`vexatlab models list`).")
 @click.option("--tendons", default="elastic,rigid", show_default=True,
               help="Comma list: elastic,rigid.")
 @click.option("--forces-n", default="2.5:1:11.5", show_default=True,

@@ -27,7 +27,6 @@ from __future__ import annotations
 import datetime as _dt
 import functools
 import html
-import inspect
 import io
 import json
 import math
@@ -43,99 +42,27 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from vexatlab import protocols
+from vexatlab.models import registry
+from vexatlab.params import MuscleParameters
 from vexatlab.study import TrialCache, atomic_write_bytes, atomic_write_text
 
-MODELS: tuple[str, ...] = ("vexat", "hill")
+#: The registered models these muscle experiments run: those on the MuscleParameters schema
+#: (the protocols start from the cat-soleus and rabbit-fibril presets of that schema).
+MODELS: tuple[str, ...] = tuple(
+    m.name for m in registry.MODELS if issubclass(m.parameter_type, MuscleParameters)
+)
 TENDONS: tuple[str, ...] = ("elastic", "rigid")
 FIGURE_DPI = 150
 #: Bumped when a change to the protocol code must invalidate cached trials.
 PROTOCOL_VERSION = 1
 
 
-# ---- input functions ----------------------------------------------------------------------------
+# ---- input functions (one implementation, in vexatlab.protocols) ----------------------------
 
-
-def ramp(
-    time_s: NDArray[np.float64] | float,
-    t_start_s: float,
-    t_end_s: float,
-    value_start: float,
-    value_end: float,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Sharp ramp (reference ``calcRampStateSharp``): value and its exact time derivative.
-
-    Parameters
-    ----------
-    time_s : array_like
-        Sample times (s).
-    t_start_s, t_end_s : float
-        Ramp start and end (s), ``t_end_s >= t_start_s``.
-    value_start, value_end : float
-        Held value before and after the ramp (any unit, e.g. m).
-
-    Returns
-    -------
-    value, rate : ndarray
-        The ramp and its derivative (unit/s): the slope on ``[t_start_s, t_end_s]`` (both
-        ends inclusive, as the reference), 0 elsewhere.
-    """
-    t = np.asarray(time_s, dtype=float)
-    if t_end_s < t_start_s:
-        raise ValueError(f"ramp end {t_end_s!r} s is before its start {t_start_s!r} s")
-    duration = t_end_s - t_start_s
-    slope = (value_end - value_start) / duration if duration > 0 else 0.0
-    value = np.where(
-        t < t_start_s,
-        value_start,
-        np.where(t > t_end_s, value_end, value_start + slope * (t - t_start_s)),
-    )
-    rate = np.where((t >= t_start_s) & (t <= t_end_s), slope, 0.0)
-    return value.astype(float), rate.astype(float)
-
-
-@dataclass(frozen=True)
-class StepExcitation:
-    """Excitation step (reference ``calcStepFunction``): ``magnitude`` on [t_on, t_off].
-
-    Parameters
-    ----------
-    magnitude : float
-        Excitation during the step (0..1).
-    t_on_s, t_off_s : float
-        Step start and end (s), both inclusive.
-    """
-
-    magnitude: float
-    t_on_s: float
-    t_off_s: float = math.inf
-
-    def __call__(self, t_s: float) -> float:
-        return self.magnitude if self.t_on_s <= t_s <= self.t_off_s else 0.0
-
-    def sample(self, time_s: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The excitation at an array of times (s)."""
-        t = np.asarray(time_s, dtype=float)
-        return np.where((t >= self.t_on_s) & (t <= self.t_off_s), self.magnitude, 0.0)
-
-
-def time_grid(t0_s: float, t1_s: float, n: int, key_times_s: Sequence[float] = ()) -> NDArray:
-    """``linspace(t0, t1, n)`` with the key times (ramp corners, steps) inserted exactly.
-
-    Inserting the corners makes the sampled path, which the simulator interpolates between
-    samples, reproduce the sharp ramp exactly.
-    """
-    base = np.linspace(t0_s, t1_s, int(n))
-    keys = [float(k) for k in key_times_s if t0_s < k < t1_s]
-    grid = np.unique(np.concatenate([base, keys]))
-    # drop base samples closer than 1e-9 s to a key time (duplicates up to round-off)
-    if keys:
-        keep = np.ones(grid.size, dtype=bool)
-        for k in keys:
-            close = np.abs(grid - k) < 1e-9
-            close[np.argmin(np.abs(grid - k))] = False
-            keep &= ~close
-        grid = grid[keep]
-    return grid
+ramp = protocols.ramp
+StepExcitation = protocols.StepExcitation
+time_grid = protocols.time_grid
 
 
 # ---- parameters and simulator adapter -------------------------------------------------------
@@ -183,9 +110,7 @@ def simulate_arrays(
 ) -> dict[str, NDArray[np.float64]]:
     """Run :func:`vexatlab.simulate.simulate` and return its table as named arrays.
 
-    Settings the installed simulator does not accept (e.g. ``initial_activation``) are
-    dropped silently, so protocols stay runnable while the simulator's API grows; the dropped
-    names are returned in the ``"_dropped"`` entry of the manifest via :func:`simulator_keywords`.
+    Every setting is passed to the simulator as given (an unknown one is an error).
 
     Returns
     -------
@@ -197,15 +122,8 @@ def simulate_arrays(
     SimulationError
         If the tendon force contains NaN or inf.
     """
-    from vexatlab import simulate as _simulate
+    from vexatlab.simulate import simulate
 
-    simulate = _simulate.simulate
-    if isinstance(excitation, StepExcitation):
-        excitation = _simulate.StepExcitation(
-            float(excitation.magnitude), float(excitation.t_on_s), float(excitation.t_off_s)
-        )
-    accepted = simulator_keywords()
-    kwargs = {k: v for k, v in settings.items() if accepted is None or k in accepted}
     result = simulate(
         model,
         params,
@@ -213,34 +131,15 @@ def simulate_arrays(
         np.asarray(path_length_m, dtype=float),
         np.asarray(path_velocity_m_per_s, dtype=float),
         excitation=excitation,
-        **kwargs,
+        **settings,
     )
-    if hasattr(result, "to_dataframe"):
-        df = result.to_dataframe()
-        arrays = {str(c): df[c].to_numpy() for c in df.columns}
-    else:  # pragma: no cover - older result objects
-        arrays = {"time_s": np.asarray(result.time_s, dtype=float)}
-        arrays["tendon_force_N"] = np.asarray(result.tendon_force_N, dtype=float)
-        arrays.update({k: np.asarray(v) for k, v in dict(result.outputs).items()})
-    arrays = {k: np.asarray(v) for k, v in arrays.items() if np.ndim(v) == 1}
-    if "time_s" not in arrays:
-        arrays = {"time_s": np.asarray(result.time_s, dtype=float)} | arrays
-    force = np.asarray(arrays.get("tendon_force_N", result.tendon_force_N), dtype=float)
+    df = result.to_dataframe()
+    arrays = {str(c): df[c].to_numpy() for c in df.columns}
+    force = np.asarray(arrays["tendon_force_N"], dtype=float)
     if force.size == 0 or not np.all(np.isfinite(force)):
         raise SimulationError("the simulated tendon force contains NaN or inf")
     numeric = {k: v.astype(float) for k, v in arrays.items() if np.issubdtype(v.dtype, np.number)}
     return {"time_s": numeric.pop("time_s")} | numeric
-
-
-@functools.lru_cache(maxsize=1)
-def simulator_keywords() -> frozenset[str] | None:
-    """Keyword arguments of the installed ``simulate`` (None if it takes ``**kwargs``)."""
-    from vexatlab.simulate import simulate
-
-    sig = inspect.signature(simulate)
-    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values()):
-        return None
-    return frozenset(sig.parameters)
 
 
 # ---- model configurations -----------------------------------------------------------------------
@@ -496,7 +395,6 @@ def run_experiment(
         "reference_data": str(reference_data) if reference_data else None,
         "protocol": experiment.protocol(ctx.options),
         "protocol_version": PROTOCOL_VERSION,
-        "simulator_keywords": sorted(simulator_keywords() or []) if _has_simulator() else None,
         "counts": counts,
         "summary": fin.summary,
         "notes": fin.notes,
@@ -514,14 +412,6 @@ def run_experiment(
     manifest["files"] = sorted(os.path.relpath(p, out_dir) for p in files) + ["manifest.json"]
     atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=_json))
     return manifest
-
-
-def _has_simulator() -> bool:
-    try:
-        simulator_keywords()
-    except Exception:  # noqa: BLE001 - the simulator may not be importable yet
-        return False
-    return True
 
 
 def _json(value: Any) -> Any:

@@ -111,7 +111,7 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     elastic = spec["tendon"] == "elastic"
     speed = float(speeds_lo_per_s(spec["n_speeds"])[spec["index"]])
     settings = common.model_settings(spec["model"], spec["tendon"], NAME)
-    settings["initial_activation"] = 1.0
+    # the activation starts at the excitation u(t0) = 1 (simulate's rule): fully active from t = 0
     if speed == 0.0:
         t_end = ISOMETRIC_T_END_S
         time_s = common.time_grid(0.0, t_end, round(1000 * t_end) + 1, [ISOMETRIC_SAMPLE_S])

@@ -38,12 +38,17 @@ from typing import Any
 
 import numpy as np
 
+from vexatlab.models import registry
 from vexatlab.study import TrialResult
 
 FORCES_N: tuple[float, ...] = tuple(2.5 + i for i in range(10))  # 2.5:1:11.5 N
 AMPLITUDES_MM: tuple[float, ...] = (0.4, 0.8, 1.6)
 BANDWIDTHS_HZ: tuple[float, ...] = (15.0, 35.0, 90.0)
-MODELS: tuple[str, ...] = ("vexat", "hill")
+#: Every registered model runs the Kirsch protocol (its own operating point, see
+#: :meth:`vexatlab.models.contract.Model.operating_point`).
+MODELS: tuple[str, ...] = registry.names()
+#: The models whose parameters carry a crossbridge fit (the Fig.-3-fitted trials run for them).
+FIT_MODELS: tuple[str, ...] = ("vexat", "hill")
 TENDONS: tuple[str, ...] = ("elastic", "rigid")
 FS_HZ = 333.0
 N_SAMPLES = 2048
@@ -117,6 +122,13 @@ def trial_specs(
         bad = [v for v in values if v not in allowed]
         if bad or not values:
             raise ValueError(f"{name} = {list(values)!r}; allowed a non-empty subset of {allowed}")
+    unrunnable = [m for m in models if not set(registry.get(m).tendons) & set(tendons)]
+    if unrunnable:
+        raise ValueError(
+            f"models {unrunnable} support none of the tendons {list(tendons)} (they support "
+            + "; ".join(f"{m}: {', '.join(registry.get(m).tendons)}" for m in unrunnable)
+            + ")"
+        )
     specs: list[dict[str, Any]] = []
     common = {
         "seed": int(seed),
@@ -126,6 +138,8 @@ def trial_specs(
     }
     for tendon in tendons:
         for model in models:
+            if tendon not in registry.get(model).tendons:
+                continue
             for force in forces_N:
                 for amp in amplitudes_mm:
                     for bw in bandwidths_hz:
@@ -140,7 +154,7 @@ def trial_specs(
                             }
                             | common
                         )
-            if include_fig3 and params_file is None:
+            if include_fig3 and params_file is None and model in FIT_MODELS:
                 for bw in FIG3_BANDWIDTHS_HZ:
                     specs.append(
                         {
@@ -186,9 +200,16 @@ def parameters(model: str, tendon: str, fit: str, params_file: str | None = None
     if params_file:
         from vexatlab.params import MuscleParameters
 
-        user = MuscleParameters.from_toml(params_file)
+        user = registry.load_parameters(params_file)
+        if not isinstance(user, MuscleParameters):
+            registry.get(model).check_parameters(user, tendon)
+            return user
         if user.model == model and user.tendon == tendon:
             return user
+        if not issubclass(registry.get(model).parameter_type, MuscleParameters):
+            raise ValueError(
+                f"{params_file}: a muscle parameter file cannot parameterise model {model!r}"
+            )
         from vexatlab.fitting.architecture import muscle_from_architecture
 
         arch, act = user.architecture, user.activation
@@ -205,9 +226,12 @@ def parameters(model: str, tendon: str, fit: str, params_file: str | None = None
             deactivation_time_constant_s=act.deactivation_time_constant_s,
             tendon_strain_at_one_norm_force=arch.tendon_strain_at_one_norm_force,
         )
-    from vexatlab.presets import cat_soleus
+    spec = registry.get(model)
+    if model in FIT_MODELS:
+        from vexatlab.presets import cat_soleus
 
-    return cat_soleus(tendon=tendon, fit=fit, model=model)
+        return cat_soleus(tendon=tendon, fit=fit, model=model)
+    return spec.default_parameters(tendon)
 
 
 def reference_vexat_initial_state(
@@ -269,15 +293,16 @@ def reference_vexat_initial_state(
 def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     """Simulate and analyse one trial (module-level so that worker processes can run it)."""
     import sysid
-    from vexatlab.simulate import kirsch_activation, kirsch_operating_point, simulate
+    from vexatlab.protocols import operating_point
+    from vexatlab.simulate import simulate
 
     model, tendon = spec["model"], spec["tendon"]
     vs = VARIANT_SETTINGS[spec["variant"]]
     params = parameters(model, tendon, spec["fit"], spec.get("params_file"))
     wave_set = waveforms(int(spec["seed"]), spec["variant"])
     wave = wave_set.get(spec["amplitude_mm"], spec["bandwidth_hz"])
-    path0_m = kirsch_operating_point(params)
-    activation = kirsch_activation(params, path0_m, spec["target_force_N"])
+    held = operating_point(model, params, tendon, spec["target_force_N"])
+    path0_m, activation = held.path_length_m, held.excitation
     damping = HILL_FIBER_DAMPING_ELASTIC if tendon == "elastic" else 0.0
     initialiser = spec.get("vexat_initialiser", vs["vexat_initialiser"])
     if initialiser not in VEXAT_INITIALISERS:
@@ -303,6 +328,7 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
         excitation=activation,
         hill_fiber_damping=damping,
         initial_state=initial_state,
+        tendon=tendon,
     )
     force_N = np.asarray(sim.tendon_force_N, dtype=float)
     if not np.all(np.isfinite(force_N)):

@@ -84,8 +84,12 @@ def muscle_from_architecture(
 
     if tendon not in ("elastic", "rigid"):
         raise ValueError(f"tendon = {tendon!r}; allowed values: elastic, rigid")
-    if model not in ("vexat", "hill"):
-        raise ValueError(f"model = {model!r}; allowed values: vexat, hill")
+    from vexatlab.models import registry
+    from vexatlab.params import MuscleParameters
+
+    allowed = registry.names(MuscleParameters)
+    if model not in allowed:
+        raise ValueError(f"model = {model!r}; allowed values: {', '.join(allowed)}")
     f = _positive("max_isometric_force_N", max_isometric_force_N, "N")
     lo = _positive("optimal_fiber_length_m", optimal_fiber_length_m, "m")
     v = _positive("max_contraction_velocity_lo_per_s", max_contraction_velocity_lo_per_s, "lo/s")

@@ -15,7 +15,6 @@ from vexatlab.params.sarcomere import ActivationParameters, CurveSettings, Sarco
 from vexatlab.params.validation import check_choice
 
 TENDON_TYPES = ("elastic", "rigid")
-MODEL_TYPES = ("vexat", "hill")
 
 
 @dataclass(frozen=True)
@@ -38,8 +37,9 @@ class MuscleParameters:
         Activation dynamics constants.
     curve_settings : CurveSettings
         Inputs of the curve constructors (f^V targets, f^PE fit, tendon shape).
-    model : {"vexat", "hill"}
-        Which model the set is meant for.
+    model : str
+        Which registered model the set is meant for (``"vexat"`` or ``"hill"``; checked against
+        the model registry where a set enters a simulation or a file is read).
     use_calibrated_curves : bool
         Whether the model evaluates the calibrated f^L / f^V (True for every VEXAT preset).
     use_wlc_titin : bool
@@ -68,7 +68,8 @@ class MuscleParameters:
 
     def __post_init__(self) -> None:
         check_choice(self, "tendon", TENDON_TYPES)
-        check_choice(self, "model", MODEL_TYPES)
+        if not (isinstance(self.model, str) and self.model):
+            raise ValueError(f"MuscleParameters.model = {self.model!r}; allowed: a model name")
         for attr, cls in (
             ("architecture", Architecture),
             ("sarcomere", SarcomereParameters),

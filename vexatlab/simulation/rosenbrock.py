@@ -16,17 +16,24 @@ error estimate; RODAS only once the step is accepted).
 
 The pieces are separate so they can be swapped (diffrax style):
 
+* the problem is one :class:`~vexatlab.simulation.system.Problem` (model kind, packed
+  constants, curve bank, inputs, excitation) and the settings one :class:`Options`; the
+  integrator knows nothing of any particular model;
 * the vector field is :func:`vexatlab.simulation.system.system_eval` (model + inputs) without
   the model outputs (those are evaluated once per output sample, :func:`evaluate_outputs`) and
   with a per-trial curve cache (repeated arguments are not re-evaluated, and new ones warm-start
   their Bézier inversion from the last one, which agrees with a cold evaluation to the inversion
   tolerance; see :mod:`vexatlab.models._curve_cache`), so a finite-difference column only
   re-evaluates the curves whose argument the perturbed state changes;
-* the steppers are :func:`_rodas4_step` and :func:`_ros23_step`;
+* the steppers: RODAS is a :class:`RosenbrockTableau` (data: :data:`RODAS4`) consumed by the
+  one stage loop :func:`_rosenbrock_step`; the Shampine-Reichelt triple is
+  :func:`_ros23_step` (its error estimate reuses f at both ends of the step, which is not of
+  the tableau form);
 * the step-size controller is :func:`_propose_step` (elementary controller, safety 0.8,
   growth in [0.1, 5]) with the error norm :func:`_error_norm` (MATLAB ``NormControl`` 2-norm,
   or the per-component max norm);
-* the driver :func:`integrate` clips steps to input breakpoints (no step straddles an
+* the driver :func:`integrate` (wrapped by :func:`solve`, which returns a :class:`Solution`)
+  clips steps to input breakpoints (no step straddles an
   excitation step) and either to the output times too (``OUTPUT_STEP``: every output sample
   is a step end, no interpolation error) or not (``OUTPUT_DENSE``: free steps, the output
   samples from the stepper's continuous extension, RODAS's third-order dense output of code
@@ -43,24 +50,38 @@ Shampine, L. F., & Reichelt, M. W. (1997). The MATLAB ODE suite. SIAM J. Sci. Co
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from vexatlab.simulation.system import (
-    _SQRT_EPS,
-    CACHE_SIZE,
-    EXC_CONSTANT,
-    system_eval,
-    system_jacobian,
-)
+from vexatlab.models.registry import CACHE_SIZE
+from vexatlab.simulation.system import _SQRT_EPS, Problem, system_eval, system_jacobian
 
-_D = 1.0 / (2.0 + math.sqrt(2.0))
-_E32 = 6.0 + math.sqrt(2.0)
 
-# RODAS (Hairer & Wanner 1996, §IV.7, Table 7.2 "RODAS"): order 4, stiffly accurate, with an
-# embedded order-3 solution; transformed (U_i) formulation with W = I/(hγ) − J.
-_RG = 0.25
+class RosenbrockTableau(NamedTuple):
+    """A Rosenbrock method in the transformed (U_i) formulation (Hairer & Wanner 1996, §IV.7):
+
+    (I/(hγ) − J) U_i = f(t + α_i h, y + Σ_j a_ij U_j) + Σ_j (c_ij/h) U_j + d_i h ∂f/∂t,
+
+    y1 = y + Σ m_i U_i, error estimate Σ e_i U_i, continuous extension
+    y(t + θh) = (1 − θ) y + θ (y1 + (1 − θ)(Σ d2_j U_j + θ Σ d3_j U_j)). Rows of ``a`` and
+    ``c`` are indexed by stage; only j < i is used.
+    """
+
+    gamma: float
+    alpha: tuple
+    d: tuple
+    a: tuple
+    c: tuple
+    m: tuple
+    e: tuple
+    dense_d2: tuple
+    dense_d3: tuple
+    error_order: float
+
+
 _RA = (
     (1.544, 0.0, 0.0, 0.0),
     (0.9466785280815826, 0.2557011698983284, 0.0, 0.0),
@@ -80,29 +101,52 @@ _RC = (
         -6.058818238834054,
     ),
 )
-_RALPHA = (0.0, 0.386, 0.21, 0.63, 1.0, 1.0)
-# continuous extension of RODAS (Hairer & Wanner, code ``rodas``, coefficients D2j, D3j):
-# y(t0 + s h) = (1 − s) y0 + s (y1 + (1 − s)(Σ D2j U_j + s Σ D3j U_j)), j = 1..5, order 3
-_RD2 = (
-    10.12623508344586,
-    -7.487995877610167,
-    -34.80091861555747,
-    -7.992771707568823,
-    1.025137723295662,
+
+#: RODAS (Hairer & Wanner 1996, §IV.7, Table 7.2 "RODAS"): order 4, 6 stages, stiffly
+#: accurate (stage 6 is evaluated at the embedded order-3 solution y + Σ a5j U_j + U_5, and
+#: y1 adds U_6, which is also the error estimate), L-stable; γ = 1/4. Continuous extension:
+#: Hairer & Wanner code ``rodas`` (D2j, D3j), order 3.
+RODAS4 = RosenbrockTableau(
+    gamma=0.25,
+    alpha=(0.0, 0.386, 0.21, 0.63, 1.0, 1.0),
+    d=(0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0),
+    a=(
+        (0.0, 0.0, 0.0, 0.0, 0.0),
+        (*_RA[0], 0.0),
+        (*_RA[1], 0.0),
+        (*_RA[2], 0.0),
+        (*_RA[3], 0.0),
+        (*_RA[3], 1.0),
+    ),
+    c=((0.0, 0.0, 0.0, 0.0, 0.0), *_RC),
+    m=(*_RA[3], 1.0, 1.0),
+    e=(0.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+    dense_d2=(
+        10.12623508344586,
+        -7.487995877610167,
+        -34.80091861555747,
+        -7.992771707568823,
+        1.025137723295662,
+        0.0,
+    ),
+    dense_d3=(
+        -0.6762803392801253,
+        6.087714651680015,
+        16.43084320892478,
+        24.76722511418386,
+        -6.594389125716872,
+        0.0,
+    ),
+    error_order=4.0,
 )
-_RD3 = (
-    -0.6762803392801253,
-    6.087714651680015,
-    16.43084320892478,
-    24.76722511418386,
-    -6.594389125716872,
-)
-_RD = (0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0)
+
+# Shampine & Reichelt (1997) modified Rosenbrock triple (MATLAB ode23s)
+_D = 1.0 / (2.0 + math.sqrt(2.0))
+_E32 = 6.0 + math.sqrt(2.0)
+ROS23_ERROR_ORDER = 3.0
 
 SCHEME_ROS23 = 0
 SCHEME_RODAS4 = 1
-#: Exponent of the step-size controller: 1/(order of the error estimate).
-SCHEME_ERROR_ORDER = {SCHEME_ROS23: 3, SCHEME_RODAS4: 4}
 
 #: Output modes of :func:`integrate`: every output time a step end, or free steps with the
 #: stepper's continuous extension evaluated at the output times.
@@ -227,8 +271,86 @@ def _propose_step(h, err_norm, err_order):
     return h * min(5.0, max(0.1, fac))
 
 
+class Options(NamedTuple):
+    """Integrator settings (numba passes them as a struct).
+
+    Attributes
+    ----------
+    rtol, atol : float
+        Relative and absolute tolerance of the error norm.
+    max_step_s : float
+        Largest step [s].
+    norm_control : bool
+        MATLAB ``NormControl`` 2-norm (True) or the per-component max norm.
+    max_steps : int
+        Abort after this many attempted steps.
+    scheme : int
+        :data:`SCHEME_RODAS4` or :data:`SCHEME_ROS23`.
+    output_mode : int
+        :data:`OUTPUT_STEP` or :data:`OUTPUT_DENSE` (see :func:`integrate`).
+    jacobian_mode : int
+        :data:`JACOBIAN_ANALYTIC` or :data:`JACOBIAN_FD`.
+    """
+
+    rtol: float
+    atol: float
+    max_step_s: float
+    norm_control: bool
+    max_steps: int
+    scheme: int
+    output_mode: int
+    jacobian_mode: int
+
+
+@dataclass(frozen=True)
+class Solution:
+    """What :func:`solve` returns.
+
+    Attributes
+    ----------
+    status : int
+        :data:`STATUS_OK` or the failure code (:attr:`message` says it in words).
+    t_reached_s : float
+        Time the integration reached (the end time on success).
+    states : numpy.ndarray, shape (m, n)
+        The state at every output time (rows past a failure are undefined).
+    last_state : numpy.ndarray, shape (n,)
+        The state at ``t_reached_s`` (on failure: the last accepted state).
+    n_steps, n_rejected, n_rhs, n_jacobian, n_jacobian_finite_difference : int
+        Work counters: accepted and rejected steps, vector-field evaluations, Jacobian
+        evaluations and those of them by finite differences.
+    """
+
+    status: int
+    t_reached_s: float
+    states: np.ndarray
+    last_state: np.ndarray
+    n_steps: int
+    n_rejected: int
+    n_rhs: int
+    n_jacobian: int
+    n_jacobian_finite_difference: int
+
+    @property
+    def ok(self) -> bool:
+        return self.status == STATUS_OK
+
+    @property
+    def message(self) -> str:
+        return STATUS_MESSAGES.get(self.status, f"status {self.status}")
+
+
+STATUS_MESSAGES = {
+    STATUS_OK: "ok",
+    STATUS_STEP_TOO_SMALL: "step size underflow",
+    STATUS_NOT_FINITE: "non-finite state",
+    STATUS_MAX_STEPS: "maximum number of steps exceeded",
+    STATUS_SINGULAR: "singular iteration matrix",
+}
+
+
 @njit(cache=True, _nrt=False)
-def _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, cache):
+def _jacobian(p, t, y, f0, J, ft, yp, fp, out, cache):
     """Forward-difference Jacobian ∂f/∂y into J and ∂f/∂t into ft."""
     n = y.shape[0]
     for j in range(n):
@@ -236,44 +358,18 @@ def _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, c
     for j in range(n):
         delta = _SQRT_EPS * max(abs(y[j]), 1e-5)
         yp[j] = y[j] + delta
-        system_eval(kind, t, yp, c, bank, tin, lpv, dlpv, ex, fp, out, cache, False)
+        system_eval(p, t, yp, fp, out, cache, False)
         for i in range(n):
             J[i, j] = (fp[i] - f0[i]) / delta
         yp[j] = y[j]
     dt = _SQRT_EPS * max(abs(t), 1e-3)
-    system_eval(kind, t + dt, y, c, bank, tin, lpv, dlpv, ex, fp, out, cache, False)
+    system_eval(p, t + dt, y, fp, out, cache, False)
     for i in range(n):
         ft[i] = (fp[i] - f0[i]) / dt
 
 
 @njit(cache=True, _nrt=False)
-def _ros23_step(
-    kind,
-    t,
-    h,
-    y,
-    f0,
-    J,
-    ft,
-    c,
-    bank,
-    tin,
-    lpv,
-    dlpv,
-    ex,
-    W,
-    piv,
-    k1,
-    k2,
-    k3,
-    f1,
-    f2,
-    ynew,
-    err,
-    tmp,
-    out,
-    cache,
-):
+def _ros23_step(p, t, h, y, f0, J, ft, W, piv, k1, k2, k3, f1, f2, ynew, err, tmp, out, cache):
     """One Shampine-Reichelt step from (t, y) with f0 = f(t, y); False if W is singular.
 
     Fills ynew, f2 = f(t + h, ynew) and the error estimate err.
@@ -291,14 +387,14 @@ def _ros23_step(
     _lu_solve(W, piv, k1)
     for i in range(n):
         tmp[i] = y[i] + 0.5 * h * k1[i]
-    system_eval(kind, t + 0.5 * h, tmp, c, bank, tin, lpv, dlpv, ex, f1, out, cache, False)
+    system_eval(p, t + 0.5 * h, tmp, f1, out, cache, False)
     for i in range(n):
         k2[i] = f1[i] - k1[i]
     _lu_solve(W, piv, k2)
     for i in range(n):
         k2[i] += k1[i]
         ynew[i] = y[i] + h * k2[i]
-    system_eval(kind, t + h, ynew, c, bank, tin, lpv, dlpv, ex, f2, out, cache, False)
+    system_eval(p, t + h, ynew, f2, out, cache, False)
     for i in range(n):
         k3[i] = f2[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + hd * ft[i]
     _lu_solve(W, piv, k3)
@@ -308,72 +404,63 @@ def _ros23_step(
 
 
 @njit(cache=True, _nrt=False)
-def _rodas4_step(
-    kind, t, h, y, f0, J, ft, c, bank, tin, lpv, dlpv, ex, W, piv, K, ynew, err, tmp, fs, out, cache
-):
-    """One RODAS step (order 4, embedded order 3) from (t, y) with f0 = f(t, y).
+def _rosenbrock_step(tab, p, t, h, y, f0, J, ft, W, piv, K, ynew, err, tmp, fs, out, cache):
+    """One step of the Rosenbrock method ``tab`` from (t, y) with f0 = f(t, y).
 
-    K is a (6, n) work array of the transformed stage vectors U_i. Fills ynew and err (= U_6,
-    the difference between the order-4 and the embedded order-3 solution); f(t + h, ynew) is
-    left to the driver, which needs it only if the step is accepted. Returns False if W is
-    singular.
+    K is an (n_stages, n) work array of the transformed stage vectors U_i. Fills ynew and err;
+    f(t + h, ynew) is left to the driver, which needs it only if the step is accepted.
+    Returns False if W is singular.
     """
     n = y.shape[0]
-    inv_hg = 1.0 / (h * _RG)
+    n_stages = len(tab.alpha)
+    inv_hg = 1.0 / (h * tab.gamma)
     for i in range(n):
         for j in range(n):
             W[i, j] = -J[i, j]
         W[i, i] += inv_hg
     if not _lu_factor(W, piv):
         return False
-    for st in range(6):
+    for st in range(n_stages):
         if st == 0:
             for i in range(n):
                 fs[i] = f0[i]
         else:
             for i in range(n):
                 acc = y[i]
-                for j in range(min(st, 4)):
-                    acc += _RA[min(st, 4) - 1][j] * K[j, i]
-                if st == 5:
-                    acc += K[4, i]  # stage 6 is evaluated at the embedded solution
+                for j in range(st):
+                    acc += tab.a[st][j] * K[j, i]
                 tmp[i] = acc
-            system_eval(
-                kind, t + _RALPHA[st] * h, tmp, c, bank, tin, lpv, dlpv, ex, fs, out, cache, False
-            )
+            system_eval(p, t + tab.alpha[st] * h, tmp, fs, out, cache, False)
         for i in range(n):
-            rhs = fs[i] + _RD[st] * h * ft[i]
+            rhs = fs[i] + tab.d[st] * h * ft[i]
             for j in range(st):
-                rhs += _RC[st - 1][j] / h * K[j, i]
+                rhs += tab.c[st][j] / h * K[j, i]
             K[st, i] = rhs
         _lu_solve_row(W, piv, K, st)
     for i in range(n):
-        # stiffly accurate: y1 = (y0 + Σ a5j U_j + U_5) + U_6
-        ynew[i] = tmp[i] + K[5, i]
-        err[i] = K[5, i]
+        acc = y[i]
+        e = 0.0
+        for j in range(n_stages):
+            acc += tab.m[j] * K[j, i]
+            if tab.e[j] != 0.0:
+                e += tab.e[j] * K[j, i]
+        ynew[i] = acc
+        err[i] = e
     return True
 
 
 @njit(cache=True, _nrt=False)
-def _rodas4_dense(y, ynew, K, s, y_out, k):
-    """RODAS continuous extension at θ = s of the step y → ynew into row k of y_out."""
+def _rosenbrock_dense(tab, y, ynew, K, s, y_out, k):
+    """Continuous extension of ``tab`` at θ = s of the step y → ynew into row k of y_out."""
     n = y.shape[0]
     s1 = 1.0 - s
     for i in range(n):
-        c2 = (
-            _RD2[0] * K[0, i]
-            + _RD2[1] * K[1, i]
-            + _RD2[2] * K[2, i]
-            + _RD2[3] * K[3, i]
-            + _RD2[4] * K[4, i]
-        )
-        c3 = (
-            _RD3[0] * K[0, i]
-            + _RD3[1] * K[1, i]
-            + _RD3[2] * K[2, i]
-            + _RD3[3] * K[3, i]
-            + _RD3[4] * K[4, i]
-        )
+        c2 = 0.0
+        c3 = 0.0
+        for j in range(len(tab.alpha)):
+            if tab.dense_d2[j] != 0.0 or tab.dense_d3[j] != 0.0:
+                c2 += tab.dense_d2[j] * K[j, i]
+                c3 += tab.dense_d3[j] * K[j, i]
         y_out[k, i] = y[i] * s1 + s * (ynew[i] + s1 * (c2 + s * c3))
 
 
@@ -401,70 +488,39 @@ def _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state):
 
 
 @njit(cache=True)
-def integrate(
-    kind,
-    y0,
-    t_out,
-    breaks,
-    c,
-    bank,
-    tin,
-    lpv,
-    dlpv,
-    ex,
-    rtol,
-    atol,
-    max_step,
-    norm_control,
-    max_steps,
-    n_out_scratch,
-    y_out,
-    stats,
-    scheme,
-    y_state,
-    output_mode,
-    jacobian_mode,
-):
-    """Integrate from t_out[0] to t_out[-1], writing the state at every t_out into y_out.
+def integrate(p, o, y0, t_out, y_out, stats, y_state):
+    """Integrate problem ``p`` with options ``o`` from t_out[0] to t_out[-1], writing the state
+    at every t_out into y_out (use :func:`solve`, which allocates and decodes for you).
 
     Parameters
     ----------
-    kind : int
-        Model kind (see :mod:`vexatlab.simulation.system`).
+    p : Problem
+    o : Options
     y0 : float64[n]
     t_out : float64[m]
         Increasing output times; the integration starts at t_out[0].
-    breaks : float64[k]
-        Extra times at which a step must end (input discontinuities), increasing.
-    rtol, atol, max_step : float
-    norm_control : bool
-    max_steps : int
-    n_out_scratch : int
-        Size of the model-output scratch buffer.
     y_out : float64[m, n]
     stats : int64[5]
         Receives [accepted steps, rejected steps, rhs evaluations, jacobian evaluations,
         of those by finite differences].
-    scheme : int
-        :data:`SCHEME_RODAS4` (order 4) or :data:`SCHEME_ROS23` (ode23s, order 2).
     y_state : float64[n]
         Receives the state at t_reached (on failure: the last accepted state, for the message).
-    output_mode : int
-        :data:`OUTPUT_STEP`: steps are clipped so every output time is a step end (no
-        interpolation error; with max step h_max an output interval Δ costs ≥ ⌈Δ/h_max⌉ steps).
-        :data:`OUTPUT_DENSE`: steps end only at input breakpoints and t_out[-1]; the states at
-        the output times inside a step come from the stepper's continuous extension (RODAS:
-        order 3, Hairer & Wanner ``rodas``; ode23s: MATLAB ``ntrp23s``). A step ending exactly
-        on an output time gives that sample its end state.
-    jacobian_mode : int
-        :data:`JACOBIAN_ANALYTIC` or :data:`JACOBIAN_FD`.
+
+    Notes
+    -----
+    ``o.output_mode``: :data:`OUTPUT_STEP` clips the steps so every output time is a step end
+    (no interpolation error; with max step h_max an output interval Δ costs ≥ ⌈Δ/h_max⌉
+    steps). :data:`OUTPUT_DENSE`: steps end only at ``p.breaks_s`` and t_out[-1]; the states
+    at the output times inside a step come from the stepper's continuous extension. A step
+    ending exactly on an output time gives that sample its end state. No step straddles a
+    time of ``p.breaks_s``.
 
     Returns
     -------
     (status, t_reached)
     """
     n = y0.shape[0]
-    out = np.empty(n_out_scratch)
+    out = np.empty(p.n_outputs)
     # curve evaluations shared between the stage and finite-difference calls of one trial
     cache = np.full(CACHE_SIZE, np.nan)
     y = y0.copy()
@@ -483,14 +539,18 @@ def integrate(
     ynew = np.empty(n)
     err = np.empty(n)
     tmp = np.empty(n)
-    K = np.empty((6, n))
+    K = np.empty((len(RODAS4.alpha), n))
     fs = np.empty(n)
     dfda = np.empty(n)
     dfdlp = np.empty(n)
     dfddlp = np.empty(n)
-    analytic = jacobian_mode == JACOBIAN_ANALYTIC
+    rodas = o.scheme == SCHEME_RODAS4
+    analytic = o.jacobian_mode == JACOBIAN_ANALYTIC
+    max_step = o.max_step_s
+    max_steps = o.max_steps
+    breaks = p.breaks_s
     njac_fd = 0
-    err_order = 4.0 if scheme == SCHEME_RODAS4 else 3.0
+    err_order = RODAS4.error_order if rodas else ROS23_ERROR_ORDER
     naccept = 0
     nreject = 0
     nrhs = 0
@@ -499,20 +559,12 @@ def integrate(
     t = t_out[0]
     for i in range(n):
         y_out[0, i] = y[i]
-    system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out, cache, False)
+    system_eval(p, t, y, f0, out, cache, False)
     nrhs += 1
     for i in range(n):
         if not np.isfinite(f0[i]):
             _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state)
             return STATUS_NOT_FINITE, t
-    if n == 1 and ex[0] == EXC_CONSTANT and breaks.shape[0] == 0 and f0[0] == 0.0:
-        # activation is the only state (rigid-tendon Hill) and the excitation is constant, so
-        # ȧ = g(a) is autonomous and zero at a0: a stays at a0, which is also exactly what
-        # every Rosenbrock step returns (f and ∂f/∂t vanish, so every stage vector is 0)
-        for k in range(1, t_out.shape[0]):
-            y_out[k, 0] = y[0]
-        _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state)
-        return STATUS_OK, t_out[t_out.shape[0] - 1]
     nonfinite = False
     h = min(max_step, 1e-5)
     iout = 1
@@ -521,19 +573,14 @@ def integrate(
     while ibrk < nb and breaks[ibrk] <= t:
         ibrk += 1
     m = t_out.shape[0]
-    dense = output_mode == OUTPUT_DENSE
+    dense = o.output_mode == OUTPUT_DENSE
     while iout < m:
         t_target = t_out[m - 1] if dense else t_out[iout]
         if ibrk < nb and breaks[ibrk] < t_target:
             t_target = breaks[ibrk]
         njac += 1
-        if not (
-            analytic
-            and system_jacobian(
-                kind, t, y, c, bank, tin, lpv, dlpv, ex, J, ft, dfda, dfdlp, dfddlp, cache
-            )
-        ):
-            _jacobian(kind, t, y, f0, c, bank, tin, lpv, dlpv, ex, J, ft, yp, fp, out, cache)
+        if not (analytic and system_jacobian(p, t, y, J, ft, dfda, dfdlp, dfddlp, cache)):
+            _jacobian(p, t, y, f0, J, ft, yp, fp, out, cache)
             njac_fd += 1
             nrhs += n + 1
         en = 0.0
@@ -552,59 +599,14 @@ def integrate(
                 _finish(stats, naccept, nreject, nrhs, njac, njac_fd, y, y_state)
                 # the steps shrank because the stages kept leaving the finite numbers
                 return (STATUS_NOT_FINITE if nonfinite else STATUS_STEP_TOO_SMALL), t
-            if scheme == SCHEME_RODAS4:
-                ok = _rodas4_step(
-                    kind,
-                    t,
-                    h,
-                    y,
-                    f0,
-                    J,
-                    ft,
-                    c,
-                    bank,
-                    tin,
-                    lpv,
-                    dlpv,
-                    ex,
-                    W,
-                    piv,
-                    K,
-                    ynew,
-                    err,
-                    tmp,
-                    fs,
-                    out,
-                    cache,
+            if rodas:
+                ok = _rosenbrock_step(
+                    RODAS4, p, t, h, y, f0, J, ft, W, piv, K, ynew, err, tmp, fs, out, cache
                 )
-                nrhs += 5
+                nrhs += len(RODAS4.alpha) - 1
             else:
                 ok = _ros23_step(
-                    kind,
-                    t,
-                    h,
-                    y,
-                    f0,
-                    J,
-                    ft,
-                    c,
-                    bank,
-                    tin,
-                    lpv,
-                    dlpv,
-                    ex,
-                    W,
-                    piv,
-                    k1,
-                    k2,
-                    k3,
-                    f1,
-                    f2,
-                    ynew,
-                    err,
-                    tmp,
-                    out,
-                    cache,
+                    p, t, h, y, f0, J, ft, W, piv, k1, k2, k3, f1, f2, ynew, err, tmp, out, cache
                 )
                 nrhs += 2
             if not ok:
@@ -620,7 +622,7 @@ def integrate(
                 h *= 0.25
                 nreject += 1
                 continue
-            en = _error_norm(err, y, ynew, rtol, atol, norm_control)
+            en = _error_norm(err, y, ynew, o.rtol, o.atol, o.norm_control)
             if en <= 1.0:
                 break
             nreject += 1
@@ -633,16 +635,16 @@ def integrate(
         h_used = h
         t_old = t
         t = t_target if hit else t + h_used
-        if scheme == SCHEME_RODAS4:
+        if rodas:
             # the next step's f(t, y), only for accepted steps
-            system_eval(kind, t, ynew, c, bank, tin, lpv, dlpv, ex, f2, out, cache, False)
+            system_eval(p, t, ynew, f2, out, cache, False)
             nrhs += 1
         if dense:
             # samples inside (t_old, t): continuous extension; a sample at t: the step end
             while iout < m and t_out[iout] < t:
                 sk = (t_out[iout] - t_old) / h_used
-                if scheme == SCHEME_RODAS4:
-                    _rodas4_dense(y, ynew, K, sk, y_out, iout)
+                if rodas:
+                    _rosenbrock_dense(RODAS4, y, ynew, K, sk, y_out, iout)
                 else:
                     _ros23_dense(y, h_used, k1, k2, sk, y_out, iout)
                 iout += 1
@@ -657,11 +659,11 @@ def integrate(
         if hit:
             if ibrk < nb and t >= breaks[ibrk]:
                 ibrk += 1
-                if scheme != SCHEME_RODAS4:
+                if not rodas:
                     # the vector field may jump at a breakpoint: ode23s evaluated it at t_old + h,
                     # which may differ from the breakpoint t in the last bit (RODAS already
                     # evaluated it at t after accepting the step)
-                    system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, f0, out, cache, False)
+                    system_eval(p, t, y, f0, out, cache, False)
                     nrhs += 1
             if iout < m and t >= t_out[iout]:
                 for i in range(n):
@@ -674,13 +676,49 @@ def integrate(
     return STATUS_OK, t
 
 
+def solve(problem: Problem, options: Options, y0: np.ndarray, t_out: np.ndarray) -> Solution:
+    """Integrate ``problem`` with ``options`` from ``t_out[0]`` to ``t_out[-1]``.
+
+    Parameters
+    ----------
+    problem : Problem
+    options : Options
+    y0 : numpy.ndarray, shape (n,)
+        State at ``t_out[0]``.
+    t_out : numpy.ndarray, shape (m,)
+        Increasing output times [s].
+
+    Returns
+    -------
+    Solution
+    """
+    y0 = np.ascontiguousarray(y0, dtype=np.float64)
+    t_out = np.ascontiguousarray(t_out, dtype=np.float64)
+    y_out = np.empty((t_out.size, y0.size))
+    stats = np.zeros(5, dtype=np.int64)
+    last = np.empty(y0.size)
+    status, t_reached = integrate(problem, options, y0, t_out, y_out, stats, last)
+    return Solution(
+        status=int(status),
+        t_reached_s=float(t_reached),
+        states=y_out,
+        last_state=last,
+        n_steps=int(stats[0]),
+        n_rejected=int(stats[1]),
+        n_rhs=int(stats[2]),
+        n_jacobian=int(stats[3]),
+        n_jacobian_finite_difference=int(stats[4]),
+    )
+
+
 @njit(cache=True)
-def evaluate_outputs(kind, t_out, y_out, c, bank, tin, lpv, dlpv, ex, n_out, table, extra):
-    """Model outputs at every output sample: table[m, n_out]; extra[m, 4] = (a, u, ℓ^P, ℓ̇^P)."""
+def evaluate_outputs(p, t_out, y_out, table, extra):
+    """Model outputs at every output sample: table[m, n_outputs]; extra[m, 4] = (a, u, ℓ^P,
+    ℓ̇^P)."""
     m = t_out.shape[0]
     n = y_out.shape[1]
     dy = np.empty(n)
-    out = np.empty(n_out)
+    out = np.empty(p.n_outputs)
     y = np.empty(n)
     # consecutive samples are close: warm-start the curve inversions (and the Hill velocity
     # solve) from the previous sample, as inside the integration
@@ -688,10 +726,8 @@ def evaluate_outputs(kind, t_out, y_out, c, bank, tin, lpv, dlpv, ex, n_out, tab
     for k in range(m):
         for i in range(n):
             y[i] = y_out[k, i]
-        ac, u, lp, dlp = system_eval(
-            kind, t_out[k], y, c, bank, tin, lpv, dlpv, ex, dy, out, cache, True
-        )
-        for j in range(n_out):
+        ac, u, lp, dlp = system_eval(p, t_out[k], y, dy, out, cache, True)
+        for j in range(p.n_outputs):
             table[k, j] = out[j]
         extra[k, 0] = ac
         extra[k, 1] = u

@@ -9,25 +9,66 @@ State y = [a, muscle states...] (the reference wrapper
 * the excitation u(t): constant, or a step (``calcStepFunction``: magnitude for
   t_on ≤ t ≤ t_off inclusive, else a baseline).
 
-Model kinds: :data:`KIND_VEXAT` and :data:`KIND_HILL` (the tendon type is in the constants).
-Everything here is numba-compiled and allocation-free; the integrator calls
-:func:`system_eval` with a curve cache and without outputs, and :func:`system_jacobian` for the
-analytic ∂f/∂y and ∂f/∂t.
+The model is any registered one (:mod:`vexatlab.models.registry`): the vector field calls it
+through the registry's compiled dispatch and knows nothing of its insides. A model with
+activation dynamics gets y[0] = a and its own states from y[1]; one without gets the clamped
+excitation as its activation argument and its states from y[0].
+
+Everything here is numba-compiled and allocation-free; the integrator calls :func:`system_eval`
+with a curve cache and without outputs, and :func:`system_jacobian` for the analytic ∂f/∂y and
+∂f/∂t. Everything a trial needs travels in one :class:`Problem`.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
-from vexatlab.models import hill as _hill
-from vexatlab.models import vexat as _vx
-from vexatlab.models._curve_cache import STRIDE
 from vexatlab.models.activation import activation_derivative
-from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
+from vexatlab.models.registry import model_evaluate, model_jacobian
 
-KIND_VEXAT = 0
-KIND_HILL = 1
+
+class Problem(NamedTuple):
+    """One prescribed-path trial as the compiled code sees it (numba passes it as a struct).
+
+    Attributes
+    ----------
+    kind : int
+        The model's dispatch number (:func:`vexatlab.models.registry.kind`).
+    offset : int
+        Index of the first model state in y: 1 with activation dynamics (y[0] = a), else 0.
+    tau_act_s, tau_deact_s, min_activation : float
+        Activation dynamics (unused when ``offset`` is 0; the excitation is then clamped to
+        [min_activation, 1] = [0, 1]).
+    constants, curves : numpy.ndarray
+        The model's packed constants and curve bank (:meth:`vexatlab.models.contract.Model.pack`).
+    input_time_s, path_length_m, path_velocity_m_per_s : numpy.ndarray
+        Sampled inputs, each interpolated linearly (held constant outside the samples).
+    excitation : numpy.ndarray
+        The encoded excitation, float64[EXC_SIZE]: [EXC_CONSTANT, u, 0, 0, 0] or
+        [EXC_STEP, magnitude, t_on, t_off, baseline].
+    breaks_s : numpy.ndarray
+        Times inside the trial at which a step must end (excitation discontinuities).
+    n_outputs : int
+        Number of model outputs (size of the output scratch buffer).
+    """
+
+    kind: int
+    offset: int
+    tau_act_s: float
+    tau_deact_s: float
+    min_activation: float
+    constants: np.ndarray
+    curves: np.ndarray
+    input_time_s: np.ndarray
+    path_length_m: np.ndarray
+    path_velocity_m_per_s: np.ndarray
+    excitation: np.ndarray
+    breaks_s: np.ndarray
+    n_outputs: int
+
 
 #: Relative perturbation of a forward difference (√eps), shared by the finite-difference
 #: Jacobian and the activation row of :func:`system_jacobian`.
@@ -110,94 +151,94 @@ def excitation_at(t, ex):
     return ex[1]
 
 
-@njit(cache=True, inline="always")
-def activation_constants(kind, c):
-    if kind == KIND_VEXAT:
-        return c[_vx.C_TAUA], c[_vx.C_TAUD], c[_vx.C_AMIN]
-    return c[_hill.H_TAUA], c[_hill.H_TAUD], c[_hill.H_AMIN]
-
-
-#: Size of a curve cache that serves every model kind (see :func:`system_eval`).
-CACHE_SIZE = max(STRIDE * _vx.N_CURVES, _hill.CACHE_SIZE)
-
-
 @njit(cache=True)
-def system_rhs(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out):
-    """dy/dt of the prescribed-path system at time t; model outputs go to ``out``."""
-    return system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out, np.empty(0), True)
+def system_rhs(p, t, y, dy, out):
+    """dy/dt of the prescribed-path system ``p`` at time t; model outputs go to ``out``."""
+    return system_eval(p, t, y, dy, out, np.empty(0), True)
 
 
 @njit(cache=True, _nrt=False)
-def system_eval(kind, t, y, c, bank, tin, lpv, dlpv, ex, dy, out, cache, want_outputs):
+def system_eval(p, t, y, dy, out, cache, want_outputs):
     """:func:`system_rhs` with a curve cache and optional outputs (the integrator's path).
 
     ``cache`` is a NaN-filled float64 array of :data:`CACHE_SIZE` slots kept for one curve bank
-    (or empty: no caching); ``want_outputs`` False skips the model outputs.
+    (or empty: no caching); ``want_outputs`` False skips the model outputs. A model without
+    states is not called when its outputs are not wanted (its derivative is empty).
 
-    Returns (clamped activation, excitation, ℓ^P, ℓ̇^P) at t.
+    Returns (activation seen by the model, excitation, ℓ^P, ℓ̇^P) at t.
     """
-    lp, dlp = interp_linear_pair(t, tin, lpv, dlpv)
-    u = excitation_at(t, ex)
-    tau_a, tau_d, amin = activation_constants(kind, c)
-    dadt, ac = activation_derivative(u, y[0], tau_a, tau_d, amin)
-    dy[0] = dadt
-    # the models take the whole state with an offset: slicing y[1:] would create array views
-    if kind == KIND_VEXAT:
-        _vx.vexat_evaluate_cached(y, ac, lp, dlp, c, bank, dy, out, cache, want_outputs, 1)
+    lp, dlp = interp_linear_pair(t, p.input_time_s, p.path_length_m, p.path_velocity_m_per_s)
+    u = excitation_at(t, p.excitation)
+    off = p.offset
+    if off == 1:
+        dadt, ac = activation_derivative(u, y[0], p.tau_act_s, p.tau_deact_s, p.min_activation)
+        dy[0] = dadt
     else:
-        if y.shape[0] > 1:
-            _hill.hill_evaluate_cached(y, ac, lp, dlp, c, bank, dy, out, cache, want_outputs, 1)
-        elif want_outputs:
-            # rigid-tendon Hill: stateless, so the derivative is the activation's alone and the
-            # model only runs for its outputs; evaluate into scratch slots of out
-            _hill.hill_evaluate_cached(y, ac, lp, dlp, c, bank, dy, out, cache, want_outputs, 0)
-            dy[0] = dadt
+        ac = min(max(u, 0.0), 1.0)
+    # the models take the whole state with an offset: slicing y[off:] would create array views
+    if want_outputs or y.shape[0] > off:
+        model_evaluate(
+            p.kind, y, ac, lp, dlp, p.constants, p.curves, dy, out, cache, want_outputs, off
+        )
     return ac, u, lp, dlp
 
 
 @njit(cache=True, _nrt=False)
-def system_jacobian(kind, t, y, c, bank, tin, lpv, dlpv, ex, J, ft, dfda, dfdlp, dfddlp, cache):
+def system_jacobian(p, t, y, J, ft, dfda, dfdlp, dfddlp, cache):
     """Analytic ∂f/∂y (into J) and ∂f/∂t (into ft) of :func:`system_eval` at (t, y).
 
-    The muscle rows come from the model's analytic Jacobian
-    (:mod:`vexatlab.models.jacobians`), chained through the activation clamp (∂a_c/∂a = 1 on
-    [a_min, 1), else 0, the side a forward difference sees) and through the interpolated inputs
-    (∂f/∂t = ∂f/∂ℓ^P · dℓ^P/dt + ∂f/∂ℓ̇^P · dℓ̇^P/dt with the slopes of the sample interval
-    that starts at or before t, the one a forward difference sees; with output="step" and
-    inputs sampled on the output grid that is the interval the whole step lies in. The
-    excitation is piecewise constant and no step straddles a breakpoint, so ∂u/∂t = 0).
-    The activation row ȧ(a) is a one-dimensional function with branch switches, so it gets the
-    same forward difference as the finite-difference Jacobian (a scalar evaluation, not a
-    model call).
+    The model rows come from the model's analytic Jacobian (the registry's
+    :func:`~vexatlab.models.registry.model_jacobian`), chained through the activation clamp
+    (∂a_c/∂a = 1 on [a_min, 1), else 0, the side a forward difference sees) and through the
+    interpolated inputs (∂f/∂t = ∂f/∂ℓ^P · dℓ^P/dt + ∂f/∂ℓ̇^P · dℓ̇^P/dt with the slopes of the
+    sample interval that starts at or before t, the one a forward difference sees; with
+    output="step" and inputs sampled on the output grid that is the interval the whole step
+    lies in. The excitation is piecewise constant and no step straddles a breakpoint, so
+    ∂u/∂t = 0). The activation row ȧ(a) is a one-dimensional function with branch switches, so
+    it gets the same forward difference as the finite-difference Jacobian (a scalar
+    evaluation, not a model call).
 
     ``dfda``, ``dfdlp``, ``dfddlp`` are float64[n] scratch arrays. Returns False where the
     model has no analytic Jacobian at this point (the caller uses finite differences).
     """
     n = y.shape[0]
-    u = excitation_at(t, ex)
-    tau_a, tau_d, amin = activation_constants(kind, c)
-    a = y[0]
-    dadt, ac = activation_derivative(u, a, tau_a, tau_d, amin)
-    delta = _SQRT_EPS * max(abs(a), 1e-5)
-    dadt_p, _ = activation_derivative(u, a + delta, tau_a, tau_d, amin)
-    if n == 1:
-        # activation is the only state (rigid-tendon Hill): ȧ depends on a and u alone
-        J[0, 0] = (dadt_p - dadt) / delta
-        ft[0] = 0.0
-        return True
-    lp, dlp, slp, sdlp = interp_pair_and_slopes(t, tin, lpv, dlpv)
-    if kind == KIND_VEXAT:
-        ok = vexat_jacobian_cached(y, ac, lp, dlp, c, bank, cache, 1, J, dfda, dfdlp, dfddlp)
+    off = p.offset
+    dac = 0.0
+    dadt = 0.0
+    dadt_p = 0.0
+    delta = 1.0
+    if off == 1:
+        u = excitation_at(t, p.excitation)
+        a = y[0]
+        dadt, ac = activation_derivative(u, a, p.tau_act_s, p.tau_deact_s, p.min_activation)
+        delta = _SQRT_EPS * max(abs(a), 1e-5)
+        dadt_p, _ = activation_derivative(u, a + delta, p.tau_act_s, p.tau_deact_s,
+                                          p.min_activation)  # fmt: skip
+        if n == 1:
+            # the activation is the only state: ȧ depends on a and u alone
+            J[0, 0] = (dadt_p - dadt) / delta
+            ft[0] = 0.0
+            return True
+        dac = 1.0 if p.min_activation <= a < 1.0 else 0.0
     else:
-        ok = hill_jacobian_cached(y, ac, lp, dlp, c, bank, cache, 1, J, dfda, dfdlp, dfddlp)
+        ac = min(max(excitation_at(t, p.excitation), 0.0), 1.0)
+        if n == 0:
+            return True
+    lp, dlp, slp, sdlp = interp_pair_and_slopes(
+        t, p.input_time_s, p.path_length_m, p.path_velocity_m_per_s
+    )
+    ok = model_jacobian(
+        p.kind, y, ac, lp, dlp, p.constants, p.curves, cache, off, J, dfda, dfdlp, dfddlp
+    )
     if not ok:
         return False
-    J[0, 0] = (dadt_p - dadt) / delta
-    ft[0] = 0.0
-    dac = 1.0 if amin <= a < 1.0 else 0.0
-    for j in range(1, n):
-        J[0, j] = 0.0
-    for i in range(1, n):
-        J[i, 0] = dfda[i] * dac
+    if off == 1:
+        J[0, 0] = (dadt_p - dadt) / delta
+        ft[0] = 0.0
+        for j in range(1, n):
+            J[0, j] = 0.0
+    for i in range(off, n):
+        if off == 1:
+            J[i, 0] = dfda[i] * dac
         ft[i] = dfdlp[i] * slp + dfddlp[i] * sdlp
     return True

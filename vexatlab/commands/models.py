@@ -1,0 +1,102 @@
+"""``vexatlab models list | show NAME``: the registered models and their parameters.
+
+``list`` prints every registered model: name, tendons, states (per tendon), whether it has
+activation dynamics, and the keys of its parameter file. ``show NAME`` prints the model's
+description and every parameter of its default set with units. ``--json`` gives the same as
+JSON for scripts. An unknown NAME is a one-line error with exit status 2.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import click
+
+from vexatlab.models import ModelError, registry
+
+
+def _model_record(name: str) -> dict:
+    m = registry.get(name)
+    return {
+        "name": m.name,
+        "title": m.title,
+        "description": m.description,
+        "tendons": list(m.tendons),
+        "states": {t: list(m.state_names(t)) for t in m.tendons},
+        "activation_dynamics": bool(m.has_activation_dynamics),
+        "analytic_jacobian": bool(m.has_analytic_jacobian),
+        "parameter_schema": m.parameter_type.__name__,
+        "parameter_file_keys": list(m.parameter_file_keys),
+        "options": dict(m.options),
+        "outputs": list(m.output_names),
+    }
+
+
+def _json_value(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+@click.group(name="models")
+def command() -> None:
+    """List the registered muscle models, or show one's parameters."""
+
+
+@command.command(name="list")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+def list_models(as_json: bool) -> None:
+    """Every registered model: name, tendons, states, parameter file keys."""
+    records = [_model_record(n) for n in registry.names()]
+    if as_json:
+        click.echo(json.dumps(records, indent=2))
+        return
+    for r in records:
+        click.echo(f"{r['name']}: {r['description']}")
+        click.echo(f"  tendons: {', '.join(r['tendons'])}")
+        for tendon, states in r["states"].items():
+            click.echo(f"  states ({tendon}): {', '.join(states) or 'none'}")
+        click.echo(f"  activation dynamics: {'yes' if r['activation_dynamics'] else 'no'}")
+        click.echo(
+            f"  parameter file ({r['parameter_schema']}): {', '.join(r['parameter_file_keys'])}"
+        )
+
+
+@command.command(name="show")
+@click.argument("name")
+@click.option("--tendon", default=None, help="Tendon variant of the default set shown.")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+def show_model(name: str, tendon: str | None, as_json: bool) -> None:
+    """A model's description and the parameters of its default set, with units."""
+    try:
+        m = registry.get(name)
+    except ModelError as exc:
+        click.echo(f"Error: {exc}", err=True)
+        sys.exit(2)
+    tendon = tendon or m.tendons[0]
+    if tendon not in m.tendons:
+        click.echo(
+            f"Error: --tendon = {tendon!r}; model {name!r} allows {', '.join(m.tendons)}",
+            err=True,
+        )
+        sys.exit(2)
+    params = m.default_parameters(tendon)
+    rows = m.parameter_rows(params)
+    if as_json:
+        record = _model_record(name) | {
+            "default_parameters": getattr(params, "name", None),
+            "tendon": tendon,
+            "parameters": [
+                {"name": k, "value": _json_value(v), "unit": u} for k, v, u in rows
+            ],
+        }
+        click.echo(json.dumps(record, indent=2))
+        return
+    click.echo(f"{m.name}: {m.description}")
+    click.echo(f"default parameters ({tendon} tendon): {getattr(params, 'name', '')}")
+    width = max(len(k) for k, _, _ in rows)
+    for key, value, unit in rows:
+        text = f"{value!r}" if not isinstance(value, str) else value
+        click.echo(f"  {key:<{width}}  {text}{'  [' + unit + ']' if unit else ''}")

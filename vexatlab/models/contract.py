@@ -1,0 +1,225 @@
+"""The model contract: what one model module states about itself.
+
+A model is one module in :mod:`vexatlab.models` that defines a subclass of :class:`Model` (its
+Python side: name, tendons, states, outputs, parameter schema, packing, initial state, operating
+point) and two numba-compiled kernels with the signatures below (its compiled side), plus one
+line in :mod:`vexatlab.models.registry`. The simulator, the experiments, the study runner, the
+CLI and the reports take models from the registry only; none of them knows a model's packed
+layout or kind number.
+
+Compiled kernels (allocation-free, ``@njit(cache=True, _nrt=False)``)::
+
+    evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off) -> None
+    jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp) -> bool
+
+* ``y`` / ``dy``: the whole system state and its derivative; the model's own states start at
+  index ``off`` (the activation, if the model has activation dynamics, is ``y[0]``), and a
+  model writes only ``dy[off:off + n_states]``;
+* ``a``: the activation, already clamped to [a_min, 1] (for a model without activation
+  dynamics: the excitation, clamped to [0, 1]);
+* ``lp``, ``dlp``: the path length ℓ^P [m] and velocity ℓ̇^P [m/s] at this time;
+* ``c``, ``bank``: the packed constants and curve bank of :meth:`Model.pack`;
+* ``out``: the outputs of :attr:`Model.output_names`, written only if ``want_outputs``;
+* ``cache``: a NaN-initialised scratch array of :attr:`Model.cache_size` slots per trial (or
+  empty): curve evaluations and warm starts the model may keep between calls;
+* ``jacobian`` writes ∂(dy)/∂(model states) into the model's block of ``J`` (rows and columns
+  ``off..``), and ∂(dy)/∂a, ∂(dy)/∂ℓ^P, ∂(dy)/∂ℓ̇^P into ``dfda``, ``dfdlp``, ``dfddlp``;
+  returning False means "no analytic Jacobian here" and the integrator uses finite
+  differences. A model without an analytic Jacobian returns False always.
+
+The worked example is :mod:`vexatlab.models.spring_damper` (no states, no activation, no
+curves).
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+#: Unit suffixes of quantity names (``_m`` → m, ...), longest first; used to print units.
+UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
+    ("_Ns_per_m", "N·s/m"),
+    ("_N_per_m", "N/m"),
+    ("_m_per_s2", "m/s²"),
+    ("_m_per_s", "m/s"),
+    ("_lo_per_s", "ℓo/s"),
+    ("_per_s", "1/s"),
+    ("_rad", "rad"),
+    ("_deg", "deg"),
+    ("_norm", "normalised"),
+    ("_hz", "Hz"),
+    ("_um", "µm"),
+    ("_kg", "kg"),
+    ("_N", "N"),
+    ("_m", "m"),
+    ("_s", "s"),
+)
+
+
+def unit_of(name: str) -> str:
+    """The unit a quantity name carries in its suffix (``""`` when it has none)."""
+    for suffix, unit in UNIT_SUFFIXES:
+        if name.endswith(suffix):
+            return unit
+    return ""
+
+
+@dataclass(frozen=True)
+class ActivationConstants:
+    """First-order activation dynamics (reference ``calcFirstOrderActivationDerivative``)."""
+
+    activation_time_constant_s: float
+    deactivation_time_constant_s: float
+    minimum_activation: float
+
+
+@dataclass(frozen=True)
+class PackedModel:
+    """What the compiled kernels of one model need for one trial.
+
+    Attributes
+    ----------
+    constants : numpy.ndarray
+        float64[k], the model's packed constants (layout private to the model module).
+    curves : numpy.ndarray
+        float64[n_curves, packed_size] curve bank (``(0, 1)`` for a model without curves).
+    n_states : int
+        Number of model states (activation excluded).
+    activation : ActivationConstants or None
+        The activation dynamics, or None for a model without them.
+    """
+
+    constants: np.ndarray
+    curves: np.ndarray
+    n_states: int
+    activation: ActivationConstants | None
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """A static operating point: a path length held at a constant excitation."""
+
+    path_length_m: float
+    excitation: float
+
+
+class Model(abc.ABC):
+    """Base class of every registered model (one subclass per model module).
+
+    Class attributes
+    ----------------
+    name : str
+        Registry name (``--model NAME``), lower case with hyphens.
+    title : str
+        Label for tables and figures.
+    description : str
+        One line: what the model is, with its reference.
+    tendons : tuple of str
+        Tendon variants the model supports (``"elastic"``, ``"rigid"``).
+    parameter_type : type
+        The parameter schema (a frozen dataclass with ``to_toml``/``from_toml``).
+    parameter_file_keys : tuple of str
+        The top-level keys/tables of its TOML parameter file.
+    has_activation_dynamics : bool
+        Whether the system state starts with the activation ``a`` (first-order dynamics).
+    has_analytic_jacobian : bool
+        Whether the compiled ``jacobian`` kernel ever returns True.
+    output_names : tuple of str
+        Names (with units) of the outputs the ``evaluate`` kernel writes; ``tendon_force_N`` and
+        ``musculotendon_stiffness_N_per_m``/``musculotendon_damping_Ns_per_m`` are required.
+    cache_size : int
+        Scratch slots the kernels use (0: none).
+    options : Mapping[str, float]
+        Per-simulation model options and their defaults (e.g. the Hill fiber damping).
+    """
+
+    name: ClassVar[str]
+    title: ClassVar[str]
+    description: ClassVar[str]
+    tendons: ClassVar[tuple[str, ...]]
+    parameter_type: ClassVar[type]
+    parameter_file_keys: ClassVar[tuple[str, ...]]
+    has_activation_dynamics: ClassVar[bool]
+    has_analytic_jacobian: ClassVar[bool]
+    output_names: ClassVar[tuple[str, ...]]
+    cache_size: ClassVar[int] = 0
+    options: ClassVar[Mapping[str, float]] = {}
+
+    # ---- states ----------------------------------------------------------------------------
+    @abc.abstractmethod
+    def state_names(self, tendon: str) -> tuple[str, ...]:
+        """Names (with units) of the model states of a tendon variant, activation excluded."""
+
+    # ---- parameters ------------------------------------------------------------------------
+    @abc.abstractmethod
+    def default_parameters(self, tendon: str) -> Any:
+        """The model's default parameter set (a preset) for a tendon variant."""
+
+    def check_parameters(self, params: Any, tendon: str) -> None:
+        """Raise ``ValueError`` if ``params`` is not a valid set for this model and tendon."""
+        if not isinstance(params, self.parameter_type):
+            raise ValueError(
+                f"model {self.name!r} takes {self.parameter_type.__name__} parameters; got "
+                f"{type(params).__name__}"
+            )
+        if tendon not in self.tendons:
+            raise ValueError(
+                f"model {self.name!r}: tendon = {tendon!r}; allowed {', '.join(self.tendons)}"
+            )
+
+    def parameter_rows(self, params: Any) -> list[tuple[str, Any, str]]:
+        """(name, value, unit) of every field of a parameter set, nested tables dotted."""
+        rows: list[tuple[str, Any, str]] = []
+
+        def walk(obj: Any, prefix: str) -> None:
+            for f in dataclasses.fields(obj):
+                value = getattr(obj, f.name)
+                if dataclasses.is_dataclass(value):
+                    walk(value, f"{prefix}{f.name}.")
+                else:
+                    rows.append((prefix + f.name, value, unit_of(f.name)))
+
+        walk(params, "")
+        return rows
+
+    # ---- compiled side ---------------------------------------------------------------------
+    @abc.abstractmethod
+    def pack(self, params: Any, tendon: str, **options: float) -> PackedModel:
+        """Pack a parameter set for the compiled kernels (validates ``options``)."""
+
+    @abc.abstractmethod
+    def initial_state(
+        self,
+        params: Any,
+        packed: PackedModel,
+        activation: float,
+        path_length_m: float,
+        path_velocity_m_per_s: float,
+        tendon: str,
+    ) -> np.ndarray:
+        """The model's equilibrium state at t₀ (no force or state transient), checked: raise
+        :class:`vexatlab.models.ModelError` when none exists or its residual is too large."""
+
+    # ---- protocols -------------------------------------------------------------------------
+    @abc.abstractmethod
+    def operating_point(self, params: Any, tendon: str, target_force_N: float) -> OperatingPoint:
+        """The Kirsch-style static operating point holding ``target_force_N`` (for a muscle:
+        the fiber at ℓo under passive force and the excitation reaching the force; spec
+        kirsch1994 §2.2)."""
+
+    # ---- helpers ---------------------------------------------------------------------------
+    def resolve_options(self, given: Mapping[str, float]) -> dict[str, float]:
+        """``options`` with the given values; an unknown name is an error naming the allowed."""
+        bad = sorted(set(given) - set(self.options))
+        if bad:
+            allowed = ", ".join(self.options) or "none"
+            raise ValueError(f"model {self.name!r}: unknown option(s) {bad}; allowed: {allowed}")
+        return {**self.options, **given}
+
+
+__all__ = ["ActivationConstants", "Model", "OperatingPoint", "PackedModel", "unit_of"]

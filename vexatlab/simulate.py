@@ -295,6 +295,11 @@ def simulate(
         if not (np.isfinite(v) and v > 0.0):
             raise ModelError(f"{name} = {v!r}; allowed range (0, inf)")
     spec = registry.get(model)
+    if not isinstance(params, spec.parameter_type):
+        raise ModelError(
+            f"model {model!r} takes {spec.parameter_type.__name__} parameters; got "
+            f"{type(params).__name__}"
+        )
     tendon = tendon if tendon is not None else getattr(params, "tendon", spec.tendons[0])
     if tendon not in spec.tendons:
         raise ModelError(

@@ -18,6 +18,7 @@ from numba import njit
 
 from vexatlab.models import ModelError
 from vexatlab.models import hill as _hill
+from vexatlab.models import spring_damper as _spring_damper
 from vexatlab.models import vexat as _vexat
 from vexatlab.models.contract import Model
 from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
@@ -26,6 +27,7 @@ from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cache
 MODELS: tuple[Model, ...] = (
     _vexat.MODEL,
     _hill.MODEL,
+    _spring_damper.MODEL,
 )
 
 #: Curve-cache slots that serve every registered model (one scratch array per trial).
@@ -40,6 +42,8 @@ def model_evaluate(kind, y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, o
         _vexat.vexat_evaluate_cached(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     elif kind == 1:
         _hill.hill_evaluate_cached(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
+    elif kind == 2:
+        _spring_damper.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     else:
         return False
     return True
@@ -52,6 +56,8 @@ def model_jacobian(kind, y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfd
         return vexat_jacobian_cached(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
     if kind == 1:
         return hill_jacobian_cached(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
+    if kind == 2:
+        return _spring_damper.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
     return False
 
 

@@ -1,4 +1,5 @@
-"""Parameter sets: presets (spec model.md §5), from_architecture, replace, validation, TOML."""
+"""Parameter sets: presets (spec model.md §5), muscle_from_architecture, replace, validation,
+TOML."""
 
 from __future__ import annotations
 
@@ -13,9 +14,8 @@ from vexatlab.params import (
     CURVE_NAMES,
     Architecture,
     MuscleParameters,
-    from_architecture,
 )
-from vexatlab.params.toml_io import from_dict, to_dict
+from vexatlab.params.muscle import from_dict, to_dict
 from vexatlab.presets import PRESET_NAMES, by_name, cat_soleus, rabbit_psoas_fibril
 
 ALL_PRESETS = [
@@ -163,10 +163,12 @@ def test_preset_argument_errors(call, match):
         call()
 
 
-# --- from_architecture / replace -----------------------------------------------------------
+# --- muscle_from_architecture / replace -----------------------------------------------------------
 
 
 def test_from_architecture_uses_cat_defaults():
+    from vexatlab.fitting.architecture import muscle_from_architecture as from_architecture
+
     p = from_architecture(100.0, 0.05, 0.1, 10.0, 0.2, tendon="elastic", name="m")
     ref = cat_soleus("elastic")
     assert p.architecture.max_isometric_force_N == 100.0

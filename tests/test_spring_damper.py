@@ -84,6 +84,23 @@ def test_models_command_lists_and_shows_it():
     r = runner.invoke(main, ["models", "show", "spring-damper"])
     assert r.exit_code == 0, r.output
     assert "stiffness_N_per_m" in r.output and "[N/m]" in r.output and "[N·s/m]" in r.output
+    r = runner.invoke(main, ["models", "show", "nope"])
+    assert r.exit_code == 2 and "registered models: vexat, hill, spring-damper" in r.output
+
+
+def test_models_template_writes_a_loadable_file(tmp_path):
+    runner = CliRunner()
+    out = tmp_path / "sd.toml"
+    r = runner.invoke(main, ["models", "template", "spring-damper", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert registry.load_parameters(out) == SpringDamperParameters()
+    r = runner.invoke(main, ["models", "template", "spring-damper", "--out", str(out)])
+    assert r.exit_code == 2 and "exists" in r.output
+    vexat = tmp_path / "v.toml"
+    args = ["models", "template", "vexat", "--tendon", "rigid", "--out", str(vexat)]
+    r = runner.invoke(main, args)
+    assert r.exit_code == 0, r.output
+    assert registry.load_parameters(vexat).tendon == "rigid"
 
 
 def _study(tmp_path, variant):

@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vexatlab.models import ModelError, registry
-from vexatlab.models._muscle import passive_operating_point_m, static_excitation
 from vexatlab.models.contract import OperatingPoint
+from vexatlab.models.muscles import passive_operating_point_m, static_excitation
 
 __all__ = [
     "OperatingPoint",

@@ -100,3 +100,36 @@ def show_model(name: str, tendon: str | None, as_json: bool) -> None:
     for key, value, unit in rows:
         text = f"{value!r}" if not isinstance(value, str) else value
         click.echo(f"  {key:<{width}}  {text}{'  [' + unit + ']' if unit else ''}")
+
+
+@command.command(name="template")
+@click.argument("name")
+@click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False),
+              help="TOML file to write (the model's default set, to edit).")  # fmt: skip
+@click.option("--tendon", default=None, help="Tendon variant of the default set.")
+def template_model(name: str, out_path: str, tendon: str | None) -> None:
+    """Write a model's default parameter set as a TOML file to edit (for --params)."""
+    from pathlib import Path
+
+    try:
+        m = registry.get(name)
+    except ModelError as exc:
+        click.echo(f"Error: {exc}", err=True)
+        sys.exit(2)
+    tendon = tendon or m.tendons[0]
+    if tendon not in m.tendons:
+        click.echo(
+            f"Error: --tendon = {tendon!r}; model {name!r} allows {', '.join(m.tendons)}",
+            err=True,
+        )
+        sys.exit(2)
+    path = Path(out_path)
+    if path.exists():
+        click.echo(f"Error: --out = {out_path!r} exists; not overwriting it", err=True)
+        sys.exit(2)
+    try:
+        m.default_parameters(tendon).to_toml(path)
+    except OSError as exc:
+        click.echo(f"Error: --out = {out_path!r} cannot be written ({exc.strerror})", err=True)
+        sys.exit(2)
+    click.echo(f"wrote {path} ({name}, {tendon} tendon defaults)")

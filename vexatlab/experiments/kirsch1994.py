@@ -47,7 +47,8 @@ BANDWIDTHS_HZ: tuple[float, ...] = (15.0, 35.0, 90.0)
 #: Every registered model runs the Kirsch protocol (its own operating point, see
 #: :meth:`vexatlab.models.contract.Model.operating_point`).
 MODELS: tuple[str, ...] = registry.names()
-#: The models whose parameters carry a crossbridge fit (the Fig.-3-fitted trials run for them).
+#: The models of the paper's study (the default run matrix); their cat-soleus presets carry the
+#: Kirsch Fig. 12 / Fig. 3 crossbridge fits, so the Fig.-3-fitted trials run for them.
 FIT_MODELS: tuple[str, ...] = ("vexat", "hill")
 TENDONS: tuple[str, ...] = ("elastic", "rigid")
 FS_HZ = 333.0
@@ -90,7 +91,7 @@ VARIANT_SETTINGS: dict[str, dict[str, str]] = {
 
 def trial_specs(
     *,
-    models: Sequence[str] = MODELS,
+    models: Sequence[str] = FIT_MODELS,
     tendons: Sequence[str] = TENDONS,
     forces_N: Sequence[float] = FORCES_N,
     amplitudes_mm: Sequence[float] = AMPLITUDES_MM,

@@ -61,7 +61,7 @@ def _write_csv(df: pd.DataFrame, path: Path) -> None:
 def run_study(
     out_dir: Path,
     *,
-    models: Sequence[str] = k94.MODELS,
+    models: Sequence[str] = k94.FIT_MODELS,
     tendons: Sequence[str] = k94.TENDONS,
     forces_N: Sequence[float] = k94.FORCES_N,
     quick: bool = False,

@@ -32,8 +32,6 @@ from numba import njit
 from vexatlab.curves.bezier import curve_eval_pair
 from vexatlab.models import ModelError
 from vexatlab.models._curve_cache import STRIDE, cached_pair, curve_bank
-from vexatlab.models._muscle import MuscleModel
-from vexatlab.models.contract import ActivationConstants, PackedModel
 from vexatlab.models.kinematics import dalpha_dlce, fiber_from_along_tendon, fixed_width_m
 
 CURVE_FL = 0
@@ -423,54 +421,3 @@ def hill_derivative(
         )
     return dx[: sysm.n_states].copy(), dict(zip(OUTPUT_NAMES, out.tolist(), strict=True))
 
-
-# ---- the model contract (vexatlab.models.contract) ----------------------------------------------
-
-#: State names (SI units in the names) per tendon variant, activation excluded.
-STATE_NAMES = {"elastic": ("fiber_length_along_tendon_m",), "rigid": ()}
-
-
-class Hill(MuscleModel):
-    """The Millard 2012 damped-equilibrium Hill model."""
-
-    name = "hill"
-    title = "Hill"
-    description = (
-        "Millard 2012 damped-equilibrium Hill-type musculotendon model (Millard et al. "
-        "2013, J Biomech Eng 135:021005)"
-    )
-    has_analytic_jacobian = True
-    output_names = OUTPUT_NAMES
-    cache_size = CACHE_SIZE
-    #: normalised fiber damping β (0.1 Kirsch ET, 0 Kirsch RT; β = 0 sets a_min = 0.001)
-    options = {"fiber_damping": 0.1}
-
-    def state_names(self, tendon: str) -> tuple[str, ...]:
-        return STATE_NAMES[tendon]
-
-    def pack(self, params, tendon: str, **options: float) -> PackedModel:
-        opts = self.resolve_options(options)
-        sysm = build_hill_system(params, tendon, opts["fiber_damping"])
-        return PackedModel(
-            sysm.constants,
-            sysm.curves,
-            sysm.n_states,
-            ActivationConstants(
-                float(sysm.constants[H_TAUA]),
-                float(sysm.constants[H_TAUD]),
-                float(sysm.constants[H_AMIN]),
-            ),
-        )
-
-    def initial_state(self, params, packed, activation, path_length_m,
-                      path_velocity_m_per_s, tendon):  # fmt: skip
-        from vexatlab.models.initialisation import hill_initial_state
-
-        sysm = HillSystem(packed.constants, packed.curves, tendon == "elastic",
-                          packed.n_states)  # fmt: skip
-        return hill_initial_state(
-            params, activation, path_length_m, path_velocity_m_per_s, tendon=tendon,
-            fiber_damping=float(packed.constants[H_BETA]), system=sysm,
-        )
-
-MODEL = Hill()

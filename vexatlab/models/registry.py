@@ -22,11 +22,12 @@ from vexatlab.models import spring_damper as _spring_damper
 from vexatlab.models import vexat as _vexat
 from vexatlab.models.contract import Model
 from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
+from vexatlab.models.muscles import HILL, VEXAT
 
 #: The registered models, in the order every command, table and figure lists them.
 MODELS: tuple[Model, ...] = (
-    _vexat.MODEL,
-    _hill.MODEL,
+    VEXAT,
+    HILL,
     _spring_damper.MODEL,
 )
 
@@ -122,7 +123,7 @@ def load_parameters(path: str | PathLike[str]) -> Any:
         raise ValueError(f"{p}: not a valid TOML file: {exc}") from None
     if "muscle" in data:
         from vexatlab.params import MuscleParameters
-        from vexatlab.params.toml_io import from_dict
+        from vexatlab.params.muscle import from_dict
 
         params = from_dict(data, source=str(p))
         allowed = names(MuscleParameters)

@@ -33,9 +33,7 @@ import numpy as np
 from numba import njit
 
 from vexatlab.models import ModelError
-from vexatlab.models._curve_cache import STRIDE, cached_pair, cached_value, curve_bank
-from vexatlab.models._muscle import MuscleModel
-from vexatlab.models.contract import ActivationConstants, PackedModel
+from vexatlab.models._curve_cache import cached_pair, cached_value, curve_bank
 from vexatlab.models.kinematics import (
     dalpha_dlce,
     fiber_along_tendon,
@@ -571,64 +569,3 @@ def vexat_derivative(
     )
     return dx, dict(zip(OUTPUT_NAMES, out.tolist(), strict=True))
 
-
-# ---- the model contract (vexatlab.models.contract) ----------------------------------------------
-
-#: State names (SI units in the names) per tendon variant, activation excluded.
-STATE_NAMES = {
-    "elastic": (
-        "fiber_length_m",
-        "sliding_velocity_half_m_per_s",
-        "sliding_length_half_m",
-        "titin1_length_half_m",
-    ),
-    "rigid": (
-        "sliding_velocity_half_m_per_s",
-        "sliding_length_half_m",
-        "titin1_length_half_m",
-    ),
-}
-
-
-class Vexat(MuscleModel):
-    """The VEXAT model (Millard, Franklin & Herzog 2023)."""
-
-    name = "vexat"
-    title = "VEXAT"
-    description = (
-        "VEXAT: viscoelastic crossbridge and active titin musculotendon model "
-        "(Millard, Franklin & Herzog 2023, eLife 12:RP88344)"
-    )
-    has_analytic_jacobian = True
-    output_names = OUTPUT_NAMES
-    cache_size = STRIDE * N_CURVES
-
-    def state_names(self, tendon: str) -> tuple[str, ...]:
-        return STATE_NAMES[tendon]
-
-    def pack(self, params, tendon: str, **options: float) -> PackedModel:
-        self.resolve_options(options)
-        sysm = build_vexat_system(params, tendon)
-        return PackedModel(
-            sysm.constants,
-            sysm.curves,
-            sysm.n_states,
-            ActivationConstants(
-                float(sysm.constants[C_TAUA]),
-                float(sysm.constants[C_TAUD]),
-                float(sysm.constants[C_AMIN]),
-            ),
-        )
-
-    def initial_state(self, params, packed, activation, path_length_m,
-                      path_velocity_m_per_s, tendon):  # fmt: skip
-        from vexatlab.models.initialisation import vexat_initial_state
-
-        sysm = VexatSystem(packed.constants, packed.curves, tendon == "elastic",
-                           packed.n_states)  # fmt: skip
-        return vexat_initial_state(
-            params, activation, path_length_m, path_velocity_m_per_s, tendon=tendon,
-            system=sysm,
-        )
-
-MODEL = Vexat()

@@ -1,0 +1,185 @@
+"""The two Hill-type musculotendon models, VEXAT and Millard 2012, as the registry sees them.
+
+They share one parameter schema (:class:`~vexatlab.params.MuscleParameters`), first-order
+activation dynamics and the Kirsch static operating point (spec kirsch1994 §2.2); their compiled
+kernels live in :mod:`vexatlab.models.vexat` and :mod:`vexatlab.models.hill`, their analytic
+Jacobians in :mod:`vexatlab.models.jacobians` and their equilibrium initial states in
+:mod:`vexatlab.models.initialisation`. This module states the rest of the model contract for
+both (a new model that shares nothing with them is one module, like
+:mod:`vexatlab.models.spring_damper`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vexatlab.models import ModelError
+from vexatlab.models import hill as _hill
+from vexatlab.models import vexat as _vx
+from vexatlab.models._curve_cache import STRIDE
+from vexatlab.models.contract import ActivationConstants, Model, OperatingPoint, PackedModel
+from vexatlab.models.initialisation import hill_initial_state, vexat_initial_state
+from vexatlab.models.kinematics import fiber_from_along_tendon, fixed_width_m
+from vexatlab.params.muscle import MuscleParameters
+
+
+def _fixed_width(params: MuscleParameters) -> float:
+    arch = params.architecture
+    return fixed_width_m(float(arch.optimal_fiber_length_m), float(arch.pennation_angle_rad))
+
+
+def passive_operating_point_m(params: MuscleParameters, tendon: str) -> float:
+    """Path length ℓ^P_0 [m] with the fiber at ℓo under passive force alone (spec kirsch1994
+    §2.2 steps 1-4): ℓ^M_AT = ℓo cos α, the passive force f^PE(1) cos α stretches the tendon
+    (inverse tendon curve; a rigid tendon stays at ℓsT), and ℓ^P_0 = ℓ^M_AT + ℓ̃^T ℓsT."""
+    arch = params.architecture
+    lo = float(arch.optimal_fiber_length_m)
+    h = _fixed_width(params)
+    lat0 = math.sqrt(lo * lo - h * h)
+    cos_a = lat0 / lo
+    if tendon == "elastic":
+        ft0 = params.curves["fiber_force_length"](1.0) * cos_a
+        ltN0 = params.curves["tendon_force_length"].x_given_y(ft0)
+    else:
+        ltN0 = 1.0
+    return lat0 + ltN0 * float(arch.tendon_slack_length_m)
+
+
+def static_excitation(
+    params: MuscleParameters, tendon: str, path_length_m: float, target_force_N: float
+) -> float:
+    """Excitation for a nominal tendon force at a path length (spec kirsch1994 §2.2 steps 5-6).
+
+    Closed-form static Hill equilibrium with the *uncalibrated* f^L and f^V of the parameter set
+    (as the reference does for both models): the target force fixes the tendon length, the path
+    length then fixes the fiber, and a = max((f_T/cos α − f^PE(ℓ̃^M)) / (f^L(ℓ̃^M) f^V(0)), 0).
+    """
+    if not (np.isfinite(target_force_N) and target_force_N > 0):
+        raise ModelError(f"target_force_N = {target_force_N!r}; allowed range (0, inf) N")
+    arch = params.architecture
+    lo = float(arch.optimal_fiber_length_m)
+    fiso = float(arch.max_isometric_force_N)
+    ft1 = float(target_force_N) / fiso
+    if tendon == "elastic":
+        ltN1 = params.curves["tendon_force_length"].x_given_y(ft1)
+    else:
+        ltN1 = 1.0
+    lat1 = float(path_length_m) - ltN1 * float(arch.tendon_slack_length_m)
+    lce1, cos_a, _ = fiber_from_along_tendon(lat1, _fixed_width(params))
+    lceN = lce1 / lo
+    cv = params.curves
+    num = ft1 / cos_a - cv["fiber_force_length"](lceN)
+    den = cv["active_force_length"](lceN) * cv["force_velocity"](0.0)
+    if num <= 0.0:
+        return 0.0
+    if not den > 0.0:
+        raise ModelError(
+            f"target_force_N = {target_force_N!r}: at path length {path_length_m!r} m the fiber "
+            f"({lceN:.4g} ℓo) develops no active force, so no activation reaches the target"
+        )
+    return num / den
+
+
+class MuscleModel(Model):
+    """A Hill-type musculotendon model on :class:`~vexatlab.params.MuscleParameters`."""
+
+    tendons = ("elastic", "rigid")
+    parameter_type = MuscleParameters
+    parameter_file_keys = ("format_version", "muscle", "architecture", "sarcomere", "activation",
+                           "curve_settings")  # fmt: skip
+    has_activation_dynamics = True
+
+    def default_parameters(self, tendon: str) -> MuscleParameters:
+        from vexatlab.presets import cat_soleus
+
+        return cat_soleus(tendon=tendon, model=self.name)
+
+    def operating_point(self, params, tendon: str, target_force_N: float) -> OperatingPoint:
+        lp0 = passive_operating_point_m(params, tendon)
+        return OperatingPoint(lp0, static_excitation(params, tendon, lp0, target_force_N))
+
+
+class Vexat(MuscleModel):
+    """The VEXAT model (Millard, Franklin & Herzog 2023)."""
+
+    name = "vexat"
+    title = "VEXAT"
+    description = (
+        "VEXAT: viscoelastic crossbridge and active titin musculotendon model "
+        "(Millard, Franklin & Herzog 2023, eLife 12:RP88344)"
+    )
+    has_analytic_jacobian = True
+    output_names = _vx.OUTPUT_NAMES
+    cache_size = STRIDE * _vx.N_CURVES
+    _state_names = {
+        "elastic": (
+            "fiber_length_m",
+            "sliding_velocity_half_m_per_s",
+            "sliding_length_half_m",
+            "titin1_length_half_m",
+        ),
+        "rigid": (
+            "sliding_velocity_half_m_per_s",
+            "sliding_length_half_m",
+            "titin1_length_half_m",
+        ),
+    }
+
+    def state_names(self, tendon: str) -> tuple[str, ...]:
+        return self._state_names[tendon]
+
+    def pack(self, params, tendon: str, **options: float) -> PackedModel:
+        self.resolve_options(options)
+        s = _vx.build_vexat_system(params, tendon)
+        c = s.constants
+        act = ActivationConstants(float(c[_vx.C_TAUA]), float(c[_vx.C_TAUD]),
+                                  float(c[_vx.C_AMIN]))  # fmt: skip
+        return PackedModel(c, s.curves, s.n_states, act)
+
+    def initial_state(self, params, packed, activation, path_length_m, path_velocity_m_per_s,
+                      tendon):  # fmt: skip
+        system = _vx.VexatSystem(packed.constants, packed.curves, tendon == "elastic",
+                                 packed.n_states)  # fmt: skip
+        return vexat_initial_state(params, activation, path_length_m, path_velocity_m_per_s,
+                                   tendon=tendon, system=system)  # fmt: skip
+
+
+class Hill(MuscleModel):
+    """The Millard 2012 damped-equilibrium Hill model."""
+
+    name = "hill"
+    title = "Hill"
+    description = (
+        "Millard 2012 damped-equilibrium Hill-type musculotendon model (Millard et al. 2013, "
+        "J Biomech Eng 135:021005)"
+    )
+    has_analytic_jacobian = True
+    output_names = _hill.OUTPUT_NAMES
+    cache_size = _hill.CACHE_SIZE
+    #: normalised fiber damping β (0.1 Kirsch ET, 0 Kirsch RT; β = 0 sets a_min = 0.001)
+    options = {"fiber_damping": 0.1}
+    _state_names = {"elastic": ("fiber_length_along_tendon_m",), "rigid": ()}
+
+    def state_names(self, tendon: str) -> tuple[str, ...]:
+        return self._state_names[tendon]
+
+    def pack(self, params, tendon: str, **options: float) -> PackedModel:
+        opts = self.resolve_options(options)
+        s = _hill.build_hill_system(params, tendon, opts["fiber_damping"])
+        c = s.constants
+        act = ActivationConstants(float(c[_hill.H_TAUA]), float(c[_hill.H_TAUD]),
+                                  float(c[_hill.H_AMIN]))  # fmt: skip
+        return PackedModel(c, s.curves, s.n_states, act)
+
+    def initial_state(self, params, packed, activation, path_length_m, path_velocity_m_per_s,
+                      tendon):  # fmt: skip
+        system = _hill.HillSystem(packed.constants, packed.curves, tendon == "elastic",
+                                  packed.n_states)  # fmt: skip
+        damping = float(packed.constants[_hill.H_BETA])
+        return hill_initial_state(params, activation, path_length_m, path_velocity_m_per_s,
+                                  tendon=tendon, fiber_damping=damping, system=system)  # fmt: skip
+
+
+VEXAT = Vexat()
+HILL = Hill()

@@ -23,13 +23,9 @@ def test_run_matrix_has_368_trials():
 
 
 @pytest.fixture(scope="module")
-def quick_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("quick")
-    result = CliRunner().invoke(
-        main, ["study", "kirsch1994", "--quick", "--out", str(out), "--jobs", "2", "--no-progress"]
-    )
-    assert result.exit_code == 0, result.output
-    return out
+def quick_dir(kirsch_quick_dir):
+    # `vexatlab study kirsch1994 --quick --out DIR --jobs 2`, run once per session (conftest.py)
+    return kirsch_quick_dir
 
 
 def test_quick_outputs_exist_and_parse(quick_dir):

@@ -31,6 +31,14 @@ TARGET_STIFFNESS_N_PER_M = 2.475e3
 TARGET_DAMPING_NS_PER_M = 0.0198e3
 #: The nominal tension of the XE fit [N].
 FIT_FORCE_N = 5.0
+#: What the preset gives at the fit's operating point (measured; the tests below hold it to
+#: ± 0.5 %): k_mt 2.45954 N/mm (−0.62 % of the target), the fibre and tendon stiffness outputs
+#: in series 2.45917 N/mm (−0.64 %), the fibre and tendon damping outputs as separate series
+#: dampers 0.0194436 N·s/mm (−1.80 %).
+MEASURED_STIFFNESS_N_PER_M = 2459.54
+MEASURED_SERIES_STIFFNESS_N_PER_M = 2459.17
+MEASURED_SERIES_DAMPING_NS_PER_M = 19.4436
+MEASURED_RTOL = 0.005
 
 
 def _damping(tendon: str) -> float:
@@ -214,33 +222,37 @@ def test_xe_fit_operating_point_is_the_specified_one(xe_operating_point):
 
 
 def test_preset_stiffness_reproduces_the_xe_fit_target(xe_operating_point):
-    """k_mt of the elastic-tendon VEXAT preset at the fit's operating point within 2 % of the
-    Kirsch Fig. 12 target 2.475 N/mm (measured 2.4595 N/mm, −0.63 %: the fit's step-4 rotation
-    into the fiber is not the inverse of the model's projection along the tendon, a cos α
-    factor). Both series conventions give the same stiffness to 1.5e-4."""
+    """k_mt of the elastic-tendon VEXAT preset at the fit's operating point is the measured
+    2.4595 N/mm ± 0.5 %, i.e. −0.62 % (−1.1 to −0.1 %) of the Kirsch Fig. 12 target 2.475 N/mm
+    it was fitted to (the fit's step-4 rotation into the fiber is not the inverse of the
+    model's projection along the tendon, a cos α factor). Both series conventions give the same
+    stiffness to 1.5e-4."""
     _, _, out = xe_operating_point
     k_model = out["musculotendon_stiffness_N_per_m"]
-    assert k_model == pytest.approx(TARGET_STIFFNESS_N_PER_M, rel=0.02)
+    assert k_model == pytest.approx(MEASURED_STIFFNESS_N_PER_M, rel=MEASURED_RTOL)
+    assert k_model < TARGET_STIFFNESS_N_PER_M  # the cos α offset is a deficit
     k_series = 1.0 / (
         1.0 / out["fiber_stiffness_along_tendon_N_per_m"] + 1.0 / out["tendon_stiffness_N_per_m"]
     )
-    assert k_series == pytest.approx(TARGET_STIFFNESS_N_PER_M, rel=0.02)
+    assert k_series == pytest.approx(MEASURED_SERIES_STIFFNESS_N_PER_M, rel=MEASURED_RTOL)
+    assert k_series == pytest.approx(k_model, rel=1.5e-4)
 
 
 def test_preset_damping_reproduces_the_xe_fit_target_in_the_fits_convention(xe_operating_point):
     """The fit removed the tendon as a damper in series with a damper (model.md §5.4 step 3,
     d_fAT = (1/d_mt − 1/d_T)⁻¹ with the model's d_T = f_o(U k̂^T + β^ε)/ℓsT). Recombining the
-    model's own along-tendon fiber damping and tendon damping the same way reproduces the
-    0.0198 N·s/mm target within 2 % (measured 0.019444 N·s/mm, −1.80 %). Most of the offset is
-    the fit's step 4, d_f = d_fAT cos α/(cos α − ℓ sin α ∂α/∂ℓ) = d_fAT cos²α, against the
-    model's d_fAT = d_f cos α: a round trip loses cos³α (−2.3 % on the fiber, diluted by the
-    series tendon). With the active titin damping on (simulation mode rather than the fit's
-    initialisation mode) the same number is 0.019396 N·s/mm, −2.04 %."""
+    model's own along-tendon fiber damping and tendon damping the same way gives the measured
+    0.019444 N·s/mm ± 0.5 %, i.e. −1.80 % (−2.3 to −1.3 %) of the 0.0198 N·s/mm target. Most
+    of the offset is the fit's step 4, d_f = d_fAT cos α/(cos α − ℓ sin α ∂α/∂ℓ) = d_fAT cos²α,
+    against the model's d_fAT = d_f cos α: a round trip loses cos³α (−2.3 % on the fiber,
+    diluted by the series tendon). With the active titin damping on (simulation mode rather
+    than the fit's initialisation mode) the same number is 0.019396 N·s/mm, −2.04 %."""
     _, _, out = xe_operating_point
     d_series = 1.0 / (
         1.0 / out["fiber_damping_along_tendon_Ns_per_m"] + 1.0 / out["tendon_damping_Ns_per_m"]
     )
-    assert d_series == pytest.approx(TARGET_DAMPING_NS_PER_M, rel=0.02)
+    assert d_series == pytest.approx(MEASURED_SERIES_DAMPING_NS_PER_M, rel=MEASURED_RTOL)
+    assert d_series < TARGET_DAMPING_NS_PER_M
     # the tendon damping is U·k̂^T + β^ε (the smoothed stiffness curve), not U·f^T'
     p = cat_soleus(tendon="elastic", fit="fig12", model="vexat")
     lts, fo = p.architecture.tendon_slack_length_m, p.architecture.max_isometric_force_N

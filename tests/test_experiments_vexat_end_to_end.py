@@ -2,7 +2,7 @@
 
 Both experiments run through the CLI (``vexatlab experiment NAME --out D --models vexat``)
 and the numbers are read back from the ``metrics.csv`` and the per-simulation CSVs it writes.
-The spec's numbers are in /work/shared/spec/experiments.md, sections (a) and (b).
+The spec's numbers are in shared/spec/experiments.md (beside the repository), sections (a), (b).
 
 Leonard 2010 (paper Fig. 10): the spec gives the titin-actin bond slip-off at 3.38 lo (linear
 titin) and 1.99 lo (WLC titin) and the WLC contour length 2.32 lo, to two decimals; a value

@@ -289,7 +289,6 @@ def test_model_errors_name_the_field():
 def _preset_71_9(tendon):
     import dataclasses
 
-    pytest.importorskip("vexatlab.presets")
     from vexatlab.presets import cat_soleus as preset
 
     p = preset(tendon=tendon, fit="fig12", model="vexat")

@@ -1,9 +1,12 @@
 """Test helpers: cat soleus parameter sets built from the spec's control-point tables.
 
-The presets (``vexatlab.presets``) are written by another engineer; until they land (and as an
-independent cross-check afterwards) these helpers build a stand-in with the same attribute names
-(/work/notes/params_interface.md) from the tables of spec model.md §4.9 and the constants of
-§1.2 / §5. :func:`cat_soleus` prefers the real presets when they import.
+As an independent cross-check of the presets (``vexatlab.presets``), :func:`spec_cat_soleus`
+builds a stand-in with the presets' attribute names from the tables of spec model.md §4.9 and
+the constants of §1.2 / §5. The tables are read from a verbatim copy of that section kept with
+the tests (tests/fixtures/spec/model_control_points_cat_soleus.md), so the suite needs no file
+outside the repository; :func:`test_control_point_fixture_is_the_spec_section` checks the copy
+against the spec when ``shared/`` is checked out beside the repository. :func:`cat_soleus` is
+the real preset (an import or construction error fails the test that uses it).
 """
 
 from __future__ import annotations
@@ -15,10 +18,16 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
+import pytest
 
 from vexatlab.curves.bezier import BezierCurve
 
-SPEC = Path("/work/shared/spec/model.md")
+#: verbatim copy of spec model.md §4.9 (cat soleus tables), kept with the tests
+SPEC = Path(__file__).resolve().parent / "fixtures" / "spec" / "model_control_points_cat_soleus.md"
+#: the spec itself, when ``shared/`` is checked out beside the repository (as CI does)
+SPEC_SOURCE = Path(__file__).resolve().parents[1].parent / "shared" / "spec" / "model.md"
+SECTION_START = "### 4.9 Numeric control points"
+SECTION_END = "#### Rabbit psoas fibril"
 EPS = float(np.finfo(float).eps)
 
 _TABLE_NAMES = {
@@ -194,9 +203,27 @@ def spec_cat_soleus(tendon: str = "elastic", model: str = "vexat") -> StandInPar
 
 
 def cat_soleus(tendon: str = "elastic", model: str = "vexat"):
-    """The real preset when it exists, else the spec stand-in."""
-    try:
-        from vexatlab.presets import cat_soleus as preset  # type: ignore[import-not-found]
-    except Exception:  # noqa: BLE001 - presets not landed yet
-        return spec_cat_soleus(tendon, model)
+    """The real preset (Kirsch Fig. 12 fit); a broken preset raises."""
+    from vexatlab.presets import cat_soleus as preset
+
     return preset(tendon=tendon, fit="fig12", model=model)
+
+
+def _section(text: str) -> str:
+    start = text.index(SECTION_START)
+    return text[start : text.index(SECTION_END, start)]
+
+
+def test_control_point_fixture_is_the_spec_section():
+    """The fixture holds every cat soleus table the stand-ins need and, when the spec is
+    checked out beside the repository, is a verbatim copy of its §4.9 cat soleus part."""
+    sets = _parse_tables()
+    assert set(sets["ET"]) == set(_TABLE_NAMES.values())
+    assert set(sets["RT"]) == {
+        "active_force_length_calibrated", "fiber_force_length", "ecm_half", "titin_proximal",
+        "titin_distal",
+    }  # fmt: skip
+    if not SPEC_SOURCE.is_file():
+        pytest.skip(f"spec not checked out beside the repository ({SPEC_SOURCE})")
+    copy = SPEC.read_text()
+    assert _section(SPEC_SOURCE.read_text()) == copy[copy.index(SECTION_START) :]

@@ -284,8 +284,9 @@ def test_cli_bad_input_one_line_error(tmp_path, args, message):
 
 
 def test_rabbit_fibril_rigid_zero_slack_unpennated():
-    presets = pytest.importorskip("vexatlab.presets")
-    p = presets.rabbit_psoas_fibril("linear")
+    from vexatlab.presets import rabbit_psoas_fibril
+
+    p = rabbit_psoas_fibril("linear")
     t = np.linspace(0.0, 0.2, 21)
     lp = np.full_like(t, p.architecture.optimal_fiber_length_m)
     r = simulate("vexat", p, t, lp, np.zeros_like(t), 1.0, tendon="rigid")

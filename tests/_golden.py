@@ -80,6 +80,12 @@ def read_study_csv(path: Path) -> pd.DataFrame:
     return df
 
 
+def _key(index) -> tuple:
+    """A row key as plain Python values (readable in messages)."""
+    values = index if isinstance(index, tuple) else (index,)
+    return tuple(v.item() if hasattr(v, "item") else v for v in values)
+
+
 def frame_differences(
     fresh: pd.DataFrame,
     golden: pd.DataFrame,
@@ -98,6 +104,8 @@ def frame_differences(
     if cols_f != cols_g:
         problems.append(f"columns differ: fresh {cols_f} vs golden {cols_g}")
         return problems
+    fresh = fresh.astype({k: float for k in keys if pd.api.types.is_numeric_dtype(fresh[k])})
+    golden = golden.astype({k: float for k in keys if pd.api.types.is_numeric_dtype(golden[k])})
     f = fresh.set_index(list(keys)).sort_index()
     g = golden.set_index(list(keys)).sort_index()
     if not f.index.equals(g.index):
@@ -110,12 +118,14 @@ def frame_differences(
         if not (pd.api.types.is_numeric_dtype(a) and pd.api.types.is_numeric_dtype(b)):
             bad = a.astype(str) != b.astype(str)
             for idx in a.index[bad.to_numpy()]:
-                problems.append(f"{col} at {idx}: {a[idx]!r} != golden {b[idx]!r}")
+                problems.append(f"{col} at {_key(idx)}: {a[idx]!r} != golden {b[idx]!r}")
             continue
         av, bv = a.to_numpy(dtype=float), b.to_numpy(dtype=float)
         nan_a, nan_b = np.isnan(av), np.isnan(bv)
         for i in np.flatnonzero(nan_a != nan_b):
-            problems.append(f"{col} at {a.index[i]}: {av[i]!r} vs golden {bv[i]!r} (NaN)")
+            problems.append(
+                f"{col} at {_key(a.index[i])}: {float(av[i])!r} vs golden {float(bv[i])!r} (NaN)"
+            )
         ok = ~(nan_a | nan_b)
         dev = np.abs(av[ok] - bv[ok])
         lim = rtol * np.abs(bv[ok])
@@ -123,7 +133,8 @@ def frame_differences(
             j = np.flatnonzero(ok)[i]
             rel = dev[i] / abs(bv[j]) if bv[j] else np.inf
             problems.append(
-                f"{col} at {a.index[j]}: {av[j]!r} vs golden {bv[j]!r} (rel. deviation {rel:.3g})"
+                f"{col} at {_key(a.index[j])}: {float(av[j])!r} vs golden {float(bv[j])!r} "
+                f"(rel. dev. {rel:.3g})"
             )
     return problems
 

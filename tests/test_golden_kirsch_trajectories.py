@@ -70,8 +70,21 @@ def test_kirsch_trajectory_matches_golden(model, tendon):
     fresh = g.trajectory_arrays(sim, result.row["activation"])
     # no impedance output or state may appear or disappear without a deliberate regeneration
     assert sorted(fresh) == sorted(golden)
+    problems = []
     for name, want in golden.items():
         got = fresh[name]
         assert got.shape == want.shape, name
-        floor = RTOL * np.max(np.abs(want)) if name in ZERO_CROSSING[(model, tendon)] else 0.0
-        np.testing.assert_allclose(got, want, rtol=RTOL, atol=floor, err_msg=name)
+        finite = np.isfinite(want)
+        floor = (
+            RTOL * np.max(np.abs(want[finite])) if name in ZERO_CROSSING[(model, tendon)] else 0.0
+        )
+        bad = ~np.isclose(got, want, rtol=RTOL, atol=floor, equal_nan=True)
+        bad |= ~finite & (got != want)  # an infinite golden value (rigid k_T) must stay so
+        if bad.any():
+            dev = np.abs(got - want)[bad & finite]
+            rel = dev / np.abs(want[bad & finite])
+            problems.append(
+                f"{name}: {bad.sum()}/{bad.size} samples off, max |diff| {dev.max(initial=0):.4g}, "
+                f"max rel {rel.max(initial=0):.4g}"
+            )
+    assert not problems, "\n".join(problems)

@@ -337,7 +337,8 @@ def simulate(
         y_out = np.repeat(y0[None, :], t.size, axis=0)
         solver = {
             "method": method,
-            "scheme": "none: the state is constant (no states, or an activation at rest)",
+            "scheme": _SCHEME_NAMES[scheme] if method == "compiled" else "scipy Radau",
+            "integration_skipped": "the state is constant (no states, or an activation at rest)",
             "n_steps": 0,
             "n_rejected": 0,
             "n_rhs": 0 if y0.size == 0 else 1,

@@ -271,6 +271,73 @@ def test_hill_elastic_initialisation_is_static_equilibrium():
     assert out["tendon_force_N"] == pytest.approx(5.0, rel=1e-8)
 
 
+def _reference_calc_initial_muscle_state(p, a, lp, dlp, beta=0.1, iter_max=100, tol_N=1e-8):
+    """A line-by-line transcription of the reference ``simulation/calcInitialMuscleState.m``
+    (spec model.md §2, "Hill initialisation"): Newton on ℓ^M_AT from ℓ^P − 1.01 ℓsT on
+    fiso((a fL fV + fPE + β v̂) cos α − fT) with slope k_AT^M + k_T; after each step the fiber
+    velocity is k_T ℓ̇^P/(k_T + k_AT^M) and is put along the tendon (÷ cos α). Returns ℓ^M_AT."""
+    ar, cv = p.architecture, p.curves
+    fiso, lo, lts = ar.max_isometric_force_N, ar.optimal_fiber_length_m, ar.tendon_slack_length_m
+    vmax, h = ar.max_contraction_velocity_lo_per_s, ar.fixed_width_m
+    sqrt_eps = math.sqrt(np.finfo(float).eps)
+    static = abs(dlp) < sqrt_eps
+    lat, dlat = lp - 1.01 * lts, 0.0
+    for _ in range(iter_max - 1):
+        lce = math.hypot(lat, h)
+        cos_a, sin_a = lat / lce, h / lce
+        vhat = dlat * cos_a / (lo * vmax)
+        lce_n, lt_n = lce / lo, (lp - lat) / lts
+        fal, kal = cv["active_force_length"](lce_n), cv["active_force_length"](lce_n, 1)
+        fpe, kpe = cv["fiber_force_length"](lce_n), cv["fiber_force_length"](lce_n, 1)
+        fv = cv["force_velocity"](vhat)
+        ft, kft = cv["tendon_force_length"](lt_n), cv["tendon_force_length"](lt_n, 1)
+        ff = a * fal * fv + fpe + beta * vhat
+        err = fiso * (ff * cos_a - ft)
+        kf = fiso * (a * kal * fv + kpe) / lo
+        kf_at = kf * cos_a - fiso * ff * sin_a * (-sin_a / (lce * cos_a))
+        kt = fiso * kft / lts
+        if abs(err) <= tol_N:
+            return lat
+        lat -= err / (kf_at + kt)
+        if not static:
+            dlce = kt * dlp / (kt + kf_at) if abs(kf_at + kt) > sqrt_eps else 0.0
+            dlat = dlce * math.hypot(lat, h) / lat  # along the tendon: ÷ cos α
+    raise AssertionError("the transcribed reference initialiser did not converge")
+
+
+@pytest.mark.parametrize(
+    ("a", "lp", "dlp"),
+    [
+        (ET_A_A, ET_A_LP, 0.01),
+        (0.5, ET_B_LP, 0.01),
+        (0.5, ET_B_LP, -0.05),
+        (1.0, ET_B_LP, 0.1),
+    ],
+)
+def test_hill_initialisation_moving_path_matches_reference(a, lp, dlp):
+    # the fiber velocity (not ℓ̇^M_AT) takes the share k_T/(k_T + k_AT^M) of ℓ̇^P; splitting
+    # ℓ̇^M_AT instead moved these tendon forces by 0.07 % .. 0.9 %
+    p = spec_cat_soleus("elastic", "hill")
+    lat_ref = _reference_calc_initial_muscle_state(p, a, lp, dlp)
+    x0 = hill_initial_state(p, a, lp, dlp)
+    assert x0[0] == pytest.approx(lat_ref, abs=1e-10)
+    _, out = hill_derivative(p, x0, a, lp, dlp)
+    _, out_ref = hill_derivative(p, [lat_ref], a, lp, dlp)
+    assert out["tendon_force_N"] == pytest.approx(out_ref["tendon_force_N"], rel=1e-7)
+    # the fiber velocity of the initial state is the reference's split of the path velocity
+    kt, kf_at = out["tendon_stiffness_N_per_m"], out["fiber_stiffness_along_tendon_N_per_m"]
+    assert out["fiber_velocity_m_per_s"] == pytest.approx(kt * dlp / (kt + kf_at), rel=1e-6)
+
+
+def test_hill_initialisation_below_sqrt_eps_path_velocity_is_static():
+    # reference: |ℓ̇^P| < √eps uses the static fiber solution (ℓ̇^M = 0)
+    p = spec_cat_soleus("elastic", "hill")
+    static = hill_initial_state(p, 0.5, ET_B_LP, 0.0)
+    assert hill_initial_state(p, 0.5, ET_B_LP, 1e-8)[0] == static[0]
+    assert hill_initial_state(p, 0.5, ET_B_LP, -1e-8)[0] == static[0]
+    assert hill_initial_state(p, 0.5, ET_B_LP, 1e-7)[0] != static[0]
+
+
 def test_model_errors_name_the_field():
     p = spec_cat_soleus("elastic", "vexat")
     with pytest.raises(ModelError, match="tendon"):

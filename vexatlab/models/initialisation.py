@@ -17,8 +17,9 @@ equilibrium.
 
 With ℓ̇^P ≠ 0 the reference lets its search pick any ℓ̇_AT in [0, ℓ̇^P] (the outer minimum is
 then not unique); here the path velocity is shared between fiber and tendon in proportion to
-their compliances, ℓ̇^M_AT = ℓ̇^P k_T/(k_T + k_AT^M) (the split the reference's Hill initialiser
-uses), iterated to a fixed point. For ℓ̇^P = 0 both give ℓ̇^M = 0.
+their compliances, ℓ̇^M_AT = ℓ̇^P k_T/(k_T + k_AT^M), iterated to a fixed point. (The
+reference's Hill initialiser, which :func:`hill_initial_state` follows, gives that share to the
+fiber velocity ℓ̇^M instead and then divides by cos α.) For ℓ̇^P = 0 both give ℓ̇^M = 0.
 
 References
 ----------
@@ -468,9 +469,13 @@ def hill_initial_state(
 ) -> np.ndarray:
     """Equilibrium initial state [ℓ^M_AT] of the elastic-tendon Hill model (empty for RT).
 
-    The fiber force along the tendon equals the tendon force; with ℓ̇^P ≠ 0 the fiber moves at
-    ℓ̇^P k_T/(k_T + k_AT^M) (reference ``calcInitialMuscleState``). Roots are bracketed on a grid
-    and refined with Brent's method (the reference uses Newton from ℓ^P − 1.01 ℓsT).
+    The fiber force along the tendon equals the tendon force at an assumed fiber velocity,
+    found as the reference ``calcInitialMuscleState`` does (spec model.md §2): for
+    |ℓ̇^P| < √eps the static solution ℓ̇^M = 0; otherwise the *fiber* velocity
+    ℓ̇^M = k_T ℓ̇^P/(k_T + k_AT^M) (0 when |k_T + k_AT^M| ≤ √eps), converted along the tendon,
+    ℓ̇^M_AT = ℓ̇^M/cos α, and iterated to a fixed point. The split fraction is kept in [0, 1]
+    (the reference does not bound it; it differs only where k_AT^M < 0). Roots are bracketed on
+    a grid and refined with Brent's method (the reference uses Newton from ℓ^P − 1.01 ℓsT).
 
     Raises
     ------
@@ -488,7 +493,9 @@ def hill_initial_state(
     target = lo if fiber_length_guess_m is None else float(fiber_length_guess_m)
     dlceAT = 0.0
     lat = math.nan
-    for _ in range(50 if dlp != 0.0 else 1):
+    sqrt_eps = math.sqrt(np.finfo(float).eps)
+    static = abs(dlp) < sqrt_eps  # reference: the static fiber solution
+    for _ in range(1 if static else 50):
         hi = min(lp - 1e-6 * lts, 3.0 * lo)
         grid = np.linspace(0.05 * lo, hi, N_SCAN)
         res = np.empty_like(grid)
@@ -501,12 +508,15 @@ def hill_initial_state(
                 f"residual stays in [{np.nanmin(res) * fiso:.6g}, {np.nanmax(res) * fiso:.6g}] N"
             )
         lat = _pick(roots, h, target)
-        if dlp == 0.0:
+        if static:
             break
         _, info = _hill.hill_derivative(params, [lat], a, lp, dlp, system=sysm)
         kfat, kt = info["fiber_stiffness_along_tendon_N_per_m"], info["tendon_stiffness_N_per_m"]
-        frac = kt / (kt + kfat) if kt + kfat > 0 else 0.5
-        new = dlp * min(max(frac, 0.0), 1.0)
+        frac = kt / (kt + kfat) if abs(kt + kfat) > sqrt_eps else 0.0
+        # the reference splits the path velocity on the fiber velocity ℓ̇^M and then puts it
+        # along the tendon (calcFixedWidthPennatedFiberKinematicsAlongTendon): ÷ cos α
+        _, cosA, _ = fiber_from_along_tendon(lat, h)
+        new = dlp * min(max(frac, 0.0), 1.0) / cosA
         if abs(new - dlceAT) <= 1e-12 * max(abs(dlp), 1e-12):
             break
         dlceAT = new

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from vexatlab.curves.muscle_curves import (
@@ -235,6 +236,64 @@ def test_rabbit_wlc_extension(which, expected):
     curve = p.curves[f"titin_{which}"]
     assert curve.n_segments == 2
     assert curve.x_end[1] == ext.x_fail
+
+
+@pytest.mark.parametrize(
+    ("preset", "contours"),
+    [
+        # spec §5.1 / §5.3: contour lengths IgP / PEVK / IgD (÷ ℓ_opt)
+        (lambda: cat_soleus("elastic"), ("0.623853", "0.303163", "0.201835")),
+        (lambda: rabbit_psoas_fibril("wlc"), ("0.458333", "0.107358", "0.223577")),
+    ],
+    ids=["cat_elastic", "rabbit"],
+)
+def test_titin_domain_wlc_curves(preset, contours):
+    """The WLC IgP/PEVK/IgD curves (``createTitinCurves2022`` with ``flag_useWLCTitinModel``):
+    the linear domain curve's segment, then a WLC segment over the domain's own contour length
+    to the failure force 2 × 5.14 (spec §4.6), checked against the WLC equations directly."""
+    from vexatlab.curves.passive_curves import titin_domain_curves
+    from vexatlab.params.curves import passive_settings
+
+    p = preset()
+    c, g = p.curves, titin_geometry(p)
+    args = (c["fiber_force_length"], passive_settings(p), c["ecm_half"],
+            p.sarcomere.ecm_fraction, g)
+    linear = titin_domain_curves(*args)
+    wlc = titin_domain_curves(*args, use_wlc=True,
+                              failure_force_norm=p.sarcomere.titin_failure_force_norm)
+    assert [w.name for w in wlc] == ["titin_igp", "titin_pevk", "titin_igd"]
+    own = (g.igp_contour_length_norm, g.pevk_contour_length_norm, g.igd_free_contour_length_norm)
+    for lin, w, lc, printed in zip(linear, wlc, own, contours, strict=True):
+        assert lc == approx_printed(printed)
+        assert lin.n_segments == 1 and w.n_segments == 2
+        np.testing.assert_array_equal(w.control_points[0], lin.control_points[0])
+        x_toe, f_toe, k_toe = lin.x_end[1], lin.y_end[1], lin.dydx_end[1]
+        # WLC: x_o the toe tangent's x-intercept (spec §8 item 21), L = L_c − x_o,
+        # f_W(z) = B (1/(4(1 − z/L)²) + z/L − ¼) with f_W(x_toe − x_o) = f_toe
+        x_o = x_toe - f_toe / k_toe
+        big_l = lc - x_o
+
+        def shape(z, big_l=big_l):
+            return 1.0 / (4.0 * (1.0 - z / big_l) ** 2) + z / big_l - 0.25
+
+        b = f_toe / shape(x_toe - x_o)
+        x_fail, y_fail, k_fail = w.x_end[1], w.y_end[1], w.dydx_end[1]
+        assert y_fail == pytest.approx(2 * 5.14, abs=1e-9)
+        assert b * shape(x_fail - x_o) == pytest.approx(2 * 5.14, rel=1e-12)
+        z_fail = x_fail - x_o
+        assert k_fail == pytest.approx(
+            b * (1.0 / (2.0 * big_l * (1.0 - z_fail / big_l) ** 3) + 1.0 / big_l), rel=1e-9
+        )
+        assert x_toe < x_fail < lc  # the WLC singularity is at the contour length
+        # C1 join at the toe, knots on the curve, linear beyond x_fail
+        np.testing.assert_array_equal(w.control_points[1][0], [x_toe, f_toe])
+        assert w(x_toe) == pytest.approx(f_toe, rel=1e-12)
+        assert w(x_toe, der=1) == pytest.approx(k_toe, rel=1e-9)
+        assert w(x_fail) == pytest.approx(y_fail, rel=1e-12)
+        assert w(x_fail + 0.01) == pytest.approx(y_fail + 0.01 * k_fail, rel=1e-12)
+        # the corner parameter was searched to match f_W at the segment midpoint
+        x_mid = x_toe + 0.5 * (x_fail - x_toe)
+        assert w(x_mid) == pytest.approx(b * shape(x_mid - x_o), rel=1e-3)
 
 
 # --- tendon -----------------------------------------------------------------------------------

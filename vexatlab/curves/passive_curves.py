@@ -451,23 +451,35 @@ def titin_domain_curves(
     ecm_fraction: float,
     geometry: TitinGeometry,
     reference_force_fraction: float = 0.5,
+    use_wlc: bool = False,
+    failure_force_norm: float = 5.14,
 ) -> tuple[BezierCurve, BezierCurve, BezierCurve]:
     """IgP, PEVK and free-IgD titin curves (built by the reference, unused by the model).
 
     The half-fiber titin stiffness is split over the three series segments in inverse
     proportion to their stretch rates: k_i = k_Ti·Σs/s_i and ℓ_i,ref = ℓ_Ti,ref·s_i/Σs; each
-    curve then follows the same construction as :func:`titin_curves` (linear beyond the toe).
+    curve then follows the same construction as :func:`titin_curves`: linear beyond the toe,
+    or with ``use_wlc`` a WLC extension (§4.6) to the failure force 2 × ``failure_force_norm``
+    over the segment's own contour length (IgP, PEVK, free IgD), as ``createTitinCurves2022``
+    builds them when ``flag_useWLCTitinModel = 1``.
     """
     g = geometry
     ref = titin_reference(
         fiber_force_length, settings, ecm_half, ecm_fraction, g, reference_force_fraction
     )
     rates = (g.igp_stretch_rate, g.pevk_stretch_rate, g.igd_free_stretch_rate)
+    contours = (
+        g.igp_contour_length_norm,
+        g.pevk_contour_length_norm,
+        g.igd_free_contour_length_norm,
+    )
     total = sum(rates)
     return tuple(  # type: ignore[return-value]
         _titin_segment(
             name, ref.titin_stiffness * total / rate, ref.titin_length_norm * rate / total,
-            ref, settings,
+            ref, settings, contour if use_wlc else None, failure_force_norm,
         )
-        for name, rate in zip(("titin_igp", "titin_pevk", "titin_igd"), rates, strict=True)
+        for name, rate, contour in zip(
+            ("titin_igp", "titin_pevk", "titin_igd"), rates, contours, strict=True
+        )
     )

@@ -93,3 +93,50 @@ def test_greedy_start_transient_lowers_small_amplitude_vaf():
     )
     assert exact.row["vaf"] > 0.80
     assert greedy.row["vaf"] < 0.40
+
+
+def test_off_grid_amplitude_and_bandwidth_run():
+    # trial_specs accepts any grid; each trial builds its own waveform (it used to look the
+    # waveform up in the paper's nine and fail with a KeyError)
+    import perturbations
+
+    specs = k94.trial_specs(models=["hill"], tendons=["elastic"], forces_N=[5.5],
+                            amplitudes_mm=[1.2], bandwidths_hz=[50.0], include_fig3=False)
+    assert len(specs) == 1
+    result = k94.run_trial(specs[0])
+    assert result.row["status"] == "ok", result.row["error"]
+    # the study band ends near the requested 50 Hz (the reference rule searches to bw + 1 Hz)
+    assert 45.0 < result.row["band_hi_hz"] <= 51.0
+    expected = perturbations.reference_waveforms(
+        seed=0, amplitudes_mm=(1.2,), bandwidths_hz=(50.0,), time_grid_kind="reference",
+        derivative="reference",
+    ).waveforms[0]
+    np.testing.assert_array_equal(result.arrays["length_change_m"], expected.length_m)
+    np.testing.assert_array_equal(result.arrays["velocity_m_per_s"], expected.velocity_m_per_s)
+    assert result.arrays["length_change_m"].max() == pytest.approx(1.2e-3, rel=1e-12)
+
+
+@pytest.mark.parametrize("variant", ["reference", "paper"])
+def test_a_waveform_is_the_same_in_any_grid(variant):
+    # what keeps the paper-grid trials byte-identical to the nine-waveform set
+    nine = k94.waveforms(0, variant)
+    for w in nine.waveforms:
+        own = k94.waveforms(0, variant, (w.amplitude_mm,), (w.bandwidth_hz,))
+        np.testing.assert_array_equal(own.time_s, nine.time_s)
+        np.testing.assert_array_equal(own.waveforms[0].length_m, w.length_m)
+        np.testing.assert_array_equal(own.waveforms[0].velocity_m_per_s, w.velocity_m_per_s)
+
+
+@pytest.mark.parametrize(
+    "grid",
+    [
+        {"amplitudes_mm": [0.0]},
+        {"amplitudes_mm": [-0.4]},
+        {"amplitudes_mm": []},
+        {"bandwidths_hz": [166.5]},
+        {"bandwidths_hz": [float("nan")]},
+    ],
+)
+def test_unservable_grid_is_rejected_before_any_trial(grid):
+    with pytest.raises(ValueError, match=next(iter(grid))):
+        k94.trial_specs(**grid)

@@ -101,7 +101,9 @@ def trial_specs(
     The Fig-12-fitted trials cover every model × tendon × force × amplitude × bandwidth; with
     ``include_fig3`` the Fig-3-fitted VEXAT trials (and the matching Hill trials, whose
     parameters do not depend on the fit) at 5 N, 1.6 mm, 15 and 90 Hz are added: 368 in all
-    for the defaults. ``vexat_initialiser`` (default: the variant's) selects how the
+    for the defaults. ``amplitudes_mm`` and ``bandwidths_hz`` may lie off the paper's grid
+    (amplitude > 0, bandwidth in (0, fs/2)); each trial builds its own waveform
+    (:func:`waveforms`). ``vexat_initialiser`` (default: the variant's) selects how the
     elastic-tendon VEXAT trials are initialised (:data:`VEXAT_INITIALISERS`); it is part of every
     specification, so it also names the cache entries.
     """
@@ -117,6 +119,16 @@ def trial_specs(
         bad = [v for v in values if v not in allowed]
         if bad or not values:
             raise ValueError(f"{name} = {list(values)!r}; allowed a non-empty subset of {allowed}")
+    for name, values, lo, hi, unit in (
+        ("amplitudes_mm", amplitudes_mm, 0.0, math.inf, "mm"),
+        ("bandwidths_hz", bandwidths_hz, 0.0, 0.5 * FS_HZ, "Hz"),
+    ):
+        bad = [v for v in values if not (math.isfinite(float(v)) and lo < float(v) < hi)]
+        if bad or not values:
+            raise ValueError(
+                f"{name} = {list(values)!r}; each must be a finite number in "
+                f"({lo:g}, {hi:g}) {unit}"
+            )
     specs: list[dict[str, Any]] = []
     common = {
         "seed": int(seed),
@@ -156,9 +168,30 @@ def trial_specs(
     return specs
 
 
-@functools.lru_cache(maxsize=4)
-def waveforms(seed: int, variant: str):
-    """The nine Kirsch waveforms of a protocol variant (cached per process)."""
+@functools.lru_cache(maxsize=32)
+def waveforms(
+    seed: int,
+    variant: str,
+    amplitudes_mm: tuple[float, ...] = AMPLITUDES_MM,
+    bandwidths_hz: tuple[float, ...] = BANDWIDTHS_HZ,
+):
+    """The Kirsch waveforms of a protocol variant (cached per process).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the shared base vector.
+    variant : {"reference", "paper"}
+        Protocol variant (:data:`VARIANT_SETTINGS`).
+    amplitudes_mm, bandwidths_hz : tuple of float, optional
+        The grid to build; by default the nine waveforms of the paper (0.4/0.8/1.6 mm ×
+        15/35/90 Hz). Every waveform depends only on the seed, the variant and its own
+        amplitude and bandwidth, so a waveform is the same whichever grid it is built in.
+
+    Returns
+    -------
+    perturbations.WaveformSet
+    """
     import perturbations
 
     vs = VARIANT_SETTINGS[variant]
@@ -167,6 +200,8 @@ def waveforms(seed: int, variant: str):
         fs_hz=FS_HZ,
         n_samples=N_SAMPLES,
         padding=PADDING,
+        amplitudes_mm=tuple(amplitudes_mm),
+        bandwidths_hz=tuple(bandwidths_hz),
         variant=vs["waveform_variant"],
         time_grid_kind=vs["time_grid"],
         derivative=vs["derivative"],
@@ -274,8 +309,10 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     model, tendon = spec["model"], spec["tendon"]
     vs = VARIANT_SETTINGS[spec["variant"]]
     params = parameters(model, tendon, spec["fit"], spec.get("params_file"))
-    wave_set = waveforms(int(spec["seed"]), spec["variant"])
-    wave = wave_set.get(spec["amplitude_mm"], spec["bandwidth_hz"])
+    # this trial's own waveform, so that any amplitude/bandwidth grid of trial_specs is served
+    amp, bw = float(spec["amplitude_mm"]), float(spec["bandwidth_hz"])
+    wave_set = waveforms(int(spec["seed"]), spec["variant"], (amp,), (bw,))
+    wave = wave_set.get(amp, bw)
     path0_m = kirsch_operating_point(params)
     activation = kirsch_activation(params, path0_m, spec["target_force_N"])
     damping = HILL_FIBER_DAMPING_ELASTIC if tendon == "elastic" else 0.0

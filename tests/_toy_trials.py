@@ -9,3 +9,12 @@ def toy_trial(spec):
     if spec["x"] < 0:
         raise ValueError(f"x = {spec['x']} is negative; allowed x >= 0")
     return TrialResult(row={"y": spec["x"] ** 2}, arrays={"t": np.arange(3.0) * spec["x"]})
+
+
+def flaky_trial(spec):
+    """Fails until the file ``spec["ready"]`` exists (a transient failure)."""
+    from pathlib import Path
+
+    if not Path(spec["ready"]).exists():
+        raise RuntimeError(f"{spec['ready']} is not there yet")
+    return TrialResult(row={"y": 1.0})

@@ -115,3 +115,61 @@ def test_bad_cli_input_is_a_one_line_error(tmp_path):
         result = runner.invoke(main, ["study", "kirsch1994", "--out", str(tmp_path), *args])
         assert result.exit_code == 2, (args, result.output)
         assert "Traceback" not in result.output
+
+
+def test_edited_params_file_is_recomputed_and_same_inputs_are_reused(tmp_path):
+    muscle = tmp_path / "hill.toml"
+    result = CliRunner().invoke(
+        main,
+        ["muscle", "new", "--max-isometric-force-N", "21.498134256437858",
+         "--optimal-fiber-length-m", "0.042857142857142858", "--pennation-deg", "7",
+         "--max-contraction-velocity", "4.65", "--tendon-slack-length-m",
+         "0.030451127819548875", "--model", "hill", "--out", str(muscle)],
+    )
+    assert result.exit_code == 0, result.output
+    opts = dict(models=["hill"], tendons=["elastic"], forces_N=[5.5], progress=False, jobs=1,
+                params_file=str(muscle))
+    out = tmp_path / "study"
+    assert run_study(out, **opts)["counts"]["computed"] == 9
+    before = pd.read_csv(out / "trials.csv")
+    # same inputs: every trial from the cache
+    counts = run_study(out, **opts)["counts"]
+    assert (counts["cached"], counts["computed"]) == (9, 0)
+    # the same path with other content: every trial recomputed, on the new parameters
+    text = muscle.read_text()
+    assert "max_isometric_force_N = 21.498134256437858" in text
+    muscle.write_text(text.replace("max_isometric_force_N = 21.498134256437858",
+                                   "max_isometric_force_N = 30.0"))
+    counts = run_study(out, **opts)["counts"]
+    assert (counts["cached"], counts["computed"], counts["ok"]) == (0, 9, 9)
+    after = pd.read_csv(out / "trials.csv")
+    assert set(after.trial_id).isdisjoint(before.trial_id)
+    # the same 5.5 N from a stronger muscle needs less activation
+    assert (after.activation < 0.9 * before.activation).all()
+    counts = run_study(out, **opts)["counts"]
+    assert (counts["cached"], counts["computed"]) == (9, 0)
+
+
+def test_specs_name_the_params_content_and_the_protocol(tmp_path, monkeypatch):
+    from vexatlab.study import trial_id
+
+    f = tmp_path / "p.toml"
+    f.write_text("a = 1\n")
+    spec = k94.trial_specs(models=["hill"], tendons=["elastic"], forces_N=[5.5],
+                           amplitudes_mm=[0.4], bandwidths_hz=[15.0], params_file=str(f))[0]
+    assert spec["params_sha256"] == k94.file_sha256(str(f))
+    f.write_text("a = 2\n")
+    edited = k94.trial_specs(models=["hill"], tendons=["elastic"], forces_N=[5.5],
+                             amplitudes_mm=[0.4], bandwidths_hz=[15.0], params_file=str(f))[0]
+    assert trial_id(edited) != trial_id(spec)
+    # a trial never runs on a file whose content is not the one its spec names
+    with pytest.raises(ValueError, match="changed after the trial specifications"):
+        k94.parameters("hill", "elastic", "fig12", str(f), spec["params_sha256"])
+    # a protocol constant changes every trial's id
+    plain = k94.trial_specs(forces_N=[5.5], include_fig3=False)
+    monkeypatch.setattr(k94, "COHERENCE_THRESHOLD", 0.5)
+    other = k94.trial_specs(forces_N=[5.5], include_fig3=False)
+    assert all(trial_id(a) != trial_id(b) for a, b in zip(plain, other, strict=True))
+    assert {s["protocol_sha256"] for s in k94.trial_specs(forces_N=[5.5], variant="paper")} != {
+        s["protocol_sha256"] for s in plain
+    }

@@ -3,8 +3,16 @@ import json
 import numpy as np
 import pytest
 
-from tests._toy_trials import toy_trial
-from vexatlab.study import StudyInterrupted, TrialCache, run_trials, trial_id
+from tests._toy_trials import flaky_trial, toy_trial
+from vexatlab import study
+from vexatlab.study import (
+    StudyInterrupted,
+    TrialCache,
+    code_fingerprint,
+    run_trials,
+    source_fingerprint,
+    trial_id,
+)
 
 
 def _specs(n):
@@ -71,3 +79,66 @@ def test_warm_up_runs_once_in_the_parent_before_the_workers(tmp_path):
         _specs(4), toy_trial, tmp_path, jobs=2, progress=False, warm_up=lambda: calls.append(1)
     )
     assert calls == [1]
+
+
+def test_trial_id_includes_the_code_fingerprint():
+    spec = {"a": 1}
+    assert trial_id(spec) == trial_id(spec, code_fingerprint())
+    assert trial_id(spec, "code-a") != trial_id(spec, "code-b")
+    assert len(code_fingerprint()) == 64 and code_fingerprint() == code_fingerprint()
+
+
+def test_source_fingerprint_sees_source_edits_only(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("X = 1\n")
+    (pkg / "sub" / "mod.py").write_text("def f():\n    return 1\n")
+    base = source_fingerprint({"pkg": pkg}, "v1")
+    # caches, byte code and data files next to the source do not count
+    (pkg / "__pycache__").mkdir()
+    (pkg / "__pycache__" / "mod.cpython-312.pyc").write_bytes(b"\0\1")
+    (pkg / "__pycache__" / "stale.py").write_text("ignored\n")
+    (pkg / "notes.txt").write_text("ignored\n")
+    assert source_fingerprint({"pkg": pkg}, "v1") == base
+    assert source_fingerprint({"pkg": pkg}, "v2") != base  # the version counts
+    # where the package lives does not matter
+    moved = tmp_path / "elsewhere" / "pkg"
+    moved.parent.mkdir()
+    pkg.rename(moved)
+    assert source_fingerprint({"pkg": moved}, "v1") == base
+    (moved / "sub" / "mod.py").write_text("def f():\n    return 2\n")
+    assert source_fingerprint({"pkg": moved}, "v1") != base
+
+
+def test_code_change_recomputes_and_same_code_reuses(tmp_path, monkeypatch):
+    _, counts = run_trials(_specs(3), toy_trial, tmp_path, progress=False)
+    assert counts["computed"] == 3
+    _, counts = run_trials(_specs(3), toy_trial, tmp_path, progress=False)
+    assert counts == {"total": 3, "cached": 3, "computed": 0, "ok": 3, "failed": 0}
+    monkeypatch.setattr(study, "code_fingerprint", lambda: "edited code")
+    rows, counts = run_trials(_specs(3), toy_trial, tmp_path, progress=False)
+    assert counts["cached"] == 0 and counts["computed"] == 3
+    assert {r["code_fingerprint"] for r in rows} == {"edited code"}
+
+
+def test_failed_trial_is_retried_on_the_next_run(tmp_path):
+    ready = tmp_path / "ready"
+    specs = [{"x": 1.0}, {"ready": str(ready)}]
+
+    def run():
+        return run_trials(specs, _dispatch, tmp_path / "cache", progress=False)
+
+    rows, counts = run()
+    assert counts == {"total": 2, "cached": 0, "computed": 2, "ok": 1, "failed": 1}
+    assert rows[1]["status"] == "failed" and "is not there yet" in rows[1]["error"]
+    ready.touch()
+    rows, counts = run()
+    # the finished trial is reused, the failed one is run again (and now succeeds)
+    assert counts == {"total": 2, "cached": 1, "computed": 1, "ok": 2, "failed": 0}
+    assert rows[1]["status"] == "ok" and rows[1]["y"] == 1.0
+    _, counts = run()
+    assert counts["cached"] == 2 and counts["computed"] == 0
+
+
+def _dispatch(spec):
+    return flaky_trial(spec) if "ready" in spec else toy_trial(spec)

@@ -3,20 +3,28 @@
 A study is a list of *trial specifications* (small JSON-able dicts) and a *trial function* that
 turns one specification into a result row (plus optional arrays). The runner
 
-* names every trial by a stable hash of its specification (:func:`trial_id`), so the same
-  trial always lands in the same cache file whatever the order or the worker;
+* names every trial by a stable hash of its specification and of the code that runs it
+  (:func:`trial_id`, :func:`code_fingerprint`), so the same trial always lands in the same
+  cache file whatever the order or the worker, and a code change never reuses a stale trial;
 * writes each finished trial to ``cache_dir`` at once and atomically (temporary file, then
   ``os.replace``), from the worker itself, so a run killed at any moment loses at most the
   trials that were in flight;
-* skips trials whose cache file exists, so rerunning a command resumes where it stopped;
+* skips trials whose cache file exists and did not fail, so rerunning a command resumes where
+  it stopped and retries the failed trials;
 * records a trial that raises as ``status = "failed"`` with its error, and carries on.
+
+Inputs that a specification names but does not contain (a parameter file, protocol constants)
+must be put into the specification by content (a hash) by the experiment that builds it.
 
 The trial function must be a module-level function (it is pickled to worker processes).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.metadata
+import importlib.util
 import io
 import json
 import time
@@ -46,9 +54,75 @@ class StudyInterrupted(RuntimeError):
     """Raised by :func:`run_trials` when ``stop_after`` trials finished (a test hook)."""
 
 
-def trial_id(spec: Mapping[str, Any]) -> str:
-    """Stable 16-hex-digit identifier of a trial specification."""
-    text = json.dumps(spec, sort_keys=True, separators=(",", ":"), default=str)
+#: Packages whose source code decides a trial's result (:func:`code_fingerprint`).
+FINGERPRINT_PACKAGES: tuple[str, ...] = ("vexatlab", "perturbations", "sysid")
+
+
+def source_fingerprint(roots: Mapping[str, Path], extra: str = "") -> str:
+    """sha256 over every ``*.py`` file below each root (outside ``__pycache__``) and ``extra``.
+
+    Parameters
+    ----------
+    roots : mapping of str to Path
+        Package name → package folder. Files are hashed as ``name/relative/path`` plus their
+        bytes, in sorted order, so the result does not depend on where the packages live.
+    extra : str, optional
+        Further text to hash (e.g. the package version).
+
+    Returns
+    -------
+    str
+        64 hex digits.
+    """
+    h = hashlib.sha256()
+    h.update(extra.encode() + b"\0")
+    for name in sorted(roots):
+        root = Path(roots[name])
+        files = sorted(
+            f for f in root.rglob("*.py") if "__pycache__" not in f.relative_to(root).parts
+        )
+        for f in files:
+            data = f.read_bytes()
+            rel = f"{name}/{f.relative_to(root).as_posix()}"
+            h.update(f"{rel}\0{len(data)}\0".encode() + data)
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """Fingerprint of the installed code that runs the trials (computed once per process).
+
+    The sha256 of the source files of :data:`FINGERPRINT_PACKAGES` as installed (for an
+    editable install, the working tree) and of the vexatlab package version. It is part of
+    every :func:`trial_id`, so trials cached by other code are recomputed, not reused.
+    """
+    roots: dict[str, Path] = {}
+    for name in FINGERPRINT_PACKAGES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or not spec.submodule_search_locations:
+            raise RuntimeError(f"cannot locate the installed package {name!r}")
+        roots[name] = Path(list(spec.submodule_search_locations)[0])
+    try:
+        version = importlib.metadata.version("vexatlab")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
+        version = "unknown"
+    return source_fingerprint(roots, extra=f"vexatlab {version}")
+
+
+def trial_id(spec: Mapping[str, Any], code: str | None = None) -> str:
+    """Stable 16-hex-digit identifier of a trial: its specification and the code that runs it.
+
+    Parameters
+    ----------
+    spec : mapping
+        The JSON-able trial specification.
+    code : str, optional
+        Code fingerprint; by default :func:`code_fingerprint`.
+    """
+    code = code_fingerprint() if code is None else code
+    text = json.dumps(
+        {"spec": spec, "code": code}, sort_keys=True, separators=(",", ":"), default=str
+    )
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
@@ -66,6 +140,13 @@ class TrialCache:
 
     def has(self, tid: str) -> bool:
         return self.row_path(tid).exists()
+
+    def has_finished(self, tid: str) -> bool:
+        """True if the trial is cached and did not fail (a failed trial is to be retried)."""
+        try:
+            return self.load_row(tid).get("status") != "failed"
+        except (OSError, ValueError):
+            return False
 
     def load_row(self, tid: str) -> dict[str, Any]:
         return json.loads(self.row_path(tid).read_text())
@@ -86,9 +167,20 @@ class TrialCache:
         atomic_write_text(self.row_path(tid), json.dumps(result.row, sort_keys=True, default=float))
 
 
-def _execute(run_trial: TrialFunction, spec: Mapping[str, Any], cache_root: str) -> dict:
-    """Run one trial in a worker, turning exceptions into a failed row, and cache it."""
-    tid = trial_id(spec)
+def _execute(
+    run_trial: TrialFunction,
+    spec: Mapping[str, Any],
+    cache_root: str,
+    tid: str | None = None,
+    code: str | None = None,
+) -> dict:
+    """Run one trial in a worker, turning exceptions into a failed row, and cache it.
+
+    ``tid`` and ``code`` (the trial id and code fingerprint the parent computed) default to
+    those of this process.
+    """
+    code = code_fingerprint() if code is None else code
+    tid = trial_id(spec, code) if tid is None else tid
     start = time.perf_counter()
     try:
         result = run_trial(spec)
@@ -103,6 +195,7 @@ def _execute(run_trial: TrialFunction, spec: Mapping[str, Any], cache_root: str)
         result = TrialResult(row={})
         row = dict(spec) | {"status": "failed", "error": message}
     row["trial_id"] = tid
+    row["code_fingerprint"] = code
     row["wall_s"] = time.perf_counter() - start
     TrialCache(Path(cache_root)).store(tid, TrialResult(row=row, arrays=result.arrays))
     return row
@@ -124,7 +217,8 @@ def run_trials(
     Parameters
     ----------
     specs : sequence of mapping
-        Trial specifications (JSON-able). Their hash names the cache entry.
+        Trial specifications (JSON-able). Their hash, with the code fingerprint, names the
+        cache entry (:func:`trial_id`); a cached trial that failed is run again.
     run_trial : callable
         Module-level function ``spec -> TrialResult``.
     cache_dir : Path
@@ -149,15 +243,16 @@ def run_trials(
     rows : list of dict
         One row per spec, from the cache or freshly computed.
     counts : dict
-        ``total``, ``cached`` (found finished), ``computed``, ``ok``, ``failed``.
+        ``total``, ``cached`` (found finished, not failed), ``computed``, ``ok``, ``failed``.
     """
     import click
 
     cache = TrialCache(cache_dir)
-    ids = [trial_id(s) for s in specs]
+    code = code_fingerprint()
+    ids = [trial_id(s, code) for s in specs]
     if len(set(ids)) != len(ids):
         raise ValueError("specs contains duplicate trial specifications")
-    todo = [(tid, s) for tid, s in zip(ids, specs, strict=True) if not cache.has(tid)]
+    todo = [(tid, s) for tid, s in zip(ids, specs, strict=True) if not cache.has_finished(tid)]
     cached = len(specs) - len(todo)
     done = 0
     root = str(cache.root)
@@ -172,8 +267,8 @@ def run_trials(
     )
     with bar:
         if jobs <= 1 or len(todo) <= 1:
-            for _, spec in todo:
-                _execute(run_trial, spec, root)
+            for tid, spec in todo:
+                _execute(run_trial, spec, root, tid, code)
                 done += 1
                 bar.update(1)
                 if stop_after is not None and done >= stop_after:
@@ -189,7 +284,9 @@ def run_trials(
                         err=True,
                     )
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = [pool.submit(_execute, run_trial, spec, root) for _, spec in todo]
+                futures = [
+                    pool.submit(_execute, run_trial, spec, root, tid, code) for tid, spec in todo
+                ]
                 try:
                     for fut in as_completed(futures):
                         fut.result()

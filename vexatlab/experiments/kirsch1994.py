@@ -32,6 +32,8 @@ Millard M, Franklin DW, Herzog W (2023). eLife 12:RP88344.
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -83,6 +85,33 @@ VARIANT_SETTINGS: dict[str, dict[str, str]] = {
 }
 
 
+def protocol_settings(variant: str) -> dict[str, Any]:
+    """The protocol constants a trial's result depends on beyond its specification.
+
+    Sampling, padding, analysis band and coherence threshold, the Hill fiber damping, the
+    greedy search length and the variant's settings; their hash is part of every trial
+    specification (``protocol_sha256``), so the cache is never reused across protocols.
+    """
+    if variant not in VARIANTS:
+        raise ValueError(f"variant = {variant!r}; allowed {', '.join(VARIANTS)}")
+    return {
+        "fs_hz": FS_HZ,
+        "n_samples": N_SAMPLES,
+        "padding": PADDING,
+        "min_freq_hz": MIN_FREQ_HZ,
+        "coherence_threshold": COHERENCE_THRESHOLD,
+        "hill_fiber_damping": {"elastic": HILL_FIBER_DAMPING_ELASTIC, "rigid": 0.0},
+        "greedy_iterations": GREEDY_ITERATIONS,
+        "variant_settings": VARIANT_SETTINGS[variant],
+    }
+
+
+def file_sha256(path: str) -> str:
+    """sha256 of a file's bytes (64 hex digits)."""
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
 def trial_specs(
     *,
     models: Sequence[str] = MODELS,
@@ -105,7 +134,9 @@ def trial_specs(
     (amplitude > 0, bandwidth in (0, fs/2)); each trial builds its own waveform
     (:func:`waveforms`). ``vexat_initialiser`` (default: the variant's) selects how the
     elastic-tendon VEXAT trials are initialised (:data:`VEXAT_INITIALISERS`); it is part of every
-    specification, so it also names the cache entries.
+    specification, so it also names the cache entries. So are the sha256 of the content of
+    ``params_file`` (``params_sha256``) and of :func:`protocol_settings`
+    (``protocol_sha256``): an edited parameter file or protocol gives new trials.
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant = {variant!r}; allowed {', '.join(VARIANTS)}")
@@ -130,10 +161,13 @@ def trial_specs(
                 f"({lo:g}, {hi:g}) {unit}"
             )
     specs: list[dict[str, Any]] = []
+    protocol = json.dumps(protocol_settings(variant), sort_keys=True)
     common = {
         "seed": int(seed),
         "variant": variant,
         "params_file": params_file,
+        "params_sha256": file_sha256(params_file) if params_file else None,
+        "protocol_sha256": hashlib.sha256(protocol.encode()).hexdigest(),
         "vexat_initialiser": vexat_initialiser,
     }
     for tendon in tendons:
@@ -209,17 +243,31 @@ def waveforms(
 
 
 @functools.lru_cache(maxsize=16)
-def parameters(model: str, tendon: str, fit: str, params_file: str | None = None):
+def parameters(
+    model: str,
+    tendon: str,
+    fit: str,
+    params_file: str | None = None,
+    params_sha256: str | None = None,
+):
     """The parameter set of one trial: a preset, or one derived from a user TOML file.
 
     A user file is used exactly as written for its own model and tendon. For the other
     model/tendon combinations of the study, a set is built from the file's five architectural
     numbers, activation time constants and tendon strain with the paper's normalised defaults
     (:func:`vexatlab.fitting.architecture.muscle_from_architecture`), so a whole study can be
-    run on one muscle file.
+    run on one muscle file. With ``params_sha256`` (the trial specification's) the file must
+    still have that content, else ``ValueError``: a trial never runs on a file other than the
+    one that named it; the hash also keys this function's cache.
     """
     if params_file:
         from vexatlab.params import MuscleParameters
+
+        if params_sha256 is not None and file_sha256(params_file) != params_sha256:
+            raise ValueError(
+                f"params file {params_file!r} changed after the trial specifications were "
+                "built (its sha256 differs); rerun the study"
+            )
 
         user = MuscleParameters.from_toml(params_file)
         if user.model == model and user.tendon == tendon:
@@ -308,7 +356,9 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
 
     model, tendon = spec["model"], spec["tendon"]
     vs = VARIANT_SETTINGS[spec["variant"]]
-    params = parameters(model, tendon, spec["fit"], spec.get("params_file"))
+    params = parameters(
+        model, tendon, spec["fit"], spec.get("params_file"), spec.get("params_sha256")
+    )
     # this trial's own waveform, so that any amplitude/bandwidth grid of trial_specs is served
     amp, bw = float(spec["amplitude_mm"]), float(spec["bandwidth_hz"])
     wave_set = waveforms(int(spec["seed"]), spec["variant"], (amp,), (bw,))

@@ -18,3 +18,8 @@ def flaky_trial(spec):
     if not Path(spec["ready"]).exists():
         raise RuntimeError(f"{spec['ready']} is not there yet")
     return TrialResult(row={"y": 1.0})
+
+
+def passive_force_at(params, length_norm):
+    """f^PE of a parameter set at one length (module-level, so a worker process can run it)."""
+    return float(params.curves["fiber_force_length"](length_norm))

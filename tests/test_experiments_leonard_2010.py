@@ -52,6 +52,37 @@ def test_hill_passive_curve_rescaled():
     assert fpe.dydx_end[1] == pytest.approx(0.870, abs=0.005)
 
 
+def test_hill_passive_scale_survives_pickling_and_replace():
+    # the scale used to be written into the frozen object's __dict__ and was lost on pickling
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tests._toy_trials import passive_force_at
+
+    p = ljh.parameters("hill")
+    q = pickle.loads(pickle.dumps(p))
+    assert q.curves["fiber_force_length"](2.86) == pytest.approx(1.31, rel=1e-9)
+    assert q == p
+    assert p.passive_force_scale == ljh.hill_passive_scale()
+    np.testing.assert_array_equal(
+        q.curves["fiber_force_length"].control_points,
+        p.curves["fiber_force_length"].control_points,
+    )
+    with ProcessPoolExecutor(max_workers=1) as pool:
+        assert pool.submit(passive_force_at, p, 2.86).result() == pytest.approx(1.31, rel=1e-9)
+    r = p.replace(name="renamed")
+    assert r.passive_force_scale == p.passive_force_scale
+    assert r.curves["fiber_force_length"](2.86) == pytest.approx(1.31, rel=1e-9)
+    # only f^PE is scaled
+    from vexatlab.presets import rabbit_psoas_fibril
+
+    raw = rabbit_psoas_fibril("wlc").curves
+    for name in ("active_force_length", "force_velocity", "tendon_force_length"):
+        np.testing.assert_array_equal(p.curves[name].control_points, raw[name].control_points)
+    with pytest.raises(ValueError, match="passive_force_scale"):
+        p.replace(passive_force_scale=0.0)
+
+
 def test_hill_active_run_loses_active_force_near_fl_end():
     spec = ljh.trial_specs(models=["hill"], quick=True)[0]
     assert spec["kind"] == "active"

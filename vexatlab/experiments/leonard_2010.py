@@ -34,6 +34,7 @@ Millard M, Franklin DW, Herzog W (2023). eLife 12:RP88344, §3.3, Fig. 10, Table
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Mapping, Sequence
 from types import MappingProxyType
@@ -43,6 +44,7 @@ import numpy as np
 import pandas as pd
 
 from vexatlab.experiments import common
+from vexatlab.params import MuscleParameters
 from vexatlab.study import TrialResult
 
 NAME = "leonard-2010"
@@ -70,9 +72,13 @@ T_END_S = STRETCH_S + 2.0  # 54.33 s
 N_POINTS = 5400
 QUICK_N_POINTS = 1400
 SLIP_OFF_LOOKBACK_SAMPLES = 10
-#: The fibril has ℓ_s^T = 0, which the compiled models divide by (ℓ̃^T = ℓ^T/ℓ_s^T, even with a
-#: rigid tendon). A rigid "tendon" of 1e-9 m (1e-6 ℓ_o) is used instead and added to the path;
-#: with a rigid tendon this changes nothing but the tendon-length outputs.
+#: A rigid "tendon" of 1e-9 m (1e-6 ℓ_o), used in place of the fibril preset's ℓ_s^T = 0 and
+#: added to the path. It is no longer needed. The compiled models divide by ℓ_s^T only with
+#: an elastic tendon: the rigid-tendon branches set ℓ̃^T = 1 and ṽ^T = 0 (models/vexat.py,
+#: models/hill.py, models/jacobians.py), so ℓ_s^T = 0 runs. Rerunning the quick protocol with
+#: 0 gives the same metrics. Only the path and tendon-length outputs change (by 1e-9 m), and
+#: one passive VEXAT force trace by ≤ 1e-14 N of rounding. The value is kept so that the
+#: outputs stay as they were.
 TENDON_SLACK_WORKAROUND_M = 1e-9
 #: Hill active force levels (f/f_o) below which the force counts as gone; the rabbit f^L
 #: Bézier tail is positive (tiny) up to its end knot 1.6997, so the level matters
@@ -100,7 +106,6 @@ SECTION_COLUMNS = [
 @functools.lru_cache(maxsize=8)
 def parameters(variant: str):
     """The parameter set of a variant (see the module docstring)."""
-    from vexatlab.curves.bezier import BezierCurve
     from vexatlab.presets import rabbit_psoas_fibril
 
     model, titin = VARIANTS[variant]
@@ -111,22 +116,55 @@ def parameters(variant: str):
     base = rabbit_psoas_fibril("wlc").replace(
         model="hill", tendon_slack_length_m=TENDON_SLACK_WORKAROUND_M
     )
-    fpe = base.curves["fiber_force_length"]
-    scale = PASSIVE_FAILURE[1] / float(fpe(PASSIVE_FAILURE[0]))
-    cp = np.array(fpe.control_points, dtype=float)
-    cp[:, :, 1] *= scale
-    scaled = BezierCurve(
-        cp,
-        name="fiber_force_length",
-        x_end=fpe.x_end,
-        y_end=tuple(scale * y for y in fpe.y_end),
-        dydx_end=tuple(scale * d for d in fpe.dydx_end),
-    )
-    curves = dict(base.curves) | {"fiber_force_length": scaled}
-    # no preset carries the rescaled Hill fibril f^PE (its curve settings would also reshape
-    # the titin curves), so the scaled curve is set on this instance's cached curve mapping
-    base.__dict__["curves"] = MappingProxyType(curves)
-    return base
+    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+    return HillFibrilParameters(**fields, passive_force_scale=hill_passive_scale())
+
+
+@dataclasses.dataclass(frozen=True)
+class HillFibrilParameters(MuscleParameters):
+    """The fibril set for the Hill model, with its f^PE scaled in force (spec (b)).
+
+    No curve setting can express this scale: scaling the f^PE settings would also rescale
+    the titin curves, and that construction then fails. So the scale is a field of its own,
+    and :attr:`curves` applies it to the built f^PE. Being a field, it survives
+    ``replace`` and pickling to a worker process (the curve mapping is not pickled; it is
+    rebuilt from the fields).
+
+    Attributes
+    ----------
+    passive_force_scale : float
+        Factor on the f^PE values and slopes (> 0).
+    """
+
+    passive_force_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        scale = self.passive_force_scale
+        if isinstance(scale, bool) or not (np.isfinite(scale) and scale > 0.0):
+            raise ValueError(
+                f"HillFibrilParameters.passive_force_scale = {scale!r}; allowed: a finite "
+                "number > 0"
+            )
+        super().__post_init__()
+
+    @functools.cached_property
+    def curves(self) -> Mapping[str, Any]:
+        """The fibril curves with f^PE scaled in force by :attr:`passive_force_scale`."""
+        from vexatlab.curves.bezier import BezierCurve
+        from vexatlab.params.curves import build_curves
+
+        curves = dict(build_curves(self))
+        fpe, scale = curves["fiber_force_length"], float(self.passive_force_scale)
+        cp = np.array(fpe.control_points, dtype=float)
+        cp[:, :, 1] *= scale
+        curves["fiber_force_length"] = BezierCurve(
+            cp,
+            name="fiber_force_length",
+            x_end=fpe.x_end,
+            y_end=tuple(scale * y for y in fpe.y_end),
+            dydx_end=tuple(scale * d for d in fpe.dydx_end),
+        )
+        return MappingProxyType(curves)
 
 
 def hill_passive_scale() -> float:

@@ -32,6 +32,8 @@ Millard M, Franklin DW, Herzog W (2023). eLife 12:RP88344.
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -89,6 +91,33 @@ VARIANT_SETTINGS: dict[str, dict[str, str]] = {
 }
 
 
+def protocol_settings(variant: str) -> dict[str, Any]:
+    """The protocol constants a trial's result depends on beyond its specification.
+
+    Sampling, padding, analysis band and coherence threshold, the Hill fiber damping, the
+    greedy search length and the variant's settings; their hash is part of every trial
+    specification (``protocol_sha256``), so the cache is never reused across protocols.
+    """
+    if variant not in VARIANTS:
+        raise ValueError(f"variant = {variant!r}; allowed {', '.join(VARIANTS)}")
+    return {
+        "fs_hz": FS_HZ,
+        "n_samples": N_SAMPLES,
+        "padding": PADDING,
+        "min_freq_hz": MIN_FREQ_HZ,
+        "coherence_threshold": COHERENCE_THRESHOLD,
+        "hill_fiber_damping": {"elastic": HILL_FIBER_DAMPING_ELASTIC, "rigid": 0.0},
+        "greedy_iterations": GREEDY_ITERATIONS,
+        "variant_settings": VARIANT_SETTINGS[variant],
+    }
+
+
+def file_sha256(path: str) -> str:
+    """sha256 of a file's bytes (64 hex digits)."""
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
 def trial_specs(
     *,
     models: Sequence[str] = FIT_MODELS,
@@ -107,9 +136,13 @@ def trial_specs(
     The Fig-12-fitted trials cover every model × tendon × force × amplitude × bandwidth; with
     ``include_fig3`` the Fig-3-fitted VEXAT trials (and the matching Hill trials, whose
     parameters do not depend on the fit) at 5 N, 1.6 mm, 15 and 90 Hz are added: 368 in all
-    for the defaults. ``vexat_initialiser`` (default: the variant's) selects how the
+    for the defaults. ``amplitudes_mm`` and ``bandwidths_hz`` may lie off the paper's grid
+    (amplitude > 0, bandwidth in (0, fs/2)); each trial builds its own waveform
+    (:func:`waveforms`). ``vexat_initialiser`` (default: the variant's) selects how the
     elastic-tendon VEXAT trials are initialised (:data:`VEXAT_INITIALISERS`); it is part of every
-    specification, so it also names the cache entries.
+    specification, so it also names the cache entries. So are the sha256 of the content of
+    ``params_file`` (``params_sha256``) and of :func:`protocol_settings`
+    (``protocol_sha256``): an edited parameter file or protocol gives new trials.
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant = {variant!r}; allowed {', '.join(VARIANTS)}")
@@ -130,11 +163,24 @@ def trial_specs(
             + "; ".join(f"{m}: {', '.join(registry.get(m).tendons)}" for m in unrunnable)
             + ")"
         )
+    for name, values, lo, hi, unit in (
+        ("amplitudes_mm", amplitudes_mm, 0.0, math.inf, "mm"),
+        ("bandwidths_hz", bandwidths_hz, 0.0, 0.5 * FS_HZ, "Hz"),
+    ):
+        bad = [v for v in values if not (math.isfinite(float(v)) and lo < float(v) < hi)]
+        if bad or not values:
+            raise ValueError(
+                f"{name} = {list(values)!r}; each must be a finite number in "
+                f"({lo:g}, {hi:g}) {unit}"
+            )
     specs: list[dict[str, Any]] = []
+    protocol = json.dumps(protocol_settings(variant), sort_keys=True)
     common = {
         "seed": int(seed),
         "variant": variant,
         "params_file": params_file,
+        "params_sha256": file_sha256(params_file) if params_file else None,
+        "protocol_sha256": hashlib.sha256(protocol.encode()).hexdigest(),
         "vexat_initialiser": vexat_initialiser,
     }
     for tendon in tendons:
@@ -171,9 +217,30 @@ def trial_specs(
     return specs
 
 
-@functools.lru_cache(maxsize=4)
-def waveforms(seed: int, variant: str):
-    """The nine Kirsch waveforms of a protocol variant (cached per process)."""
+@functools.lru_cache(maxsize=32)
+def waveforms(
+    seed: int,
+    variant: str,
+    amplitudes_mm: tuple[float, ...] = AMPLITUDES_MM,
+    bandwidths_hz: tuple[float, ...] = BANDWIDTHS_HZ,
+):
+    """The Kirsch waveforms of a protocol variant (cached per process).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the shared base vector.
+    variant : {"reference", "paper"}
+        Protocol variant (:data:`VARIANT_SETTINGS`).
+    amplitudes_mm, bandwidths_hz : tuple of float, optional
+        The grid to build; by default the nine waveforms of the paper (0.4/0.8/1.6 mm ×
+        15/35/90 Hz). Every waveform depends only on the seed, the variant and its own
+        amplitude and bandwidth, so a waveform is the same whichever grid it is built in.
+
+    Returns
+    -------
+    perturbations.WaveformSet
+    """
     import perturbations
 
     vs = VARIANT_SETTINGS[variant]
@@ -182,6 +249,8 @@ def waveforms(seed: int, variant: str):
         fs_hz=FS_HZ,
         n_samples=N_SAMPLES,
         padding=PADDING,
+        amplitudes_mm=tuple(amplitudes_mm),
+        bandwidths_hz=tuple(bandwidths_hz),
         variant=vs["waveform_variant"],
         time_grid_kind=vs["time_grid"],
         derivative=vs["derivative"],
@@ -189,17 +258,31 @@ def waveforms(seed: int, variant: str):
 
 
 @functools.lru_cache(maxsize=16)
-def parameters(model: str, tendon: str, fit: str, params_file: str | None = None):
+def parameters(
+    model: str,
+    tendon: str,
+    fit: str,
+    params_file: str | None = None,
+    params_sha256: str | None = None,
+):
     """The parameter set of one trial: a preset, or one derived from a user TOML file.
 
     A user file is used exactly as written for its own model and tendon. For the other
     model/tendon combinations of the study, a set is built from the file's five architectural
     numbers, activation time constants and tendon strain with the paper's normalised defaults
     (:func:`vexatlab.fitting.architecture.muscle_from_architecture`), so a whole study can be
-    run on one muscle file.
+    run on one muscle file. With ``params_sha256`` (the trial specification's) the file must
+    still have that content, else ``ValueError``: a trial never runs on a file other than the
+    one that named it; the hash also keys this function's cache.
     """
     if params_file:
         from vexatlab.params import MuscleParameters
+
+        if params_sha256 is not None and file_sha256(params_file) != params_sha256:
+            raise ValueError(
+                f"params file {params_file!r} changed after the trial specifications were "
+                "built (its sha256 differs); rerun the study"
+            )
 
         user = registry.load_parameters(params_file)
         if not isinstance(user, MuscleParameters):
@@ -299,9 +382,13 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
 
     model, tendon = spec["model"], spec["tendon"]
     vs = VARIANT_SETTINGS[spec["variant"]]
-    params = parameters(model, tendon, spec["fit"], spec.get("params_file"))
-    wave_set = waveforms(int(spec["seed"]), spec["variant"])
-    wave = wave_set.get(spec["amplitude_mm"], spec["bandwidth_hz"])
+    params = parameters(
+        model, tendon, spec["fit"], spec.get("params_file"), spec.get("params_sha256")
+    )
+    # this trial's own waveform, so that any amplitude/bandwidth grid of trial_specs is served
+    amp, bw = float(spec["amplitude_mm"]), float(spec["bandwidth_hz"])
+    wave_set = waveforms(int(spec["seed"]), spec["variant"], (amp,), (bw,))
+    wave = wave_set.get(amp, bw)
     held = operating_point(model, params, tendon, spec["target_force_N"])
     path0_m, activation = held.path_length_m, held.excitation
     damping = HILL_FIBER_DAMPING_ELASTIC if tendon == "elastic" else 0.0

@@ -3,8 +3,7 @@ bad-input handling, and the reference-data readers."""
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
+import types
 
 import numpy as np
 import pandas as pd
@@ -12,21 +11,14 @@ import pytest
 from click.testing import CliRunner
 
 from vexatlab.experiments import common
-from vexatlab.experiments import reference_data_io as rdio
-
-
-def reference_data_dir() -> Path:
-    """The reference data (env VEXATLAB_REFERENCE_DATA or <repo>/../shared/reference-data)."""
-    env = os.environ.get("VEXATLAB_REFERENCE_DATA")
-    path = (
-        Path(env)
-        if env
-        else Path(__file__).resolve().parents[1] / ".." / "shared" / ("reference-data")
-    )
-    if not (path / "leonard2010").is_dir():
-        pytest.skip(f"reference data not found at {path}")
-    return path
-
+from vexatlab.refdata import (
+    ReferenceDataError,
+    bundled_root,
+    data_files,
+    reference_data_record,
+)
+from vexatlab.refdata import herzog_leonard2002 as hl2002
+from vexatlab.refdata import leonard2010 as ljh2010
 
 # ---- inputs -------------------------------------------------------------------------------------
 
@@ -127,43 +119,62 @@ def test_cli_bad_input_exits_2(tmp_path, args):
 # ---- reference-data readers ---------------------------------------------------------------------
 
 
-def test_read_format_a(tmp_path):
-    path = tmp_path / "a.csv"
-    path.write_text("x,Curve1\n2,1\n1,2\n\nx,Curve2\n5,6\nx,Curve1\n7,8\n")
-    series = rdio.read_format_a(path)
-    assert list(series) == ["Curve1", "Curve2", "Curve1#2"]
-    np.testing.assert_array_equal(series["Curve1"], [[2, 1], [1, 2]])  # digitising order kept
-    path.write_text("x,Curve1\n1,2,3\n")
-    with pytest.raises(rdio.ReferenceDataError, match="expected 2 fields"):
-        rdio.read_format_a(path)
-    with pytest.raises(rdio.ReferenceDataError, match="not found"):
-        rdio.read_format_a(tmp_path / "missing.csv")
-
-
-def test_read_format_b_drops_untimed_rows(tmp_path):
-    path = tmp_path / "b.csv"
-    path.write_text("Time (s),F43 (N),L43 (mm)\n0,1.5,0.1\n0.01,1.6,0.2\n,,\n,2.0,3.0\n")
-    df = rdio.read_format_b(path)
-    assert list(df.columns) == ["time_s", "F43_N", "L43_mm"]
-    assert len(df) == 2
-
-
 def test_reference_data_files():
-    root = reference_data_dir()
-    fp = rdio.ljh2010_failure_points(root)
+    fp = ljh2010.ljh2010_failure_points()
     # README: 7.433 ± 1.879 µm, 1028.1 ± 164.2 kPa; 6.291 ± 1.119 µm, 262.0 ± 54.7 kPa
     assert fp["active"].length_norm == pytest.approx(7.433 / 2.2, abs=2e-3)
     assert fp["active"].force_norm == pytest.approx(1028.1 / 200.0, abs=2e-3)
     assert fp["passive"].length_sd_norm == pytest.approx(1.119 / 2.2, abs=2e-3)
     assert fp["passive"].force_sd_norm == pytest.approx(54.7 / 200.0, abs=2e-3)
-    env = rdio.ljh2010_envelopes(root)
+    env = ljh2010.ljh2010_envelopes()
     assert all(np.all(np.diff(v[:, 0]) >= 0) for v in env.values())
-    assert rdio.hl2002_start_length_norm(root) == pytest.approx(0.9607448010823296, abs=0)
-    tr = rdio.hl2002_traces(root, 3, 3)
-    assert tr.time_s.size == rdio.HL2002_7A_ROWS
+    assert hl2002.hl2002_start_length_norm() == pytest.approx(0.9607448010823296, abs=0)
+    tr = hl2002.hl2002_traces(3, 3)
+    assert tr.time_s.size == hl2002.ROWS_7A
     assert tr.time_s[-1] == pytest.approx(14.99)
-    tr9 = rdio.hl2002_traces(root, 9, 3)
+    tr9 = hl2002.hl2002_traces(9, 3)
     assert tr9.active_length_mm[0] == pytest.approx(0.0, abs=0.2)
     assert tr9.active_length_mm[-1] == pytest.approx(9.0, abs=0.2)
-    with pytest.raises(rdio.ReferenceDataError):
-        rdio.hl2002_traces(root, 5, 3)
+    with pytest.raises(ReferenceDataError, match="no Herzog-Leonard 2002 trial"):
+        hl2002.hl2002_traces(5, 3)
+
+
+def test_experiment_reads_its_data_before_running(tmp_path):
+    """A broken override folder stops the run at once, naming the file (exit 2, one line)."""
+    from vexatlab.commands.experiment import command
+
+    ref = tmp_path / "ref"
+    (ref / "leonard2010").mkdir(parents=True)
+    (ref / "leonard2010" / ljh2010.MAIN).write_text("x,Curve1\n5.554,1028\n9.312,oops\n")
+    out = tmp_path / "out"
+    result = CliRunner().invoke(command, ["leonard-2010", "--out", str(out),
+                                          "--reference-data", str(ref)])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error")]
+    assert len(errors) == 1, result.output
+    assert f"{ref / 'leonard2010' / ljh2010.MAIN}:3: y value 'oops' is not a number" in errors[0]
+    assert not out.exists()
+
+
+def test_run_experiment_hands_the_parsed_reference_to_finalize(tmp_path):
+    seen = {}
+
+    def read_reference(root, specs):
+        seen["root"], seen["specs"] = root, specs
+        return {"n_files": len(data_files(root))}
+
+    def finalize(ctx):
+        seen["ctx"] = ctx
+        return common.Finalized(metrics=pd.DataFrame({"name": [], "status": []}))
+
+    fake = types.SimpleNamespace(
+        NAME="fake", TITLE="Fake", DESCRIPTION="A fake experiment without trials.",
+        trial_specs=lambda models, tendons: [], run_trial=None, finalize=finalize,
+        protocol=lambda options: {}, read_reference=read_reference,
+    )  # fmt: skip
+    manifest = common.run_experiment(fake, tmp_path / "out", jobs=1, progress=False)
+    assert seen["root"] == bundled_root() and seen["specs"] == []
+    assert seen["ctx"].reference == {"n_files": 24}
+    assert seen["ctx"].reference_data == bundled_root()
+    assert manifest["reference_data"] == reference_data_record()
+    assert manifest["reference_data"]["source"] == "bundled"

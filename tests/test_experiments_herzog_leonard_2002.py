@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.test_experiments_common import reference_data_dir
 from vexatlab.experiments import common
 from vexatlab.experiments import herzog_leonard_2002 as hl
-from vexatlab.experiments import reference_data_io as rdio
+from vexatlab.refdata.herzog_leonard2002 import hl2002_traces
 
 #: the spec table's "Slope used (mm/s)" column
 SPEC_SLOPES = {(3, 1): 3.095, (3, 2): 3.124, (3, 3): 3.110, (9, 1): 8.98, (9, 2): 9.01,
@@ -91,10 +90,9 @@ def test_rmse():
 
 
 def test_experimental_key_numbers_match_spec_table():
-    root = reference_data_dir()
     for speed, expected in hl.EXPERIMENT_TRIAL3.items():
         kp = hl.KEY_POINTS[(speed, 3)]
-        got = hl.experiment_metrics(rdio.hl2002_traces(root, speed, 3), kp, "active")
+        got = hl.experiment_metrics(hl2002_traces(speed, 3), kp, "active")
         for key, value in expected.items():
             assert got[f"exp_{key}"] == pytest.approx(value, abs=0.06), (speed, key)
 

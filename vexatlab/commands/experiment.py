@@ -2,7 +2,8 @@
 
 Each run writes into DIR one CSV per simulation (``simulations/``), ``metrics.csv``,
 ``manifest.json``, PNG figures and ``section.html`` (picked up by ``vexatlab report``).
-Finished simulations are cached in ``DIR/cache``; rerunning resumes.
+Finished simulations are cached in ``DIR/cache``; rerunning resumes. The experimental data
+come from the bundled reference data unless ``--reference-data DIR`` names another folder.
 """
 
 from __future__ import annotations
@@ -15,17 +16,14 @@ from pathlib import Path
 
 import click
 
+from vexatlab.commands._refdata import reference_data_error, reference_data_option
+
 #: experiment name -> module
 EXPERIMENTS: dict[str, str] = {
     "herzog-leonard-2002": "vexatlab.experiments.herzog_leonard_2002",
     "leonard-2010": "vexatlab.experiments.leonard_2010",
     "force-length": "vexatlab.experiments.force_length",
     "force-velocity": "vexatlab.experiments.force_velocity",
-}
-#: experiment name -> reference-data sub-folder it overlays
-REFERENCE_FOLDERS: dict[str, str] = {
-    "herzog-leonard-2002": "herzog-leonard2002",
-    "leonard-2010": "leonard2010",
 }
 MODELS = ("vexat", "hill")
 TENDONS = ("elastic", "rigid")
@@ -78,12 +76,7 @@ def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[i
     show_default=True,
     help="Comma-separated subset of elastic,rigid (leonard-2010: rigid only).",
 )
-@click.option(
-    "--reference-data",
-    type=click.Path(exists=True, file_okay=False, path_type=Path),
-    default=None,
-    help="Reference-data folder: overlay the experimental traces.",
-)
+@reference_data_option
 @click.option(
     "--jobs",
     type=click.IntRange(min=1),
@@ -141,13 +134,7 @@ def command(
         if "elastic" in tendon_list and tendons != "elastic,rigid":
             raise click.BadParameter("leonard-2010 has a rigid tendon only", param_hint="--tendons")
         tendon_list = ["rigid"]
-    needed = REFERENCE_FOLDERS.get(name)
-    if reference_data is not None and needed and not (reference_data / needed).is_dir():
-        raise click.BadParameter(
-            f"{reference_data} has no {needed}/ folder (the {name} data)",
-            param_hint="--reference-data",
-        )
-    from vexatlab.experiments import reference_data_io as rdio
+    from vexatlab.refdata import ReferenceDataError
 
     experiment = importlib.import_module(EXPERIMENTS[name])
     try:
@@ -162,8 +149,8 @@ def command(
             options=options,
             command=shlex.join(["vexatlab", *sys.argv[1:]]) if sys.argv else "",
         )
-    except rdio.ReferenceDataError as exc:
-        raise click.BadParameter(str(exc), param_hint="--reference-data") from None
+    except ReferenceDataError as exc:
+        raise reference_data_error(exc, reference_data) from None
     counts = manifest["counts"]
     click.echo(
         f"{name}: {counts['ok']}/{counts['total']} simulations ok "

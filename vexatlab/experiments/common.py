@@ -14,7 +14,11 @@ An experiment module provides
   ``name`` used for its CSV file);
 * ``run_trial(spec) -> vexatlab.study.TrialResult`` (module-level; runs in worker processes);
 * ``finalize(ctx: ExperimentContext) -> Finalized`` (metrics table, figures, notes);
-* ``protocol(options) -> dict`` (settings written to the manifest).
+* ``protocol(options) -> dict`` (settings written to the manifest);
+* optionally ``read_reference(root: Path, specs) -> object``: the experimental data it compares
+  with, parsed from the reference-data folder ``root`` (:mod:`vexatlab.refdata`) before any
+  trial runs, so that a missing or malformed file stops the run at once; ``finalize`` finds
+  it in ``ctx.reference``.
 
 References
 ----------
@@ -312,8 +316,10 @@ class ExperimentContext:
         One row per trial (spec fields + trial row + ``status``/``error``/``trial_id``).
     cache : TrialCache
         Trial cache; :meth:`arrays` loads a trial's table.
-    reference_data : Path or None
-        Reference-data root, when given.
+    reference_data : Path
+        The reference-data folder used (the bundled one unless overridden).
+    reference : object
+        What the experiment's ``read_reference`` returned (None if it has none).
     options : dict
         The experiment options.
     """
@@ -321,7 +327,8 @@ class ExperimentContext:
     out_dir: Path
     rows: list[dict[str, Any]]
     cache: TrialCache
-    reference_data: Path | None
+    reference_data: Path
+    reference: Any
     options: dict[str, Any]
     _arrays: dict[str, dict[str, NDArray]] = field(default_factory=dict, repr=False)
 
@@ -437,22 +444,36 @@ def run_experiment(
     """Run (or resume) one experiment into ``out_dir`` and write every output.
 
     Trials are cached in ``out_dir/cache``; a rerun computes only what is missing. A failing
-    simulation is recorded (``status = "failed"``, ``error``) and the rest completes.
+    simulation is recorded (``status = "failed"``, ``error``) and the rest completes. The
+    experimental data are read from ``reference_data`` (default: the bundled data) before any
+    trial runs; the manifest's ``reference_data`` says which
+    (:func:`vexatlab.refdata.reference_data_record`).
 
     Returns
     -------
     dict
         The manifest (also written to ``manifest.json``).
+
+    Raises
+    ------
+    vexatlab.refdata.ReferenceDataError
+        Before any trial runs (and before ``out_dir`` is created), if ``reference_data`` is
+        not a folder or a file the experiment needs is missing or malformed.
     """
+    from vexatlab.refdata import reference_data_record, reference_data_root
     from vexatlab.simulate import warm_up
     from vexatlab.study import run_trials
 
     started = time.perf_counter()
     started_utc = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     opts = dict(options or {})
     specs = experiment.trial_specs(models=list(models), tendons=list(tendons), **opts)
+    root = reference_data_root(reference_data)
+    reader = getattr(experiment, "read_reference", None)
+    reference = reader(root, specs) if reader is not None else None
+    reference_record = reference_data_record(reference_data)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     rows, counts = run_trials(
         specs,
         experiment.run_trial,
@@ -466,7 +487,8 @@ def run_experiment(
         out_dir=out_dir,
         rows=rows,
         cache=TrialCache(out_dir / "cache"),
-        reference_data=Path(reference_data) if reference_data else None,
+        reference_data=root,
+        reference=reference,
         options=opts | {"models": list(models), "tendons": list(tendons)},
     )
     files = write_simulation_tables(ctx)
@@ -493,7 +515,7 @@ def run_experiment(
         "experiment": experiment.NAME,
         "title": experiment.TITLE,
         "options": ctx.options | {"jobs": int(jobs)},
-        "reference_data": str(reference_data) if reference_data else None,
+        "reference_data": reference_record,
         "protocol": experiment.protocol(ctx.options),
         "protocol_version": PROTOCOL_VERSION,
         "simulator_keywords": sorted(simulator_keywords() or []) if _has_simulator() else None,

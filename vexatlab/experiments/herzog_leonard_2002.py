@@ -21,10 +21,10 @@ Protocol (spec experiments.md (a), ``runHerzogLeonard2002Simulations*.m``):
 Metrics per run: force before the ramp (t0 - 0.05 s), at the ramp end, peak, at the end of
 the record; for active runs the passive force at the end and the residual enhancement
 F_active(t_end) - F_passive(t_end); minimum stiffness during the ramp (the Hill model's
-negative stiffness), stiffness and damping at the ramp end; with reference data the force RMSE
-against the experimental trace over the ramp [t0, t1] and over the recovery [t1, t_off]. The
-experimental numbers are given beside ours (from the data when given, else the spec's table
-for trial 3).
+negative stiffness), stiffness and damping at the ramp end; the force RMSE against the
+experimental trace over the ramp [t0, t1] and over the recovery [t1, t_off]. The experimental
+numbers are given beside ours, computed from the recordings (the bundled reference data, or
+``--reference-data DIR``; :data:`EXPERIMENT_TRIAL3` is the spec's table of them for trial 3).
 
 References
 ----------
@@ -36,12 +36,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from vexatlab.experiments import common
+from vexatlab.refdata.herzog_leonard2002 import HL2002Traces, hl2002_traces
 from vexatlab.study import TrialResult
 
 NAME = "herzog-leonard-2002"
@@ -257,15 +259,30 @@ def rmse_N(t_model: np.ndarray, f_model: np.ndarray, t_exp: np.ndarray, f_exp: n
     return float(np.sqrt(np.mean(diff**2)))
 
 
-def _load_traces(ctx: common.ExperimentContext) -> dict[tuple[int, int], Any]:
-    if ctx.reference_data is None:
-        return {}
-    from vexatlab.experiments import reference_data_io as rdio
+def read_reference(
+    root: Path, specs: Sequence[Mapping[str, Any]]
+) -> dict[tuple[int, int], HL2002Traces]:
+    """The experimental traces of every (speed, trial) in ``specs``, from the folder ``root``.
 
-    out = {}
-    for speed, trial in {(int(r["speed_mm_per_s"]), int(r["trial"])) for r in ctx.rows}:
-        out[(speed, trial)] = rdio.hl2002_traces(ctx.reference_data, speed, trial)
-    return out
+    Parameters
+    ----------
+    root : Path
+        Reference-data folder (:func:`vexatlab.refdata.reference_data_root`).
+    specs : sequence of dict
+        The trial specs (:func:`trial_specs`).
+
+    Returns
+    -------
+    dict
+        ``(speed_mm_per_s, trial) -> HL2002Traces``.
+
+    Raises
+    ------
+    vexatlab.refdata.ReferenceDataError
+        If a recording is missing or malformed (the message names the file).
+    """
+    keys = sorted({(int(s["speed_mm_per_s"]), int(s["trial"])) for s in specs})
+    return {(speed, trial): hl2002_traces(speed, trial, root) for speed, trial in keys}
 
 
 def compute_metrics(ctx: common.ExperimentContext, traces: Mapping) -> pd.DataFrame:
@@ -292,8 +309,6 @@ def compute_metrics(ctx: common.ExperimentContext, traces: Mapping) -> pd.DataFr
             like_for_like = r["kind"] == "active" or trial == 3
             if like_for_like:
                 exp = experiment_metrics(traces[(speed, trial)], kp, r["kind"])
-        elif trial == 3 and r["kind"] == "active":
-            exp = {f"exp_{k}": v for k, v in EXPERIMENT_TRIAL3[speed].items()}
         r |= exp
         if "exp_force_end_N" in exp and r["kind"] == "active":
             r["exp_force_enhancement_end_N"] = exp["exp_force_end_N"] - exp[
@@ -399,7 +414,7 @@ def plot_trial(ctx: common.ExperimentContext, speed: int, trial: int, traces: Ma
 
 def finalize(ctx: common.ExperimentContext) -> common.Finalized:
     """Metrics, one figure per speed (trial 3, or the longest stretch run) and notes."""
-    traces = _load_traces(ctx)
+    traces: dict[tuple[int, int], HL2002Traces] = ctx.reference
     metrics = compute_metrics(ctx, traces)
     figures, notes, summary = [], [], {}
     speeds = sorted({int(r["speed_mm_per_s"]) for r in ctx.rows})

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
@@ -43,6 +44,7 @@ import numpy as np
 import pandas as pd
 
 from vexatlab.experiments import common
+from vexatlab.refdata.leonard2010 import FailurePoint, ljh2010_envelopes, ljh2010_failure_points
 from vexatlab.study import TrialResult
 
 NAME = "leonard-2010"
@@ -244,13 +246,36 @@ def annotations(spec: Mapping[str, Any], p: Any, arrays: Mapping[str, np.ndarray
     return row
 
 
+def read_reference(root: Path, specs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The Leonard et al. (2010) Fig. 2 data from the reference-data folder ``root``.
+
+    Parameters
+    ----------
+    root : Path
+        Reference-data folder (:func:`vexatlab.refdata.reference_data_root`).
+    specs : sequence of dict
+        The trial specs (unused: every run is compared with the same data).
+
+    Returns
+    -------
+    dict
+        ``"failure_points"`` (:func:`~vexatlab.refdata.leonard2010.ljh2010_failure_points`)
+        and ``"envelopes"`` (:func:`~vexatlab.refdata.leonard2010.ljh2010_envelopes`).
+
+    Raises
+    ------
+    vexatlab.refdata.ReferenceDataError
+        If a file is missing or malformed (the message names it).
+    """
+    return {
+        "failure_points": ljh2010_failure_points(root),
+        "envelopes": ljh2010_envelopes(root),
+    }
+
+
 def compute_metrics(ctx: common.ExperimentContext) -> pd.DataFrame:
     """One row per run, with the paper's values beside ours (and the data's failure points)."""
-    failure = None
-    if ctx.reference_data is not None:
-        from vexatlab.experiments import reference_data_io as rdio
-
-        failure = rdio.ljh2010_failure_points(ctx.reference_data)
+    failure: dict[str, FailurePoint] = ctx.reference["failure_points"]
     rows = []
     for r in ctx.rows:
         r = dict(r)
@@ -260,14 +285,13 @@ def compute_metrics(ctx: common.ExperimentContext) -> pd.DataFrame:
             r[f"paper_{key}"] = paper.get(key, float("nan"))
         mean = FAILURE_MEANS[r["kind"]]
         r["failure_length_norm"], r["failure_force_norm"] = mean
-        if failure is not None:
-            fp = failure[r["kind"]]
-            r |= {
-                "data_failure_length_norm": fp.length_norm,
-                "data_failure_length_sd_norm": fp.length_sd_norm,
-                "data_failure_force_norm": fp.force_norm,
-                "data_failure_force_sd_norm": fp.force_sd_norm,
-            }
+        fp = failure[r["kind"]]
+        r |= {
+            "data_failure_length_norm": fp.length_norm,
+            "data_failure_length_sd_norm": fp.length_sd_norm,
+            "data_failure_force_norm": fp.force_norm,
+            "data_failure_force_sd_norm": fp.force_sd_norm,
+        }
         rows.append(r)
     columns = [
         "name", "variant", "model", "titin", "kind", "slip_off_length_norm",
@@ -289,26 +313,18 @@ def plot(ctx: common.ExperimentContext, metrics: pd.DataFrame):
     """Fig. 10: force vs length with failure points and annotations; titin segment lengths."""
     plt = common.pyplot()
     fig, (ax, axt) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [3, 2]})
-    if ctx.reference_data is not None:
-        from vexatlab.experiments import reference_data_io as rdio
-
-        env = rdio.ljh2010_envelopes(ctx.reference_data)
-        for kind, color in (("active", "0.6"), ("passive", "0.8")):
-            lo_, hi_ = env[f"{kind}_lower"], env[f"{kind}_upper"]
-            x = np.linspace(max(lo_[0, 0], hi_[0, 0]), min(lo_[-1, 0], hi_[-1, 0]), 200)
-            ax.fill_between(x, np.interp(x, lo_[:, 0], lo_[:, 1]),
-                            np.interp(x, hi_[:, 0], hi_[:, 1]), color=color, alpha=0.5,
-                            lw=0, label=f"data {kind} ±SD (inset)")  # fmt: skip
-        fps = rdio.ljh2010_failure_points(ctx.reference_data)
-        for kind, fp in fps.items():
-            ax.errorbar([fp.length_norm], [fp.force_norm], xerr=[fp.length_sd_norm],
-                        yerr=[fp.force_sd_norm], color="k", capsize=3, lw=1,
-                        marker="+" if kind == "active" else "x", ms=9,
-                        label=f"data {kind} failure (mean ± SD)")  # fmt: skip
-    else:
-        for kind, (x, y) in FAILURE_MEANS.items():
-            ax.plot([x], [y], "k+" if kind == "active" else "kx", ms=10,
-                    label=f"{kind} failure (mean)")  # fmt: skip
+    env = ctx.reference["envelopes"]
+    for kind, color in (("active", "0.6"), ("passive", "0.8")):
+        lo_, hi_ = env[f"{kind}_lower"], env[f"{kind}_upper"]
+        x = np.linspace(max(lo_[0, 0], hi_[0, 0]), min(lo_[-1, 0], hi_[-1, 0]), 200)
+        ax.fill_between(x, np.interp(x, lo_[:, 0], lo_[:, 1]),
+                        np.interp(x, hi_[:, 0], hi_[:, 1]), color=color, alpha=0.5,
+                        lw=0, label=f"data {kind} ±SD (inset)")  # fmt: skip
+    for kind, fp in ctx.reference["failure_points"].items():
+        ax.errorbar([fp.length_norm], [fp.force_norm], xerr=[fp.length_sd_norm],
+                    yerr=[fp.force_sd_norm], color="k", capsize=3, lw=1,
+                    marker="+" if kind == "active" else "x", ms=9,
+                    label=f"data {kind} failure (mean ± SD)")  # fmt: skip
     for r in ctx.ok_rows():
         arr = ctx.arrays(r)
         p = parameters(r["variant"])

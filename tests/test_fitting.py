@@ -3,46 +3,17 @@
 from __future__ import annotations
 
 import json
-import os
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from vexatlab.fitting._data import ReferenceDataError, read_series_blocks, resolve_reference_data
+from vexatlab.refdata import bundled_root, reference_data_record
 
-
-def _reference_dir() -> Path | None:
-    env = os.environ.get("VEXATLAB_REFERENCE_DATA")
-    if env:
-        return Path(env) if Path(env).is_dir() else None
-    p = Path(__file__).resolve().parents[1].parent / "shared" / "reference-data"
-    return p if p.is_dir() else None
-
-
-REF = _reference_dir()
-needs_data = pytest.mark.skipif(REF is None, reason="reference data not available")
-
-
-# ---------------------------------------------------------------------------- readers
-
-
-def test_series_blocks_reader(tmp_path):
-    f = tmp_path / "a.csv"
-    f.write_text("x,5\n1,2\n3,4\n\nx,10\n5,6\n")
-    blocks = read_series_blocks(f)
-    assert list(blocks) == ["5", "10"]
-    np.testing.assert_array_equal(blocks["5"], [[1, 2], [3, 4]])
-    bad = tmp_path / "b.csv"
-    bad.write_text("1,2\n")
-    with pytest.raises(ReferenceDataError, match="before a header"):
-        read_series_blocks(bad)
-
-
-def test_missing_reference_folder_is_a_clear_error(tmp_path):
-    with pytest.raises(ReferenceDataError, match="not a directory"):
-        resolve_reference_data(tmp_path / "nope")
+#: the bundled reference data (the fits' default)
+REF = bundled_root()
 
 
 # ---------------------------------------------------------------------------- tendon damping
@@ -81,7 +52,6 @@ def test_tendon_damping_missing_load_is_reported(tmp_path):
         fit_tendon_damping(tmp_path, loads_N=(5.0, 15.0))
 
 
-@needs_data
 def test_tendon_damping_netti():
     from vexatlab.fitting.tendon_damping import fit_tendon_damping
 
@@ -113,7 +83,6 @@ def test_tendon_damping_netti():
 # ---------------------------------------------------------------------------- titin geometry
 
 
-@needs_data
 def test_titin_geometry_table2_and_scaling():
     from vexatlab.fitting.titin_geometry import fit_titin_geometry
 
@@ -147,7 +116,6 @@ def test_titin_geometry_table2_and_scaling():
     ) == pytest.approx((0.458333, 0.107358, 0.223577), abs=1e-6)
 
 
-@needs_data
 def test_titin_geometry_matches_cat_preset():
     from vexatlab.fitting.titin_geometry import fit_titin_geometry
     from vexatlab.presets import cat_soleus
@@ -168,7 +136,6 @@ def test_titin_scaling_rejects_bad_counts():
 # ---------------------------------------------------------------------------- passive f^PE
 
 
-@needs_data
 def test_passive_force_length_herzog_leonard():
     from vexatlab.fitting.passive_force_length import fit_passive_force_length
 
@@ -219,7 +186,7 @@ def test_passive_mapping_rejects_negative_lengths():
     from vexatlab.fitting import passive_force_length as pfl
 
     arch = dict(pfl.CAT_SOLEUS_ARCHITECTURE, optimal_fiber_length_m=-0.04)
-    hl = {"F49": np.ones(30), "L49": np.linspace(0, 9, 30)}
+    hl = {"F49_N": np.ones(30), "L49_mm": np.linspace(0, 9, 30)}
     with pytest.raises(ValueError, match="optimal_fiber_length_m = -0.04"):
         pfl.herzog_leonard_passive_points(hl, arch)
 
@@ -227,18 +194,17 @@ def test_passive_mapping_rejects_negative_lengths():
 # ---------------------------------------------------------------------------- CLI
 
 
-@needs_data
 def test_cli_fit_tendon_damping_writes_loadable_outputs(tmp_path):
     from vexatlab.cli import main
     from vexatlab.params import MuscleParameters
     from vexatlab.presets import cat_soleus
 
-    res = CliRunner().invoke(
-        main, ["fit", "tendon-damping", "--reference-data", str(REF), "--out", str(tmp_path)]
-    )
+    res = CliRunner().invoke(main, ["fit", "tendon-damping", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
     p = MuscleParameters.from_toml(tmp_path / "tendon_damping.toml")
     report = json.loads((tmp_path / "tendon_damping.json").read_text())
+    assert report["inputs"]["reference_data"] == reference_data_record()  # bundled by default
+    assert report["inputs"]["reference_data"]["source"] == "bundled"
     u = report["result"]["tendon_damping_linear_s"]
     assert p.architecture.tendon_damping_linear_s == u
     assert p.replace(tendon_damping_linear_s=0.0565) == cat_soleus()
@@ -249,16 +215,13 @@ def test_cli_fit_tendon_damping_writes_loadable_outputs(tmp_path):
     assert (tmp_path / "tendon_damping.png").read_bytes()[:4] == b"\x89PNG"
 
 
-@needs_data
 def test_cli_fit_passive_and_titin(tmp_path):
     from vexatlab.cli import main
     from vexatlab.params import MuscleParameters
     from vexatlab.presets import cat_soleus
 
     for sub in ("passive-force-length", "titin-geometry"):
-        res = CliRunner().invoke(
-            main, ["fit", sub, "--reference-data", str(REF), "--out", str(tmp_path)]
-        )
+        res = CliRunner().invoke(main, ["fit", sub, "--out", str(tmp_path)])
         assert res.exit_code == 0, res.output
     ref = cat_soleus()
     p = MuscleParameters.from_toml(tmp_path / "passive_force_length.toml")
@@ -289,7 +252,29 @@ def test_cli_bad_reference_folder_exit_2(tmp_path):
         ],
     )
     assert res.exit_code == 2
-    assert "not a directory" in res.output
+    assert f"{tmp_path / 'none'}: reference-data folder not found" in res.output
+    assert not (tmp_path / "tendon_damping.toml").exists()
+
+
+def test_cli_fit_override_folder_is_used_and_recorded(tmp_path):
+    from vexatlab.cli import main
+
+    copy = tmp_path / "ref"
+    shutil.copytree(REF, copy)
+    args = ["fit", "tendon-damping", "--reference-data", str(copy), "--out", str(tmp_path / "o")]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 0, res.output
+    report = json.loads((tmp_path / "o" / "tendon_damping.json").read_text())
+    record = report["inputs"]["reference_data"]
+    assert record["source"] == "directory" and record["path"] == str(copy.resolve())
+    assert record["sha256"] == reference_data_record()["sha256"]  # a byte-identical copy
+    # a corrupt cell in the override is a one-line error naming the file and the line
+    bad = copy / "netti1996" / "Netti1996Figure9.csv"
+    bad.write_text(bad.read_text().replace("\n", "\n1.0,x1\n", 1))
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 2, res.output
+    assert f"{bad}:2: y value 'x1' is not a number" in res.output
+    assert "Traceback" not in res.output
 
 
 def test_cli_bad_params_file_exit_2(tmp_path):
@@ -331,7 +316,6 @@ def test_rigid_tendon_passive_refit_matches_the_rt_preset():
     assert fit.residual_rms < 1e-3
 
 
-@needs_data
 def test_max_isometric_force_from_herzog_leonard():
     from vexatlab.fitting.max_isometric_force import fit_max_isometric_force
     from vexatlab.presets import cat_soleus

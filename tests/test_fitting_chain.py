@@ -7,17 +7,14 @@ import json
 import pytest
 from click.testing import CliRunner
 
-from tests.test_fitting import REF, needs_data
 
-
-@needs_data
 def test_fit_all_reproduces_the_presets(tmp_path):
     from vexatlab.cli import main
     from vexatlab.params import MuscleParameters
     from vexatlab.presets import cat_soleus
 
     res = CliRunner().invoke(
-        main, ["fit", "all", "--reference-data", str(REF), "--out", str(tmp_path)]
+        main, ["fit", "all", "--out", str(tmp_path)]
     )
     assert res.exit_code == 0, res.output
     assert "all fitted values within tolerance" in res.output

@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from tests.test_fitting import REF, needs_data
+from tests.test_fitting import REF
 from vexatlab.fitting import crossbridge as xb
 
 
-@needs_data
 @pytest.mark.parametrize(
     "tendon, expected",
     [
@@ -30,10 +29,10 @@ def test_fig12_fit_matches_the_reference(tendon, expected):
 
 
 def _fig3_data():
-    from vexatlab.fitting._data import read_series_blocks
+    from vexatlab.refdata import read_format_a
 
-    g = read_series_blocks(REF / xb.FILES["fig3_gain"])["Curve1"]
-    p = read_series_blocks(REF / xb.FILES["fig3_phase"])["Curve1"]
+    g = read_format_a(REF / xb.FILES["fig3_gain"])["Curve1"]
+    p = read_format_a(REF / xb.FILES["fig3_phase"])["Curve1"]
     f = np.arange(4.0, 91.0)
     gs, ps = g[np.argsort(g[:, 0])], p[np.argsort(p[:, 0])]
     G = np.interp(f, gs[:, 0], gs[:, 1]) * 1000
@@ -46,7 +45,6 @@ def _fig3_data():
     return g, p, errors
 
 
-@needs_data
 def test_fig3_spring_damper_is_the_minimum_of_the_reference_objective():
     """The reference hands r_i = e_i/N to lsqnonlin, which minimises sum r_i^2 (quartic)."""
     g, p, errors = _fig3_data()
@@ -66,7 +64,6 @@ def test_fig3_spring_damper_is_the_minimum_of_the_reference_objective():
     assert np.mean(errors(3529.57, 8.93694)) < np.mean(errors(k, d))
 
 
-@needs_data
 @pytest.mark.parametrize("tendon", ["elastic", "rigid"])
 def test_fig3_fit_within_one_percent(tendon):
     # measured 74.464 / 0.15472 (ET) and 59.072 / 0.15337 (RT); the reference's parameter
@@ -96,7 +93,6 @@ def test_target_stiffer_than_the_tendon_is_rejected():
         xb.crossbridge_from_impedance(p, -1.0, 10.0)
 
 
-@needs_data
 def test_cli_fit_crossbridge(tmp_path):
     from vexatlab.cli import main
     from vexatlab.params import MuscleParameters
@@ -129,7 +125,6 @@ def test_cli_fit_crossbridge(tmp_path):
     assert abs(rep["expected"]["crossbridge_stiffness_norm"]["relative_error"]) < 0.01
 
 
-@needs_data
 def test_cli_fit_crossbridge_fig3_reports_the_objective(tmp_path):
     from vexatlab.cli import main
 

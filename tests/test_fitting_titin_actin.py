@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from tests.test_fitting import REF, needs_data
+from tests.test_fitting import REF
 from vexatlab.fitting import titin_actin as ta
 from vexatlab.fitting.crossbridge import prefit_parameters
 
@@ -50,7 +50,6 @@ def test_bad_q_and_beta_are_rejected():
         prob.parameters(0.5, -3.0)
 
 
-@needs_data
 def test_fit_elastic_beta_matches_the_paper():
     fit = ta.fit_titin_actin(REF, tendon="elastic")
     assert fit.titin_actin_damping_active_max == pytest.approx(71.9, rel=0.05)
@@ -59,13 +58,12 @@ def test_fit_elastic_beta_matches_the_paper():
     assert len(fit.evaluations) < 30
 
 
-@needs_data
 def test_cli_fit_titin_actin_writes_outputs(tmp_path):
     from vexatlab.cli import main
     from vexatlab.params import MuscleParameters
 
     res = CliRunner().invoke(
-        main, ["fit", "titin-actin", "--reference-data", str(REF), "--out", str(tmp_path)]
+        main, ["fit", "titin-actin", "--out", str(tmp_path)]
     )
     assert res.exit_code == 0, res.output
     p = MuscleParameters.from_toml(tmp_path / "titin_actin_ET.toml")

@@ -1,8 +1,7 @@
 """`vexatlab fit ...`: the model-fitting chain of the paper's Appendix B (issue 6).
 
-Every subcommand reads the digitised reference data from ``--reference-data DIR`` (default:
-``$VEXATLAB_REFERENCE_DATA`` or ``<repo>/../shared/reference-data``; the project never copies
-the data), and writes into ``--out DIR``:
+Every subcommand reads the digitised reference data shipped with vexatlab, or the folder
+``--reference-data DIR`` laid out the same way, and writes into ``--out DIR``:
 
 * ``<fit>.toml`` — a complete parameter set (the base set with the fitted values applied),
   loadable by ``MuscleParameters.from_toml`` and every ``--params`` option;
@@ -19,20 +18,7 @@ from typing import Any
 
 import click
 
-_REF_HELP = (
-    "Folder laid out like shared/reference-data [default: $VEXATLAB_REFERENCE_DATA or "
-    "<repo>/../shared/reference-data]."
-)
-
-
-def _reference_option(f):
-    return click.option(
-        "--reference-data",
-        "reference_data",
-        type=click.Path(file_okay=False, path_type=Path),
-        default=None,
-        help=_REF_HELP,
-    )(f)
+from vexatlab.commands._refdata import reference_data_option
 
 
 def _out_option(f):
@@ -116,7 +102,7 @@ def write_fit_outputs(
     files: list[dict],
     figure,
     expected: dict[str, float] | None = None,
-    reference_data: Path | None = None,
+    reference_record: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write ``<name>.toml``, ``<name>.json`` and ``<name>.png`` into ``out_dir``."""
     from vexatlab.fitting._io import atomic_write_json, provenance, save_png
@@ -134,7 +120,7 @@ def write_fit_outputs(
         "inputs": {
             **inputs,
             "base_parameters": base_label,
-            "reference_data": str(reference_data) if reference_data else None,
+            "reference_data": reference_record,
         },
         "data_files": files,
         "result": result,
@@ -166,10 +152,10 @@ def command() -> None:
 
 
 def run_tendon_damping(reference_data, out_dir, params_file, tendon) -> dict:
-    from vexatlab.fitting._data import resolve_reference_data
     from vexatlab.fitting.tendon_damping import fit_tendon_damping, plot_tendon_damping
+    from vexatlab.refdata import reference_data_record, reference_data_root
 
-    root = resolve_reference_data(reference_data)
+    root = reference_data_root(reference_data)
     fit = fit_tendon_damping(root)
     base, label = _base_params(params_file, tendon)
     expected = {"tendon_damping_linear_s": 0.05658}
@@ -184,7 +170,7 @@ def run_tendon_damping(reference_data, out_dir, params_file, tendon) -> dict:
         files=fit.files,
         figure=plot_tendon_damping(fit),
         expected=expected,
-        reference_data=root,
+        reference_record=reference_data_record(reference_data),
     )
     _echo_summary(
         "tendon-damping", paths, {"tendon_damping_linear_s": fit.tendon_damping_linear_s}, expected
@@ -193,7 +179,7 @@ def run_tendon_damping(reference_data, out_dir, params_file, tendon) -> dict:
 
 
 @command.command(name="tendon-damping")
-@_reference_option
+@reference_data_option
 @_out_option
 @_base_options
 @_usage_errors
@@ -206,10 +192,10 @@ def tendon_damping_cmd(reference_data, out_dir, params_file, tendon) -> None:
 
 
 def run_titin_geometry(reference_data, out_dir, params_file, tendon, animal="cat") -> dict:
-    from vexatlab.fitting._data import resolve_reference_data
     from vexatlab.fitting.titin_geometry import fit_titin_geometry, plot_titin_geometry
+    from vexatlab.refdata import reference_data_record, reference_data_root
 
-    root = resolve_reference_data(reference_data)
+    root = reference_data_root(reference_data)
     fit = fit_titin_geometry(root)
     base, label = _base_params(params_file, tendon)
     human = fit.table2()["human"]
@@ -267,7 +253,7 @@ def run_titin_geometry(reference_data, out_dir, params_file, tendon, animal="cat
         files=fit.files,
         figure=plot_titin_geometry(fit),
         expected=expected,
-        reference_data=root,
+        reference_record=reference_data_record(reference_data),
     )
     click.echo("fit titin-geometry: Table 2 (A, b normalised by the optimal sarcomere length)")
     for a, segs in fit.table2().items():
@@ -281,7 +267,7 @@ def run_titin_geometry(reference_data, out_dir, params_file, tendon, animal="cat
 
 
 @command.command(name="titin-geometry")
-@_reference_option
+@reference_data_option
 @_out_option
 @_base_options
 @_usage_errors
@@ -306,14 +292,14 @@ def _architecture_for_data(base) -> dict:
 
 
 def run_passive_force_length(reference_data, out_dir, params_file, tendon) -> dict:
-    from vexatlab.fitting._data import resolve_reference_data
     from vexatlab.fitting.passive_force_length import (
         fit_passive_force_length,
         fit_rigid_tendon_passive,
         plot_passive_force_length,
     )
+    from vexatlab.refdata import reference_data_record, reference_data_root
 
-    root = resolve_reference_data(reference_data)
+    root = reference_data_root(reference_data)
     base, label = _base_params(params_file, tendon)
     arch = _architecture_for_data(base)
     fit = fit_passive_force_length(root, architecture=arch)
@@ -358,17 +344,17 @@ def run_passive_force_length(reference_data, out_dir, params_file, tendon) -> di
         files=fit.files,
         figure=plot_passive_force_length(fit),
         expected=expected_out,
-        reference_data=root,
+        reference_record=reference_data_record(reference_data),
     )
     _echo_summary(f"passive-force-length ({base.tendon} tendon)", paths, values, expected)
     return {"fit": fit, "paths": paths}
 
 
 def run_max_isometric_force(reference_data, out_dir, params_file, tendon) -> dict:
-    from vexatlab.fitting._data import resolve_reference_data
     from vexatlab.fitting.max_isometric_force import EXPECTED_N, fit_max_isometric_force
+    from vexatlab.refdata import reference_data_record, reference_data_root
 
-    root = resolve_reference_data(reference_data)
+    root = reference_data_root(reference_data)
     base, label = _base_params(params_file, tendon)
     fit = fit_max_isometric_force(root, architecture=_architecture_for_data(base))
     expected = {"max_isometric_force_N": EXPECTED_N}
@@ -383,7 +369,7 @@ def run_max_isometric_force(reference_data, out_dir, params_file, tendon) -> dic
         files=fit.files,
         figure=_plot_fiso(root, fit),
         expected=expected,
-        reference_data=root,
+        reference_record=reference_data_record(reference_data),
     )
     _echo_summary(
         "max-isometric-force", paths, {"max_isometric_force_N": fit.max_isometric_force_N}, expected
@@ -397,12 +383,12 @@ def _plot_fiso(root, fit):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from vexatlab.fitting._data import read_herzog_leonard_2002
     from vexatlab.fitting.passive_force_length import FILES
+    from vexatlab.refdata import read_format_b, reference_file
 
-    hl = read_herzog_leonard_2002(Path(root) / FILES["herzog_leonard_2002_fig6_7a"])
+    hl = read_format_b(reference_file(root, FILES["herzog_leonard_2002_fig6_7a"]))
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    ax.plot(hl["time_s"], hl["F43"], "-", lw=1, label="F43 (isometric, 0 mm)")
+    ax.plot(hl["time_s"], hl["F43_N"], "-", lw=1, label="F43 (isometric, 0 mm)")
     ax.axhline(
         fit.peak_isometric_force_N,
         color="C1",
@@ -424,7 +410,7 @@ def _plot_fiso(root, fit):
 
 
 @command.command(name="max-isometric-force")
-@_reference_option
+@reference_data_option
 @_out_option
 @_base_options
 @_usage_errors
@@ -435,7 +421,7 @@ def max_isometric_force_cmd(reference_data, out_dir, params_file, tendon) -> Non
 
 
 @command.command(name="passive-force-length")
-@_reference_option
+@reference_data_option
 @_out_option
 @_base_options
 @_usage_errors
@@ -454,10 +440,10 @@ def main_argv() -> list[str]:  # pragma: no cover - helper for the JSON "command
 
 
 def run_crossbridge(reference_data, out_dir, params_file, tendon, figure, prefit: bool = True):
-    from vexatlab.fitting._data import resolve_reference_data
     from vexatlab.fitting.crossbridge import EXPECTED, fit_crossbridge, plot_crossbridge
+    from vexatlab.refdata import reference_data_record, reference_data_root
 
-    root = resolve_reference_data(reference_data)
+    root = reference_data_root(reference_data)
     base, label = _base_params(params_file, tendon)
     # the impedance is matched with the reference's pre-fit model unless a file is given
     model_params = base if params_file is not None or not prefit else None
@@ -484,7 +470,7 @@ def run_crossbridge(reference_data, out_dir, params_file, tendon, figure, prefit
         files=fit.files,
         figure=plot_crossbridge(fit),
         expected=expected,
-        reference_data=root,
+        reference_record=reference_data_record(reference_data),
     )
     _echo_summary(
         f"crossbridge ({figure}, {base.tendon} tendon)",
@@ -499,7 +485,7 @@ def run_crossbridge(reference_data, out_dir, params_file, tendon, figure, prefit
 
 
 @command.command(name="crossbridge")
-@_reference_option
+@reference_data_option
 @_out_option
 @_base_options
 @click.option(
@@ -521,10 +507,10 @@ def crossbridge_cmd(reference_data, out_dir, params_file, tendon, figure) -> Non
 
 
 def run_titin_actin(reference_data, out_dir, params_file, tendon, fit_q, curve_q) -> dict:
-    from vexatlab.fitting._data import resolve_reference_data
     from vexatlab.fitting.titin_actin import EXPECTED, fit_titin_actin, plot_titin_actin
+    from vexatlab.refdata import reference_data_record, reference_data_root
 
-    root = resolve_reference_data(reference_data)
+    root = reference_data_root(reference_data)
     base, label = _base_params(params_file, tendon)
     model_params = base if params_file is not None else None
     fit = fit_titin_actin(
@@ -553,7 +539,7 @@ def run_titin_actin(reference_data, out_dir, params_file, tendon, fit_q, curve_q
         files=fit.files,
         figure=plot_titin_actin(fit),
         expected=expected,
-        reference_data=root,
+        reference_record=reference_data_record(reference_data),
     )
     values = {"titin_actin_damping_active_max": fit.titin_actin_damping_active_max}
     if fit_q:
@@ -568,7 +554,7 @@ def run_titin_actin(reference_data, out_dir, params_file, tendon, fit_q, curve_q
 
 
 @command.command(name="titin-actin")
-@_reference_option
+@reference_data_option
 @_out_option
 @_base_options
 @click.option(
@@ -596,7 +582,7 @@ def titin_actin_cmd(reference_data, out_dir, params_file, tendon, fit_q, curve_q
 
 
 @command.command(name="all")
-@_reference_option
+@reference_data_option
 @_out_option
 @click.option(
     "--tendons",

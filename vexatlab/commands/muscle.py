@@ -201,7 +201,7 @@ def new_cmd(
 def from_opensim_cmd(model_file, muscle, out, tendon, model, use_opensim_defaults) -> None:
     """Read a Millard2012EquilibriumMuscle or Thelen2003Muscle from MODEL_FILE (.osim, plain
     XML; no OpenSim needed) and map its properties onto a vexatlab parameter set."""
-    from vexatlab.fitting._data import file_record
+    from vexatlab.fitting._io import file_record
     from vexatlab.muscle_io import muscle_parameters_from_osim
 
     params, m = muscle_parameters_from_osim(

@@ -7,6 +7,7 @@
 * :mod:`~vexatlab.fitting.titin_actin` — β_A^PEVK (and Q) from Herzog & Leonard 2002.
 * :mod:`~vexatlab.fitting.architecture` — a parameter set from five architectural numbers.
 
-Each fit reads the reference data from a folder given by the caller (the project never copies
-it) and returns a frozen result object with ``to_dict()`` and ``parameter_updates()``.
+Each fit reads the reference data (:mod:`vexatlab.refdata`: the bundled data, or a folder
+given by the caller) and returns a frozen result object with ``to_dict()`` and
+``parameter_updates()``.
 """

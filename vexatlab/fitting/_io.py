@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import platform
@@ -15,7 +16,37 @@ import numpy as np
 
 from vexatlab._io import atomic_write_bytes, atomic_write_text
 
-__all__ = ["atomic_write_bytes", "atomic_write_json", "atomic_write_text", "provenance", "save_png"]
+__all__ = [
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "atomic_write_text",
+    "file_record",
+    "provenance",
+    "save_png",
+]
+
+
+def file_record(
+    path: str | os.PathLike[str], root: str | os.PathLike[str] | None = None
+) -> dict[str, Any]:
+    """Provenance record of an input file: path (relative to ``root`` if given), size, SHA-256.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    root : path-like, optional
+        Folder the recorded path is relative to (e.g. the reference-data folder).
+
+    Returns
+    -------
+    dict
+        ``file``, ``bytes`` and ``sha256``.
+    """
+    p = Path(path)
+    data = p.read_bytes()
+    rel = p.relative_to(root).as_posix() if root is not None else str(p)
+    return {"file": rel, "bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
 
 
 def _jsonable(obj: Any) -> Any:

@@ -22,8 +22,8 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from vexatlab.fitting._data import resolve_reference_data
 from vexatlab.fitting._io import atomic_write_json, provenance, save_png
+from vexatlab.refdata import reference_data_record, reference_data_root
 
 __all__ = ["TOLERANCES", "fit_all"]
 
@@ -70,7 +70,7 @@ def fit_all(
     from vexatlab.fitting.titin_geometry import fit_titin_geometry, plot_titin_geometry
     from vexatlab.presets import cat_soleus
 
-    root = resolve_reference_data(reference_data)
+    root = reference_data_root(reference_data)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files: dict[str, dict] = {}
@@ -97,7 +97,10 @@ def fit_all(
 
     summary: dict = {
         "fit": "all",
-        "inputs": {"reference_data": str(root), "tendons": list(tendons)},
+        "inputs": {
+            "reference_data": reference_data_record(reference_data),
+            "tendons": list(tendons),
+        },
         "steps": {
             "passive_force_length": passive.to_dict(),
             "tendon_damping": damping.to_dict(),

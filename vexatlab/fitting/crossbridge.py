@@ -40,7 +40,13 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq, least_squares
 
-from vexatlab.fitting._data import file_record, read_series_blocks, reference_file
+from vexatlab.fitting._io import file_record
+from vexatlab.refdata import (
+    ReferenceDataError,
+    read_format_a,
+    reference_data_root,
+    reference_file,
+)
 
 __all__ = [
     "EXPECTED",
@@ -315,7 +321,7 @@ def crossbridge_from_impedance(
 
 
 def fit_crossbridge(
-    reference_data: str | Path,
+    reference_data: str | Path | None = None,
     tendon: str = "elastic",
     figure: str = "fig12",
     params=None,
@@ -325,7 +331,8 @@ def fit_crossbridge(
 
     Parameters
     ----------
-    reference_data : path
+    reference_data : path-like, optional
+        Reference-data folder (default: the bundled data).
     tendon : {"elastic", "rigid"}
     figure : {"fig12", "fig3"}
     params : MuscleParameters, optional
@@ -336,7 +343,7 @@ def fit_crossbridge(
         raise ValueError(f"figure = {figure!r}; allowed values: fig12, fig3")
     if tendon not in ("elastic", "rigid"):
         raise ValueError(f"tendon = {tendon!r}; allowed values: elastic, rigid")
-    root = Path(reference_data)
+    root = reference_data_root(reference_data)
     p = prefit_parameters(tendon) if params is None else params
     if p.tendon != tendon:
         p = dataclasses.replace(p, tendon=tendon)
@@ -345,9 +352,10 @@ def fit_crossbridge(
             reference_file(root, FILES["fig12_stiffness"]),
             reference_file(root, FILES["fig12_damping"]),
         ]
-        ks, ds = (read_series_blocks(q) for q in paths)
-        if "Curve1" not in ks or "Curve1" not in ds:
-            raise ValueError("Kirsch Fig. 12: soleus series 'Curve1' missing")
+        ks, ds = (read_format_a(q) for q in paths)
+        for q, blocks in zip(paths, (ks, ds), strict=True):
+            if "Curve1" not in blocks:
+                raise ReferenceDataError(f"{q}: no soleus series 'Curve1' (Kirsch Fig. 12)")
         k_mt, d_mt, info = fig12_targets(ks["Curve1"], ds["Curve1"], force_N)
         data = {"stiffness": ks["Curve1"], "damping": ds["Curve1"]}
     else:
@@ -355,9 +363,10 @@ def fit_crossbridge(
             reference_file(root, FILES["fig3_gain"]),
             reference_file(root, FILES["fig3_phase"]),
         ]
-        gs, ps = (read_series_blocks(q) for q in paths)
-        if "Curve1" not in gs or "Curve1" not in ps:
-            raise ValueError("Kirsch Fig. 3: 1.6 mm / 90 Hz series 'Curve1' missing")
+        gs, ps = (read_format_a(q) for q in paths)
+        for q, blocks in zip(paths, (gs, ps), strict=True):
+            if "Curve1" not in blocks:
+                raise ReferenceDataError(f"{q}: no 1.6 mm / 90 Hz series 'Curve1' (Kirsch Fig. 3)")
         k_mt, d_mt, info = fig3_spring_damper(gs["Curve1"], ps["Curve1"])
         data = {"gain": gs["Curve1"], "phase": ps["Curve1"]}
     kx, bx, op = crossbridge_from_impedance(p, k_mt, d_mt, force_N)

@@ -28,12 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from vexatlab.fitting._data import file_record, read_herzog_leonard_2002, reference_file
+from vexatlab.fitting._io import file_record
 from vexatlab.fitting.passive_force_length import (
     CAT_SOLEUS_ARCHITECTURE,
     FILES,
     tendon_force_length_curve_2019,
 )
+from vexatlab.refdata import read_format_b, reference_data_root, reference_file
 
 __all__ = ["MaxIsometricForceFit", "PASSIVE_ROWS_1_BASED", "fit_max_isometric_force"]
 
@@ -65,14 +66,14 @@ class MaxIsometricForceFit:
 
 
 def fit_max_isometric_force(
-    reference_data: str | Path, architecture: dict | None = None
+    reference_data: str | Path | None = None, architecture: dict | None = None
 ) -> MaxIsometricForceFit:
     """f_o^M [N] from the 0 mm isometric trial and the passive tail record."""
     arch = dict(CAT_SOLEUS_ARCHITECTURE if architecture is None else architecture)
-    root = Path(reference_data)
+    root = reference_data_root(reference_data)
     path = reference_file(root, FILES["herzog_leonard_2002_fig6_7a"])
-    hl = read_herzog_leonard_2002(path, include_untimed=True)
-    f43, l43, f50, l50 = hl["F43"], hl["L43"], hl["F50"], hl["L50"]
+    hl = read_format_b(path, include_untimed=True)
+    f43, l43, f50, l50 = hl["F43_N"], hl["L43_mm"], hl["F50_N"], hl["L50_mm"]
     lo = arch["optimal_fiber_length_m"]
     lts = arch["tendon_slack_length_m"]
     h = lo * math.sin(arch["pennation_angle_rad"])

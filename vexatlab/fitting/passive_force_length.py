@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from vexatlab.fitting._data import file_record, read_herzog_leonard_2002, reference_file
+from vexatlab.fitting._io import file_record
+from vexatlab.refdata import read_format_b, reference_data_root, reference_file
 
 __all__ = [
     "CAT_SOLEUS_ARCHITECTURE",
@@ -137,8 +138,8 @@ def herzog_leonard_passive_points(
     e_o = arch["tendon_strain_at_one_norm_force"]
     fiso = arch["max_isometric_force_N"]
     h = lo * math.sin(alpha_o)
-    force = hl["F49"]
-    length_mm = hl["L49"]
+    force = hl["F49_N"]
+    length_mm = hl["L49_mm"]
     above = np.flatnonzero(length_mm > 1.0)
     if above.size == 0:
         raise ValueError("Herzog & Leonard 2002 L49: no sample above 1 mm")
@@ -206,7 +207,7 @@ class PassiveForceLengthFit:
 
 
 def fit_passive_force_length(
-    reference_data: str | Path,
+    reference_data: str | Path | None = None,
     architecture: dict | None = None,
     elastic_tendon: bool = True,
     start: tuple[float, float] = (1.0, 0.7),
@@ -216,8 +217,8 @@ def fit_passive_force_length(
 
     Parameters
     ----------
-    reference_data : path
-        Reference-data folder.
+    reference_data : path-like, optional
+        Reference-data folder (default: the bundled data).
     architecture : dict, optional
         Musculotendon numbers used for the data mapping (keys of
         :data:`CAT_SOLEUS_ARCHITECTURE`); default: the cat soleus.
@@ -232,9 +233,9 @@ def fit_passive_force_length(
     PassiveForceLengthFit
         Expected (spec §4.5): slack 0.871524586, toe 1.386577198, k_toe 3.883098448.
     """
-    root = Path(reference_data)
+    root = reference_data_root(reference_data)
     path = reference_file(root, FILES["herzog_leonard_2002_fig6_7a"])
-    hl = read_herzog_leonard_2002(path)
+    hl = read_format_b(path)
     arch = dict(CAT_SOLEUS_ARCHITECTURE if architecture is None else architecture)
     points, rows = herzog_leonard_passive_points(hl, arch, elastic_tendon)
 

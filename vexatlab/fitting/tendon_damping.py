@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vexatlab.fitting._data import file_record, read_series_blocks, reference_file
+from vexatlab.fitting._io import file_record
+from vexatlab.refdata import read_format_a, reference_data_root, reference_file
 
 __all__ = ["FILES", "TendonDampingFit", "fit_tendon_damping", "plot_tendon_damping"]
 
@@ -101,7 +102,7 @@ def _series_for_load(blocks: dict[str, np.ndarray], load_N: float, name: str) ->
 
 
 def fit_tendon_damping(
-    reference_data: str | Path,
+    reference_data: str | Path | None = None,
     loads_N: tuple[float, ...] = LOADS_N,
     frequencies_Hz: tuple[float, ...] = FREQUENCIES_HZ,
 ) -> TendonDampingFit:
@@ -109,8 +110,8 @@ def fit_tendon_damping(
 
     Parameters
     ----------
-    reference_data : path
-        The reference-data folder (``netti1996/`` inside it).
+    reference_data : path-like, optional
+        Reference-data folder (default: the bundled data).
     loads_N : tuple of float
         Static loads used (series labels of Figs. 5 and 9), [N].
     frequencies_Hz : tuple of float
@@ -121,11 +122,11 @@ def fit_tendon_damping(
     TendonDampingFit
         Expected U = 0.05658 s (spec (d)); the paper rounds to 0.057.
     """
-    root = Path(reference_data)
+    root = reference_data_root(reference_data)
     paths = {k: reference_file(root, v) for k, v in FILES.items()}
-    fig5 = read_series_blocks(paths["storage_modulus_vs_frequency"])
-    fig7 = read_series_blocks(paths["storage_modulus_vs_load"])
-    fig9 = read_series_blocks(paths["loss_modulus_vs_frequency"])
+    fig5 = read_format_a(paths["storage_modulus_vs_frequency"])
+    fig7 = read_format_a(paths["storage_modulus_vs_load"])
+    fig9 = read_format_a(paths["loss_modulus_vs_frequency"])
     if "10Hz" not in fig7:
         raise ValueError(f"Netti Fig. 7: series '10Hz' missing (labels {list(fig7)})")
     scale = float(np.max(fig7["10Hz"][:, 1]))

@@ -41,7 +41,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from vexatlab.fitting._data import file_record, read_herzog_leonard_2002, reference_file
+from vexatlab.fitting._io import file_record
+from vexatlab.refdata import read_format_b, reference_data_root, reference_file
 
 __all__ = [
     "FILES",
@@ -55,7 +56,7 @@ __all__ = [
 FILES = {"herzog_leonard_2002_fig7b": "herzog-leonard2002/dataHerzogLeonard2002Figure7B.csv"}
 #: Fig. 7B trial 3 key points (spec experiments.md (a)); times in s, lengths in mm, force in N.
 TRIAL = {
-    "force_column": "F57",
+    "force_column": "F57_N",
     "stim_on_s": 0.99,
     "stim_off_s": 8.52,
     "ramp_start_s": 2.39,
@@ -220,7 +221,7 @@ def _default_params(tendon: str):
 
 
 def fit_titin_actin(
-    reference_data: str | Path,
+    reference_data: str | Path | None = None,
     tendon: str = "elastic",
     params=None,
     curve_q: float = 0.625,
@@ -236,7 +237,8 @@ def fit_titin_actin(
 
     Parameters
     ----------
-    reference_data : path
+    reference_data : path-like, optional
+        Reference-data folder (default: the bundled data).
     tendon : {"elastic", "rigid"}
     params : MuscleParameters, optional
         Model to fit (default: the reference's pre-fit ``defaultFelineSoleus``).
@@ -258,9 +260,9 @@ def fit_titin_actin(
         raise ValueError(f"tendon = {tendon!r}; allowed values: elastic, rigid")
     if not 0 < beta_bounds[0] < beta_bounds[1]:
         raise ValueError(f"beta_bounds = {beta_bounds!r}; need 0 < low < high")
-    root = Path(reference_data)
+    root = reference_data_root(reference_data)
     path = reference_file(root, FILES["herzog_leonard_2002_fig7b"])
-    hl = read_herzog_leonard_2002(path)
+    hl = read_format_b(path)
     col = TRIAL["force_column"]
     if col not in hl:
         raise ValueError(f"Herzog & Leonard 2002 Fig. 7B: column {col!r} missing")

@@ -27,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from vexatlab.fitting._data import file_record, read_prado_2005, read_series_blocks, reference_file
+from vexatlab.fitting._io import file_record
+from vexatlab.refdata import read_format_a, reference_data_root, reference_file
+from vexatlab.refdata.prado2005 import read_prado_2005
 
 __all__ = [
     "FILES",
@@ -280,16 +282,16 @@ def rabbit_isoform_mix(rows: list[dict]) -> tuple[float, float, float]:
     )
 
 
-def fit_titin_geometry(reference_data: str | Path) -> TitinGeometryFit:
+def fit_titin_geometry(reference_data: str | Path | None = None) -> TitinGeometryFit:
     """Trombitás line fits and the titin geometry of human, cat (scaled) and rabbit titin.
 
     Cat titin is human soleus titin with every domain count scaled by 2.425/2.725 (the ratio of
     optimal sarcomere lengths); rabbit psoas titin is the Prado et al. isoform mix
     (0.7·3300 kD + 0.3·3400 kD = 45.1 / 695 / 22).
     """
-    root = Path(reference_data)
+    root = reference_data_root(reference_data)
     paths = {k: reference_file(root, v) for k, v in FILES.items()}
-    fig5 = read_series_blocks(paths["trombitas_fig5"])
+    fig5 = read_format_a(paths["trombitas_fig5"])
     line_a, line_b = fit_trombitas_lines(fig5)
     human_geo = SARCOMERES["human"]
     human = uniform_ig_lines(line_a, line_b, human_geo["half_myosin_length_um"])

@@ -13,12 +13,17 @@ write_study_outputs
 build_report, Section
     Everything above plus ``report.html`` for a study directory (extra sections: see
     :mod:`reports.html`).
+KirschData
+    The Kirsch et al. (1994) digitised series the figures overlay, parsed by the caller
+    (``reports`` reads no reference-data file).
 """
 
+from reports.kirsch_data import KirschData
 from reports.summary import read_trials, summarise, write_summary
 from reports.tables import paper_comparison, write_paper_tables
 
 __all__ = [
+    "KirschData",
     "Section",
     "build_report",
     "paper_comparison",

@@ -2,7 +2,9 @@
 
 Figures are drawn on :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot, no GUI,
 no global state). Missing inputs never raise: the figure is written with a note saying what is
-missing, so that the report always has something to show.
+missing, so that the report always has something to show. The Kirsch et al. (1994) overlays are
+parsed by the caller and passed in (:class:`reports.kirsch_data.KirschData`); this module reads
+no reference-data file.
 """
 
 from __future__ import annotations
@@ -10,9 +12,8 @@ from __future__ import annotations
 import math
 import os
 import re
-from collections.abc import Callable
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
 
 import numpy as np
 import pandas as pd
@@ -22,8 +23,8 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from reports import paper_values as pv
-from reports import reference_data as rd
 from reports._io import atomic_savefig
+from reports.kirsch_data import KirschData
 
 DPI = 150
 MODEL_LABEL: dict[str, str] = {"vexat": "VEXAT", "hill": "Hill", "kirsch": "Kirsch et al."}
@@ -36,7 +37,6 @@ FIG_FILES: dict[str, str] = {
     "fig7": "fig7_stiffness_damping.png",
     "fig8": "fig8_vaf_bars.png",
 }
-T = TypeVar("T")
 _WAVE_COLUMN = re.compile(r"^length_(?P<amp>[0-9.]+)mm_(?P<bw>[0-9.]+)hz_m$")
 
 
@@ -151,7 +151,7 @@ def _frequency_panels(
     axes: list[Axes],
     trial: pd.Series,
     trace: dict[str, NDArray] | None,
-    fig3: dict[str, dict[float, NDArray]] | None,
+    fig3: Mapping[str, Mapping[float, NDArray]] | None,
 ) -> None:
     ax_t, ax_g, ax_p = axes
     bw = float(trial["bandwidth_hz"])
@@ -208,7 +208,7 @@ def fig_frequency_response(
     traces_dir: str | os.PathLike[str],
     tendon: str,
     out_path: str | os.PathLike[str],
-    fig3: dict[str, dict[float, NDArray]] | None = None,
+    fig3: Mapping[str, Mapping[float, NDArray]] | None = None,
 ) -> Path:
     """Fig. 6 (elastic) / Fig. 16 (rigid): the Fig.-3-fitted runs (1.6 mm, 5 N, 15 and 90 Hz).
 
@@ -225,7 +225,7 @@ def fig_frequency_response(
     tendon : {"elastic", "rigid"}
     out_path : path-like
     fig3 : dict, optional
-        :func:`reports.reference_data.kirsch_fig3` output.
+        :attr:`reports.kirsch_data.KirschData.fig3`.
     """
     number = 6 if tendon == "elastic" else 16
     title = f"Fig. {number}: frequency response, {tendon} tendon"
@@ -258,14 +258,14 @@ def fig_frequency_response(
 def fig7_stiffness_damping(
     trials: pd.DataFrame,
     out_path: str | os.PathLike[str],
-    fig12: dict[str, dict[str, NDArray]] | None = None,
+    fig12: Mapping[str, Mapping[str, NDArray]] | None = None,
     amplitude_mm: float = 0.8,
     bandwidth_hz: float = 35.0,
 ) -> Path:
     """Fig. 7: K (N/mm) and B (N s/mm) vs F_end (N) for ET (A, B) and RT (C, D).
 
     VEXAT and Hill fig12 trials at ``amplitude_mm``/``bandwidth_hz``; Kirsch Fig. 12 soleus
-    and MG in grey when ``fig12`` (:func:`reports.reference_data.kirsch_fig12`) is given. Each
+    and MG in grey when ``fig12`` (:attr:`reports.kirsch_data.KirschData.fig12`) is given. Each
     panel states the VAF range (min-max over forces) of each model.
     """
     title = f"Fig. 7: stiffness and damping vs force ({amplitude_mm:g} mm, {bandwidth_hz:g} Hz)"
@@ -348,8 +348,8 @@ def fig8_vaf_bars(
 
     One group per amplitude; bars Kirsch, VEXAT ET, VEXAT RT, Hill ET, Hill RT (mean over
     forces) with min-max whiskers; the Kirsch VAF range 78-99 % is shaded. Kirsch K/F and
-    beta/F whiskers come from ``kirsch_points`` (:func:`reports.reference_data.
-    kirsch_normalised`) when given; missing bars are left out.
+    beta/F whiskers come from ``kirsch_points`` (:attr:`reports.kirsch_data.KirschData.
+    normalised`) when given; missing bars are left out.
     """
     fig = _figure(12.0, 8.0)
     axes = fig.subplots(3, 3)
@@ -423,7 +423,7 @@ def write_kirsch_figures(
     study_dir: str | os.PathLike[str],
     summary: pd.DataFrame,
     trials: pd.DataFrame,
-    reference_data_dir: str | os.PathLike[str] | None = None,
+    kirsch: KirschData | None = None,
     out_dir: str | os.PathLike[str] | None = None,
 ) -> list[Path]:
     """Write Figs. 5, 6, 16, 7 and 8 for a study directory.
@@ -434,9 +434,9 @@ def write_kirsch_figures(
         Holds ``waveforms.csv`` and ``traces/``.
     summary, trials : pandas.DataFrame
         ``summary.csv`` and ``trials.csv`` contents.
-    reference_data_dir : path-like, optional
-        Reference-data root (or its ``kirsch1994/``); overlays Kirsch's Figs. 3 and 12 and
-        the Fig. 9/10 whiskers. Unreadable reference data is skipped, not fatal.
+    kirsch : KirschData, optional
+        Kirsch et al. (1994) digitised data, parsed by the caller: overlays Kirsch's Figs. 3
+        and 12 and the Fig. 9/10 whiskers. None: the figures have no Kirsch overlay.
     out_dir : path-like, optional
         Where the PNGs go (default ``study_dir``).
 
@@ -448,11 +448,9 @@ def write_kirsch_figures(
     study = Path(study_dir)
     out = Path(out_dir) if out_dir is not None else study
     out.mkdir(parents=True, exist_ok=True)
-    fig3 = fig12 = points = None
-    if reference_data_dir is not None:
-        fig3 = _try(rd.kirsch_fig3, reference_data_dir)
-        fig12 = _try(rd.kirsch_fig12, reference_data_dir)
-        points = _try(rd.kirsch_normalised, reference_data_dir)
+    fig3 = kirsch.fig3 if kirsch is not None else None
+    fig12 = kirsch.fig12 if kirsch is not None else None
+    points = kirsch.normalised if kirsch is not None else None
     wave_path = study / "waveforms.csv"
     waveforms = pd.read_csv(wave_path) if wave_path.is_file() else None
     traces = study / "traces"
@@ -463,11 +461,3 @@ def write_kirsch_figures(
         fig7_stiffness_damping(trials, out / FIG_FILES["fig7"], fig12),
         fig8_vaf_bars(summary, out / FIG_FILES["fig8"], points),
     ]
-
-
-def _try(reader: Callable[[Any], T], reference_data_dir: str | os.PathLike[str]) -> T | None:
-    """``reader(reference_data_dir)``, or None if the reference data cannot be read."""
-    try:
-        return reader(reference_data_dir)
-    except (rd.ReferenceDataError, OSError, KeyError, ValueError):
-        return None

@@ -30,6 +30,7 @@ from reports import figures_kirsch as fk
 from reports import paper_values as pv
 from reports import tables as tb
 from reports._io import atomic_write_text
+from reports.kirsch_data import KirschData
 from reports.summary import read_trials, summarise, write_summary
 
 REPORT_FILE = "report.html"
@@ -162,7 +163,7 @@ def _version() -> str:
 def write_study_outputs(
     study_dir: str | os.PathLike[str],
     summary: pd.DataFrame | None = None,
-    reference_data: str | os.PathLike[str] | None = None,
+    kirsch: KirschData | None = None,
     trials: pd.DataFrame | None = None,
 ) -> list[Path]:
     """Write Tables 4/5, ``paper_comparison.csv`` and the figures of a study directory.
@@ -173,8 +174,9 @@ def write_study_outputs(
         The study directory (outputs are written into it).
     summary : pandas.DataFrame, optional
         ``summary.csv`` contents; default :func:`reports.summarise` of ``trials``.
-    reference_data : path-like, optional
-        Reference-data root (or its ``kirsch1994/``) for the Kirsch overlays.
+    kirsch : KirschData, optional
+        Kirsch et al. (1994) digitised data for the figure overlays, parsed by the caller
+        (None: no overlay).
     trials : pandas.DataFrame, optional
         ``trials.csv`` contents; default read from ``study_dir/trials.csv``.
 
@@ -189,7 +191,7 @@ def write_study_outputs(
     if summary is None:
         summary = summarise(trials)
     tables = tb.write_paper_tables(summary, study)
-    return tables + fk.write_kirsch_figures(study, summary, trials, reference_data)
+    return tables + fk.write_kirsch_figures(study, summary, trials, kirsch)
 
 
 def render_report(context: dict[str, Any]) -> str:
@@ -205,7 +207,7 @@ def render_report(context: dict[str, Any]) -> str:
 
 def build_report(
     study_dir: str | os.PathLike[str],
-    reference_data_dir: str | os.PathLike[str] | None = None,
+    kirsch: KirschData | None = None,
     sections: list[Section] | None = None,
     rebuild_outputs: bool = True,
 ) -> Path:
@@ -217,8 +219,9 @@ def build_report(
     ----------
     study_dir : path-like
         A study directory (``notes/study_schema.md``); must hold ``trials.csv``.
-    reference_data_dir : path-like, optional
-        Reference-data root (or its ``kirsch1994/``) for the Kirsch overlays in the figures.
+    kirsch : KirschData, optional
+        Kirsch et al. (1994) digitised data for the figure overlays, parsed by the caller
+        (None: no overlay). Only used when ``rebuild_outputs`` is true.
     sections : list of Section, optional
         Extra sections appended after the discovered ``DIR/*/section.html`` ones.
     rebuild_outputs : bool, default True
@@ -246,7 +249,7 @@ def build_report(
     summary = summarise(trials)
     if rebuild_outputs:
         write_summary(summary, study / "summary.csv")
-        write_study_outputs(study, summary, reference_data_dir, trials=trials)
+        write_study_outputs(study, summary, kirsch, trials=trials)
     comparison = tb.paper_comparison(summary)
     failed = trials[trials["status"] != "ok"].sort_values("trial_id", kind="mergesort")
     timing_columns, timing_rows = _timing_rows(trials)

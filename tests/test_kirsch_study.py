@@ -2,14 +2,18 @@
 
 import json
 import re
+import shutil
 
 import pandas as pd
 import pytest
 from click.testing import CliRunner
 
+from reports.figures_kirsch import FIG_FILES
+from tests.test_reports_figures import spy_legends
 from vexatlab.cli import main
 from vexatlab.experiments import kirsch1994 as k94
 from vexatlab.experiments.kirsch1994_study import TRIAL_COLUMNS, run_study
+from vexatlab.refdata import bundled_root, reference_data_record
 from vexatlab.study import StudyInterrupted
 
 SMALL = dict(models=["vexat", "hill"], tendons=["elastic"], forces_N=[5.5], progress=False, jobs=1)
@@ -23,13 +27,22 @@ def test_run_matrix_has_368_trials():
 
 
 @pytest.fixture(scope="module")
-def quick_dir(tmp_path_factory):
+def quick_run(tmp_path_factory):
+    """The quick study, run without --reference-data; and the legend texts of its figures."""
     out = tmp_path_factory.mktemp("quick")
-    result = CliRunner().invoke(
-        main, ["study", "kirsch1994", "--quick", "--out", str(out), "--jobs", "2", "--no-progress"]
-    )
+    with pytest.MonkeyPatch.context() as mp:
+        legends = spy_legends(mp)
+        result = CliRunner().invoke(
+            main,
+            ["study", "kirsch1994", "--quick", "--out", str(out), "--jobs", "2", "--no-progress"],
+        )
     assert result.exit_code == 0, result.output
-    return out
+    return out, legends
+
+
+@pytest.fixture(scope="module")
+def quick_dir(quick_run):
+    return quick_run[0]
 
 
 def test_quick_outputs_exist_and_parse(quick_dir):
@@ -44,6 +57,40 @@ def test_quick_outputs_exist_and_parse(quick_dir):
     assert manifest["variant"] == "reference" and manifest["counts"]["total"] == len(trials)
     for name in ("waveforms.csv", "report.html", "table4_elastic_tendon.csv"):
         assert (quick_dir / name).exists(), name
+
+
+def test_quick_study_overlays_the_bundled_kirsch_data(quick_run):
+    quick_dir, legends = quick_run
+    manifest = json.loads((quick_dir / "manifest.json").read_text())
+    assert manifest["reference_data"] == reference_data_record()
+    assert manifest["reference_data"]["source"] == "bundled"
+    assert manifest["options"]["reference_data"] == "bundled"
+    assert "Kirsch Fig. 3" in legends[FIG_FILES["fig6"]]
+    assert "Kirsch Fig. 12 soleus" in legends[FIG_FILES["fig7"]]
+    for name in (FIG_FILES["fig6"], FIG_FILES["fig7"]):
+        assert (quick_dir / name).stat().st_size > 10_000, name
+
+
+def test_broken_reference_data_is_a_one_line_error_before_any_work(tmp_path):
+    broken = tmp_path / "ref"
+    shutil.copytree(bundled_root(), broken)
+    bad = broken / "kirsch1994" / "fig_KirschBoskovRymer1994_Fig12_K.csv"
+    lines = bad.read_text().splitlines()
+    lines[3] = lines[3].split(",")[0] + ",12..5"
+    bad.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    args = ["study", "kirsch1994", "--quick", "--out", str(out), "--reference-data", str(broken)]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2, result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error")]
+    assert len(errors) == 1 and f"{bad}:4: y value '12..5' is not a number" in errors[0]
+    assert "Traceback" not in result.output
+    assert not out.exists()  # validated before any trial runs
+    (broken / "kirsch1994" / "fig_KirschBoskovRymer1994_Fig3_gain.csv").unlink()
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2 and "Fig3_gain.csv: reference-data file not found" in result.output
+    result = CliRunner().invoke(main, [*args[:-1], str(tmp_path / "nope")])
+    assert result.exit_code == 2 and "reference-data folder not found" in result.output
 
 
 def test_report_references_only_existing_files(quick_dir):

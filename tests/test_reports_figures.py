@@ -10,8 +10,8 @@ import pytest
 
 from reports import figures_kirsch as fk
 from reports.summary import TRIAL_COLUMNS, read_trials, summarise
-from tests.test_reports_reference_data import REFERENCE, needs_reference
 from tests.test_reports_synthetic import make_study
+from vexatlab.refdata.kirsch1994 import read_kirsch1994
 
 
 def png_size_and_dpi(path: Path) -> tuple[int, int, float]:
@@ -24,15 +24,29 @@ def png_size_and_dpi(path: Path) -> tuple[int, int, float]:
     return width, height, ppm_x * 0.0254
 
 
+def spy_legends(monkeypatch: pytest.MonkeyPatch) -> dict[str, set[str]]:
+    """Record, per PNG file name written by :mod:`reports.figures_kirsch`, its legend texts."""
+    seen: dict[str, set[str]] = {}
+    real = fk.atomic_savefig
+
+    def spy(path, fig, **kwargs):
+        legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+        seen[Path(path).name] = {t.get_text() for lg in legends for t in lg.get_texts()}
+        return real(path, fig, **kwargs)
+
+    monkeypatch.setattr(fk, "atomic_savefig", spy)
+    return seen
+
+
 @pytest.fixture(scope="module")
 def study(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return make_study(tmp_path_factory.mktemp("figs"))
 
 
-@needs_reference
 def test_all_figures_written_at_150_dpi(study: Path, tmp_path: Path) -> None:
     trials = read_trials(study / "trials.csv")
-    written = fk.write_kirsch_figures(study, summarise(trials), trials, REFERENCE, out_dir=tmp_path)
+    kirsch = read_kirsch1994()
+    written = fk.write_kirsch_figures(study, summarise(trials), trials, kirsch, out_dir=tmp_path)
     assert [p.name for p in written] == list(fk.FIG_FILES.values())
     for path in written:
         width, height, dpi = png_size_and_dpi(path)
@@ -42,12 +56,30 @@ def test_all_figures_written_at_150_dpi(study: Path, tmp_path: Path) -> None:
     assert (width, height) == (12 * 150, 8 * 150)
 
 
+def test_kirsch_overlays_are_drawn_from_the_data_given(
+    study: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    seen = spy_legends(monkeypatch)
+    trials = read_trials(study / "trials.csv")
+    summary = summarise(trials)
+    fk.write_kirsch_figures(study, summary, trials, read_kirsch1994(), out_dir=tmp_path / "a")
+    with_data = dict(seen)
+    fk.write_kirsch_figures(study, summary, trials, None, out_dir=tmp_path / "b")
+    expected = [
+        ("fig6", "Kirsch Fig. 3"),
+        ("fig16", "Kirsch Fig. 3"),
+        ("fig7", "Kirsch Fig. 12 soleus"),
+        ("fig7", "Kirsch Fig. 12 mg"),
+    ]
+    for key, label in expected:
+        assert label in with_data[fk.FIG_FILES[key]], (key, with_data[fk.FIG_FILES[key]])
+        assert label not in seen[fk.FIG_FILES[key]], key
+
+
 def test_missing_data_gives_placeholders(tmp_path: Path) -> None:
     study = make_study(tmp_path, with_fig3=False, with_waveforms=False)
     trials = read_trials(study / "trials.csv")
-    bogus_reference = tmp_path / "nothing-here"
-    bogus_reference.mkdir()
-    written = fk.write_kirsch_figures(study, summarise(trials), trials, bogus_reference)
+    written = fk.write_kirsch_figures(study, summarise(trials), trials)
     assert len(written) == 5 and all(p.is_file() for p in written)
     small = {p.name for p in written if png_size_and_dpi(p)[1] <= 2 * 150}
     assert small == {fk.FIG_FILES["fig5"], fk.FIG_FILES["fig6"], fk.FIG_FILES["fig16"]}

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
+import shutil
 import stat
 from pathlib import Path
 
@@ -13,9 +15,10 @@ from click.testing import CliRunner
 import reports
 from reports import _io
 from reports.html import Section, _rebase_links
-from tests.test_reports_reference_data import REFERENCE
 from tests.test_reports_synthetic import make_study
 from vexatlab.cli import main
+from vexatlab.refdata import bundled_root, reference_data_record
+from vexatlab.refdata.kirsch1994 import read_kirsch1994
 
 LINK = re.compile(r"""\b(?:src|href)=["']([^"']*)["']""")
 
@@ -29,8 +32,7 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (extra / "section.html").write_text(
         '<p>Extra result</p><img src="plot.png"><a href="https://example.org/x">x</a>'
     )
-    reference = REFERENCE if REFERENCE.is_dir() else None
-    reports.build_report(study, reference, sections=[Section("Appendix", "<p>hello</p>")])
+    reports.build_report(study, read_kirsch1994(), sections=[Section("Appendix", "<p>hello</p>")])
     return study
 
 
@@ -104,6 +106,29 @@ def test_cli_report(built: Path) -> None:
     result = CliRunner().invoke(main, ["report", str(built)])
     assert result.exit_code == 0, result.output
     assert (built / "report.html").is_file() and "report.html" in result.output
+    # the figures were redrawn from the bundled data, and the manifest says so
+    manifest = json.loads((built / "manifest.json").read_text())
+    assert manifest["reference_data"] == reference_data_record()
+    assert manifest["reference_data"]["source"] == "bundled"
+    assert "bundled" in (built / "report.html").read_text()
+
+
+def test_cli_report_broken_reference_data_is_a_one_line_error(tmp_path: Path) -> None:
+    study = make_study(tmp_path, with_fig3=False, with_waveforms=False)
+    before = (study / "manifest.json").read_bytes()
+    ref = tmp_path / "ref"
+    shutil.copytree(bundled_root(), ref)
+    bad = ref / "kirsch1994" / "fig_KirschBoskovRymer1994_Fig10.csv"
+    bad.write_text("x,Curve1\n1,2\n3\n")
+    result = CliRunner().invoke(main, ["report", str(study), "--reference-data", str(ref)])
+    assert result.exit_code == 2, result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error")]
+    assert len(errors) == 1 and f"{bad}:3: expected 2 fields (x,y), got 1" in errors[0]
+    assert not (study / "report.html").exists()  # nothing was rebuilt
+    assert (study / "manifest.json").read_bytes() == before
+    missing = tmp_path / "missing"
+    result = CliRunner().invoke(main, ["report", str(study), "--reference-data", str(missing)])
+    assert result.exit_code == 2 and f"{missing}: reference-data folder not found" in result.output
 
 
 def test_cli_report_on_non_study_dir(tmp_path: Path) -> None:

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import click
 
+from vexatlab.commands._refdata import reference_data_error, reference_data_option
+
 
 def parse_forces(text: str) -> list[float]:
     """Parse ``start:step:stop`` (inclusive, MATLAB style) or a comma list of forces in N."""
@@ -58,8 +60,7 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
               help="Nominal forces in N: start:step:stop or a comma list.")
 @click.option("--quick", is_flag=True,
               help="Reduced smoke-test set: 2 forces, elastic tendon (plus the Fig-3 trials).")
-@click.option("--reference-data", type=click.Path(exists=True, file_okay=False, path_type=Path),
-              default=None, help="Folder laid out like shared/reference-data (Kirsch overlays).")
+@reference_data_option
 @click.option("--variant", type=click.Choice(["reference", "paper"]), default="reference",
               show_default=True, help="Reproduce the reference code, or the paper text.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
@@ -76,25 +77,29 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
     """Run a batch study. NAME: kirsch1994 (paper Tables 4, 5 and Figs 5-8, 16)."""
     from vexatlab.experiments import kirsch1994 as k94
     from vexatlab.experiments.kirsch1994_study import run_study
+    from vexatlab.refdata import ReferenceDataError
 
     models_l = _csv_choice(models, k94.MODELS, "--models")
     tendons_l = _csv_choice(tendons, k94.TENDONS, "--tendons")
     forces = parse_forces(forces_n)
-    manifest = run_study(
-        out_dir,
-        models=models_l,
-        tendons=tendons_l,
-        forces_N=forces,
-        quick=quick,
-        jobs=jobs or os.cpu_count(),
-        seed=seed,
-        variant=variant,
-        reference_data=reference_data,
-        params_file=str(Path(params_file).resolve()) if params_file else None,
-        vexat_initialiser=vexat_initialiser,
-        progress=progress,
-        command=" ".join(["vexatlab", *sys.argv[1:]]),
-    )
+    try:
+        manifest = run_study(
+            out_dir,
+            models=models_l,
+            tendons=tendons_l,
+            forces_N=forces,
+            quick=quick,
+            jobs=jobs or os.cpu_count(),
+            seed=seed,
+            variant=variant,
+            reference_data=reference_data,
+            params_file=str(Path(params_file).resolve()) if params_file else None,
+            vexat_initialiser=vexat_initialiser,
+            progress=progress,
+            command=" ".join(["vexatlab", *sys.argv[1:]]),
+        )
+    except ReferenceDataError as exc:
+        raise reference_data_error(exc, reference_data) from None
     c = manifest["counts"]
     click.echo(
         f"kirsch1994: {c['total']} trials ({c['cached']} from cache, {c['computed']} computed), "

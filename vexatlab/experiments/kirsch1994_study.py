@@ -12,7 +12,10 @@ from typing import Any
 
 import pandas as pd
 
+from reports.kirsch_data import KirschData
 from vexatlab.experiments import kirsch1994 as k94
+from vexatlab.refdata import reference_data_record
+from vexatlab.refdata.kirsch1994 import read_kirsch1994
 from vexatlab.simulate import warm_up
 from vexatlab.study import atomic_write_text, run_trials
 
@@ -79,7 +82,18 @@ def run_study(
 
     Finished trials are cached in ``out_dir/cache``; rerunning with the same options computes
     only what is missing. ``stop_after`` interrupts after that many new trials (test hook).
+    The Kirsch et al. (1994) data the figures overlay are read first, from ``reference_data``
+    (a folder laid out like the bundled one) or, by default, the bundled data; the manifest's
+    ``reference_data`` says which (:func:`vexatlab.refdata.reference_data_record`).
+
+    Raises
+    ------
+    vexatlab.refdata.ReferenceDataError
+        Before any trial runs, if ``reference_data`` is not a folder or a Kirsch file in it is
+        missing or malformed (the message names the file).
     """
+    kirsch = read_kirsch1994(reference_data)
+    reference_record = reference_data_record(reference_data)
     started = time.perf_counter()
     started_utc = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     out_dir = Path(out_dir)
@@ -119,12 +133,13 @@ def run_study(
             "jobs": jobs,
             "seed": seed,
             "variant": variant,
-            "reference_data": str(reference_data) if reference_data else None,
+            "reference_data": reference_record.get("path", reference_record["source"]),
             "params_file": params_file,
             "vexat_initialiser": vexat_initialiser
             or k94.VARIANT_SETTINGS[variant]["vexat_initialiser"],
         },
-        reference_data=reference_data,
+        kirsch=kirsch,
+        reference_record=reference_record,
         started=started,
         started_utc=started_utc,
         command=command,
@@ -137,12 +152,17 @@ def write_outputs(
     counts: dict[str, int],
     *,
     options: dict[str, Any],
-    reference_data: Path | None,
+    kirsch: KirschData,
+    reference_record: dict[str, Any],
     started: float,
     started_utc: str,
     command: str,
 ) -> dict[str, Any]:
-    """Write waveforms, trials, summary, tables, figures, report and manifest from trial rows."""
+    """Write waveforms, trials, summary, tables, figures, report and manifest from trial rows.
+
+    ``kirsch`` is the parsed Kirsch et al. (1994) data the figures overlay and
+    ``reference_record`` its provenance (written to the manifest as ``reference_data``).
+    """
     import reports
 
     trials = pd.DataFrame(rows)
@@ -153,7 +173,7 @@ def write_outputs(
     trials["error"] = trials["error"].fillna("")
     trials_csv = trials.to_csv(index=False, float_format="%.10g", lineterminator="\n")
     atomic_write_text(out_dir / "trials.csv", trials_csv)
-    fingerprint = _fingerprint(trials_csv, options, reference_data)
+    fingerprint = _fingerprint(trials_csv, options, reference_record)
     previous = _previous_manifest(out_dir)
     if previous.get("outputs_fingerprint") == fingerprint and all(
         (out_dir / f).exists() for f in previous.get("files", ["-"])
@@ -197,6 +217,7 @@ def write_outputs(
             "hill_fiber_damping": {"elastic": k94.HILL_FIBER_DAMPING_ELASTIC, "rigid": 0.0},
             "normalisation": "F_end = tendon force at the last sample",
         },
+        "reference_data": reference_record,
         "versions": versions(),
         "counts": counts,
         "started_utc": started_utc,
@@ -207,22 +228,24 @@ def write_outputs(
     manifest["wall_s"] = time.perf_counter() - started
     atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=str))
 
-    files = reports.write_study_outputs(out_dir, summary=summary, reference_data=reference_data)
+    files = reports.write_study_outputs(out_dir, summary=summary, kirsch=kirsch)
     names = {Path(f).name for f in files} | {"trials.csv", "summary.csv", "waveforms.csv"}
     manifest["files"] = sorted(names | {"report.html"})
     manifest["wall_s"] = time.perf_counter() - started
     manifest["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=str))
-    reports.build_report(out_dir, reference_data_dir=reference_data, rebuild_outputs=False)
+    reports.build_report(out_dir, rebuild_outputs=False)
     return manifest
 
 
-def _fingerprint(trials_csv: str, options: dict[str, Any], reference_data: Path | None) -> str:
+def _fingerprint(
+    trials_csv: str, options: dict[str, Any], reference_record: dict[str, Any]
+) -> str:
     """Hash of everything the tables, figures and report are made from."""
     import hashlib
 
     opts = {k: v for k, v in options.items() if k != "jobs"}
-    text = json.dumps([trials_csv, opts, str(reference_data), versions()], sort_keys=True)
+    text = json.dumps([trials_csv, opts, reference_record, versions()], sort_keys=True)
     return hashlib.sha1(text.encode()).hexdigest()
 
 

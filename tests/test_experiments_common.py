@@ -3,6 +3,7 @@ bad-input handling, and the reference-data readers."""
 
 from __future__ import annotations
 
+import importlib
 import types
 
 import numpy as np
@@ -178,3 +179,21 @@ def test_run_experiment_hands_the_parsed_reference_to_finalize(tmp_path):
     assert seen["ctx"].reference_data == bundled_root()
     assert manifest["reference_data"] == reference_data_record()
     assert manifest["reference_data"]["source"] == "bundled"
+
+
+def test_every_experiment_module_satisfies_the_written_contract():
+    """The Kirsch study and the four benchmark experiments are all :class:`Experiment`s, and a
+    module missing a member is not."""
+    import types
+
+    from vexatlab.commands.experiment import EXPERIMENTS
+    from vexatlab.experiments import kirsch1994
+
+    modules = [kirsch1994] + [importlib.import_module(m) for m in EXPERIMENTS.values()]
+    for module in modules:
+        assert isinstance(module, common.Experiment), module.__name__
+    assert {m.NAME for m in modules} == {"kirsch1994", *EXPERIMENTS}
+    broken = types.ModuleType("broken")
+    broken.NAME, broken.TITLE = "x", "x"
+    broken.trial_specs = kirsch1994.trial_specs
+    assert not isinstance(broken, common.Experiment)

@@ -190,7 +190,8 @@ def test_herzog_leonard_forces_vs_experiment(hl_run, tendon):
     ours = {k: active[k] for k in EXPERIMENT_7B3 if k != "passive_force_end_N"}
     ours["passive_force_end_N"] = passive["force_end_N"]
     for key, exp in EXPERIMENT_7B3.items():
-        assert active[f"exp_{key}"] == exp  # the table the product compares with
+        # the product reads these from the bundled trace; the spec prints them to 2 decimals
+        assert abs(active[f"exp_{key}"] - exp) <= 0.005 + 1e-12, key
     for key, tol in FORCE_TOLERANCE[tendon].items():
         dev = ours[key] / EXPERIMENT_7B3[key] - 1.0
         assert abs(dev) <= tol, (key, f"{dev:+.2%}")

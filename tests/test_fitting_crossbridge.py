@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from tests.test_fitting import REF
 from vexatlab.fitting import crossbridge as xb
+from vexatlab.refdata import bundled_root
+
+REF = bundled_root()
 
 
 @pytest.mark.parametrize(

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from tests.test_fitting import REF
 from vexatlab.fitting import titin_actin as ta
 from vexatlab.fitting.crossbridge import prefit_parameters
+from vexatlab.refdata import bundled_root
+
+REF = bundled_root()
 
 
 def _problem_with_model_data(beta_true: float, q: float = 0.625) -> ta.TitinActinProblem:

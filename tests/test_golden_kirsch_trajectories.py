@@ -64,7 +64,10 @@ def test_kirsch_trajectory_matches_golden(model, tendon):
     """Inputs, activation, tendon force, impedance outputs and states at rtol 1e-7."""
     meta, golden = _load(model, tendon)
     spec = g.trajectory_spec(model, tendon)
-    assert spec == meta["spec"]
+    # the same trial as the golden's; the content fingerprints the trial ids gained since (they
+    # name cache entries and change no number) are not part of the stored spec
+    fingerprints = {"params_sha256", "protocol_sha256"}
+    assert {k: v for k, v in spec.items() if k not in fingerprints} == meta["spec"]
     result, sim = g.run_kirsch_trial_capturing(spec)
     assert g.solver_settings(sim) == meta["solver"]
     fresh = g.trajectory_arrays(sim, result.row["activation"])

@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from reports.figures_kirsch import FIG_FILES
-from tests.test_reports_figures import spy_legends
+from tests._support import spy_legends
 from vexatlab.cli import main
 from vexatlab.experiments import kirsch1994 as k94
 from vexatlab.experiments.kirsch1994_study import TRIAL_COLUMNS, run_study

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.test_models_fixtures import spec_cat_soleus
+from tests._spec_fixtures import spec_cat_soleus
 from vexatlab.models import ModelError
 from vexatlab.models.activation import activation_derivative
 from vexatlab.models.hill import hill_derivative

@@ -10,7 +10,8 @@ import pytest
 
 from reports import figures_kirsch as fk
 from reports.summary import TRIAL_COLUMNS, read_trials, summarise
-from tests.test_reports_synthetic import make_study
+from tests._support import spy_legends
+from tests._synthetic_study import make_study
 from vexatlab.refdata.kirsch1994 import read_kirsch1994
 
 
@@ -22,20 +23,6 @@ def png_size_and_dpi(path: Path) -> tuple[int, int, float]:
     i = data.index(b"pHYs")
     ppm_x = struct.unpack(">I", data[i + 4 : i + 8])[0]
     return width, height, ppm_x * 0.0254
-
-
-def spy_legends(monkeypatch: pytest.MonkeyPatch) -> dict[str, set[str]]:
-    """Record, per PNG file name written by :mod:`reports.figures_kirsch`, its legend texts."""
-    seen: dict[str, set[str]] = {}
-    real = fk.atomic_savefig
-
-    def spy(path, fig, **kwargs):
-        legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
-        seen[Path(path).name] = {t.get_text() for lg in legends for t in lg.get_texts()}
-        return real(path, fig, **kwargs)
-
-    monkeypatch.setattr(fk, "atomic_savefig", spy)
-    return seen
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +61,26 @@ def test_kirsch_overlays_are_drawn_from_the_data_given(
     for key, label in expected:
         assert label in with_data[fk.FIG_FILES[key]], (key, with_data[fk.FIG_FILES[key]])
         assert label not in seen[fk.FIG_FILES[key]], key
+
+
+def test_a_model_without_a_colour_is_drawn_not_dropped(
+    study: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A model the figures have no colour or label for (any registered model) gets a stable
+    colour and its name as label in Figs 6-8, and its own columns in Tables 4/5."""
+    from reports import tables
+
+    seen = spy_legends(monkeypatch)
+    trials = read_trials(study / "trials.csv")
+    trials.loc[trials["model"] == "hill", "model"] = "my-model"
+    summary = summarise(trials)
+    fk.write_kirsch_figures(study, summary, trials, None, out_dir=tmp_path)
+    assert "my-model" in seen[fk.FIG_FILES["fig7"]]
+    assert {"my-model ET", "my-model RT"} <= seen[fk.FIG_FILES["fig8"]]
+    assert fk.model_color("my-model") == fk.model_color("my-model") in fk.EXTRA_COLORS
+    cells = tables.table_cells(summary, "elastic")
+    assert "my-model" in set(cells["column"])
+    assert "my-model" in tables.table_html(cells)
 
 
 def test_missing_data_gives_placeholders(tmp_path: Path) -> None:

@@ -15,7 +15,7 @@ from click.testing import CliRunner
 import reports
 from reports import _io
 from reports.html import Section, _rebase_links
-from tests.test_reports_synthetic import make_study
+from tests._synthetic_study import make_study
 from vexatlab.cli import main
 from vexatlab.refdata import bundled_root, reference_data_record
 from vexatlab.refdata.kirsch1994 import read_kirsch1994

@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 import perturbations
-from tests.test_models_fixtures import cat_soleus, spec_cat_soleus
+from tests._spec_fixtures import cat_soleus, spec_cat_soleus
 from vexatlab.models import ModelError
 from vexatlab.simulate import (
     StepExcitation,

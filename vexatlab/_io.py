@@ -1,4 +1,5 @@
-"""Atomic file writes for every vexatlab module (the one implementation inside ``vexatlab``).
+"""Atomic file writes and JSON-safe dumps for every vexatlab module (the one implementation
+inside ``vexatlab``).
 
 ``perturbations``, ``sysid`` and ``reports`` keep their own small copy on purpose: they are
 independent top-level packages that must not import ``vexatlab`` (see ARCHITECTURE.md).
@@ -6,9 +7,15 @@ independent top-level packages that must not import ``vexatlab`` (see ARCHITECTU
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 
 def _umask() -> int:
@@ -42,3 +49,51 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     """UTF-8 text version of :func:`atomic_write_bytes`."""
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def json_safe(obj: Any) -> Any:
+    """A copy of ``obj`` that ``json.dumps(..., allow_nan=False)`` accepts: non-finite floats
+    become null, numpy scalars and arrays plain numbers and lists, paths strings, mapping keys
+    strings; anything else unknown becomes its ``str``."""
+    if isinstance(obj, Mapping):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, bool | np.bool_):
+        return bool(obj)
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    return str(obj)
+
+
+def json_text(obj: Any) -> str:
+    """``obj`` as indented JSON text (via :func:`json_safe`), newline-terminated."""
+    return json.dumps(json_safe(obj), indent=2, allow_nan=False, ensure_ascii=False) + "\n"
+
+
+def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
+    """Write :func:`json_text` of ``obj`` atomically."""
+    return atomic_write_text(path, json_text(obj))
+
+
+def save_png(fig, path: str | os.PathLike[str], dpi: int = 150) -> Path:
+    """Save a matplotlib figure atomically as PNG and close it."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, dpi=dpi, format="png")
+    finally:
+        plt.close(fig)
+    return atomic_write_bytes(path, buf.getvalue())

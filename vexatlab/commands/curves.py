@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import platform
-import sys
 from pathlib import Path
 
 import click
@@ -48,11 +46,12 @@ def command(preset: str | None, params_file: Path | None, out_dir: Path, n_point
     with passive, force-velocity, titin + ECM decomposition, tendon, compressive),
     OUT/params.toml (the set used) and OUT/curves_manifest.json (source, units, versions).
     """
+    from vexatlab._io import atomic_write_bytes, atomic_write_text
     from vexatlab.curves.plot import curves_figure_png
     from vexatlab.curves.tabulate import CURVE_AXES, tabulate_curves
-    from vexatlab.params._io import atomic_write_bytes, atomic_write_text
     from vexatlab.params.muscle import MuscleParameters
     from vexatlab.presets import by_name
+    from vexatlab.provenance import versions
 
     if preset is not None and params_file is not None:
         raise click.UsageError("give either --preset or --params, not both")
@@ -90,20 +89,10 @@ def command(preset: str | None, params_file: Path | None, out_dir: Path, n_point
         "units": {name: {"x": ax[0], "value": ax[1]} for name, ax in CURVE_AXES.items()},
         "curves": {name: {"x_end": list(c.x_end), "n_segments": c.n_segments}
                    for name, c in p.curves.items()},
-        "versions": _versions(),
+        "versions": versions(),
     }
     atomic_write_text(out_dir / "curves_manifest.json",
                       json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")
     click.echo(f"wrote {out_dir / 'curves.csv'} ({len(table)} rows), {out_dir / 'curves.png'}")
 
 
-def _versions() -> dict[str, str]:
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": sys.version.split()[0], "platform": platform.platform()}
-    for pkg in ("vexatlab", "numpy", "scipy", "pandas", "matplotlib", "numba"):
-        try:
-            out[pkg] = version(pkg)
-        except PackageNotFoundError:
-            out[pkg] = "unknown"
-    return out

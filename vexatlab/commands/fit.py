@@ -12,7 +12,6 @@ Every subcommand reads the digitised reference data shipped with vexatlab, or th
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -105,7 +104,8 @@ def write_fit_outputs(
     reference_record: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write ``<name>.toml``, ``<name>.json`` and ``<name>.png`` into ``out_dir``."""
-    from vexatlab.fitting._io import atomic_write_json, provenance, save_png
+    from vexatlab._io import atomic_write_json, save_png
+    from vexatlab.provenance import provenance
 
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {k: out_dir / f"{name}.{k}" for k in ("toml", "json", "png")}
@@ -430,10 +430,6 @@ def passive_force_length_cmd(reference_data, out_dir, params_file, tendon) -> No
     toe 1.3866, k_toe 3.883 (elastic). With --tendon rigid the rigid-tendon f^PE is refitted
     to the elastic model's passive force along the path (0.8677, 1.4190, 3.558)."""
     run_passive_force_length(reference_data, out_dir, params_file, tendon)
-
-
-def main_argv() -> list[str]:  # pragma: no cover - helper for the JSON "command" field
-    return ["vexatlab", *sys.argv[1:]]
 
 
 # --------------------------------------------------------------------------------------------

@@ -37,7 +37,8 @@ def _usage_errors(fn):
 
 
 def _write(params, out: Path, record: dict) -> Path:
-    from vexatlab.fitting._io import atomic_write_json, provenance
+    from vexatlab._io import atomic_write_json
+    from vexatlab.provenance import provenance
 
     out.parent.mkdir(parents=True, exist_ok=True)
     params.to_toml(out)
@@ -207,8 +208,8 @@ def new_cmd(
 def from_opensim_cmd(model_file, muscle, out, tendon, model, use_opensim_defaults) -> None:
     """Read a Millard2012EquilibriumMuscle or Thelen2003Muscle from MODEL_FILE (.osim, plain
     XML; no OpenSim needed) and map its properties onto a vexatlab parameter set."""
-    from vexatlab.fitting._io import file_record
     from vexatlab.muscle_io import muscle_parameters_from_osim
+    from vexatlab.provenance import file_record
 
     params, m = muscle_parameters_from_osim(
         model_file, muscle, tendon=tendon, model=model, use_opensim_defaults=use_opensim_defaults

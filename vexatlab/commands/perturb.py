@@ -116,7 +116,8 @@ def command(
     """Generate the stochastic length waveforms of Kirsch et al. (1994) as built by the
     reference code of Millard et al. (2023): waveforms.csv, manifest.json, waveforms.png."""
     import perturbations
-    from perturbations._io import _atomic_write_bytes, _atomic_write_text
+    from vexatlab._io import atomic_write_bytes as _atomic_write_bytes
+    from vexatlab._io import atomic_write_text as _atomic_write_text
 
     try:
         ws = perturbations.reference_waveforms(

@@ -22,9 +22,7 @@ one-line ``Error:`` naming the problem, and exit status 2.
 
 from __future__ import annotations
 
-import json
 import math
-import platform
 import sys
 import time
 from pathlib import Path
@@ -32,7 +30,8 @@ from pathlib import Path
 import click
 import numpy as np
 
-from vexatlab._io import atomic_write_bytes
+from vexatlab._io import atomic_write_bytes, json_text
+from vexatlab.provenance import versions
 
 
 class _InputError(Exception):
@@ -72,18 +71,6 @@ def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
 def _atomic_write(path: Path, data: str | bytes) -> None:
     """Write ``data`` (text or bytes) to ``path`` atomically."""
     atomic_write_bytes(path, data if isinstance(data, bytes) else data.encode("utf-8"))
-
-
-def _versions() -> dict[str, str]:
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": platform.python_version()}
-    for pkg in ("vexatlab", "numpy", "scipy", "numba", "pandas", "click"):
-        try:
-            out[pkg] = version(pkg)
-        except PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
 
 
 def _load_waveform(path: str, column: str | None, velocity_column: str | None):
@@ -398,9 +385,9 @@ def _run(opts: dict) -> None:
         "solver": result.solver,
         "n_samples": int(t.size),
         "columns": list(df.columns),
-        "versions": _versions(),
+        "versions": versions(),
     }
-    _atomic_write(out / "manifest.json", _json(manifest))
+    _atomic_write(out / "manifest.json", json_text(manifest))
     files = ["trial.csv", "manifest.json", "trial.json"]
     if opts["plot"]:
         _atomic_write(out / "trial.png", _plot(result, lp0, model, tendon, params))
@@ -425,7 +412,7 @@ def _run(opts: dict) -> None:
         "wall_time_s": time.perf_counter() - wall0,
         "files": files,
     }
-    _atomic_write(out / "trial.json", _json({**manifest, "summary": summary}))
+    _atomic_write(out / "trial.json", json_text({**manifest, "summary": summary}))
     force_note = (
         f"target force {force_target:g} N, reached {reached:.6g} N at excitation {a:.6g}"
         if force_target is not None
@@ -440,23 +427,6 @@ def _run(opts: dict) -> None:
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else exc.__class__.__name__
-
-
-def _json_clean(obj):
-    """JSON-safe copy: non-finite floats become null, numpy scalars plain numbers."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {str(k): _json_clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_clean(v) for v in obj]
-    if hasattr(obj, "item") and getattr(obj, "ndim", 1) == 0:
-        return _json_clean(obj.item())
-    return obj
-
-
-def _json(obj) -> str:
-    return json.dumps(_json_clean(obj), indent=2, default=str, allow_nan=False) + "\n"
 
 
 def _check_path(params, tendon: str, t: np.ndarray, path: np.ndarray) -> None:

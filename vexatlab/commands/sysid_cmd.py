@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import io
-import json
 import math
 import platform
 import sys
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import NoReturn
 
 import click
 
@@ -20,18 +19,6 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
     click.echo(f"Error: {message}", err=True)
     ctx.exit(2)
     raise AssertionError  # pragma: no cover
-
-
-def _json_clean(obj: Any) -> Any:
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _json_clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_clean(v) for v in obj]
-    if hasattr(obj, "item"):  # numpy scalars
-        return _json_clean(obj.item())
-    return obj
 
 
 @click.command(name="sysid")
@@ -152,8 +139,10 @@ def command(
 
     import perturbations
     import sysid
-    from sysid._io import _atomic_write_bytes, _atomic_write_text
     from sysid._validate import as_signal
+    from vexatlab._io import atomic_write_bytes as _atomic_write_bytes
+    from vexatlab._io import atomic_write_text as _atomic_write_text
+    from vexatlab._io import json_text
 
     if fs_hz is not None and time_col is not None:
         _fail(ctx, "give either --time-col or --fs, not both")
@@ -252,7 +241,7 @@ def command(
         python=platform.python_version(),
         argv=sys.argv[1:],
     )
-    _atomic_write_text(out / "fit.json", json.dumps(_json_clean(summary), indent=2) + "\n")
+    _atomic_write_text(out / "fit.json", json_text(summary))
 
     import matplotlib
 

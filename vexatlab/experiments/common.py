@@ -7,7 +7,9 @@ Input functions follow spec experiments.md §0: a sharp length ramp (``calcRampS
 no smoothing, velocity discontinuous) and an excitation step (``calcStepFunction``, inclusive
 on both ends).
 
-An experiment module provides
+An experiment module provides (the written contract :class:`Experiment`, which every
+experiment module -- the Kirsch 1994 study included -- satisfies; the one runner of their
+trials is :func:`vexatlab.study.run_trials`)
 
 * ``NAME`` (the CLI name) and ``TITLE``;
 * ``trial_specs(models, tendons, **options) -> list[dict]`` (JSON-able; each with a unique
@@ -32,7 +34,6 @@ import datetime as _dt
 import functools
 import html
 import io
-import json
 import math
 import os
 import time
@@ -40,16 +41,18 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
 from vexatlab import protocols
+from vexatlab._io import json_text
 from vexatlab.models import registry
 from vexatlab.params import MuscleParameters
-from vexatlab.study import TrialCache, atomic_write_bytes, atomic_write_text
+from vexatlab.provenance import versions
+from vexatlab.study import TrialCache, TrialResult, atomic_write_bytes, atomic_write_text
 
 #: The registered models these muscle experiments run: those on the MuscleParameters schema
 #: (the protocols start from the cat-soleus and rabbit-fibril presets of that schema).
@@ -60,6 +63,32 @@ TENDONS: tuple[str, ...] = ("elastic", "rigid")
 FIGURE_DPI = 150
 #: Bumped when a change to the protocol code must invalidate cached trials.
 PROTOCOL_VERSION = 1
+
+
+@runtime_checkable
+class Experiment(Protocol):
+    """The contract of an experiment module (a module satisfies it structurally).
+
+    ``finalize(ctx) -> Finalized`` (the benchmark experiments, through :func:`run_experiment`)
+    or a study writer of its own (the Kirsch 1994 study:
+    :func:`vexatlab.experiments.kirsch1994_study.write_outputs`) turns the trial rows into
+    tables, figures and a report section.
+    """
+
+    NAME: str
+    TITLE: str
+
+    def trial_specs(self, *args: Any, **kwargs: Any) -> list[dict[str, Any]]:
+        """The run matrix: JSON-able trial specifications (they name the cache entries)."""
+        ...
+
+    def run_trial(self, spec: Mapping[str, Any]) -> TrialResult:
+        """One trial (module-level, so worker processes can run it)."""
+        ...
+
+    def protocol(self, options: Mapping[str, Any]) -> dict[str, Any]:
+        """The protocol settings written to the manifest."""
+        ...
 
 
 # ---- input functions (one implementation, in vexatlab.protocols) ----------------------------
@@ -187,20 +216,6 @@ def pyplot():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def versions() -> dict[str, str]:
-    """Versions of vexatlab and the libraries whose numbers end up in the results."""
-    import importlib.metadata as md
-    import platform
-
-    out = {"python": platform.python_version()}
-    for name in ("vexatlab", "numpy", "scipy", "pandas", "numba", "matplotlib"):
-        try:
-            out[name] = md.version(name)
-        except md.PackageNotFoundError:  # pragma: no cover
-            out[name] = "not installed"
-    return out
 
 
 @dataclass
@@ -432,18 +447,8 @@ def run_experiment(
         "section": "section.html",
     }
     manifest["files"] = sorted(os.path.relpath(p, out_dir) for p in files) + ["manifest.json"]
-    atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=_json))
+    atomic_write_text(out_dir / "manifest.json", json_text(manifest))
     return manifest
-
-
-def _json(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    return str(value)
 
 
 def rows_frame(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> pd.DataFrame:

@@ -43,6 +43,9 @@ import numpy as np
 from vexatlab.models import registry
 from vexatlab.study import TrialResult
 
+NAME = "kirsch1994"
+TITLE = "Kirsch, Boskov & Rymer 1994: impedance under stochastic length perturbations (Tables 4, 5)"
+
 FORCES_N: tuple[float, ...] = tuple(2.5 + i for i in range(10))  # 2.5:1:11.5 N
 AMPLITUDES_MM: tuple[float, ...] = (0.4, 0.8, 1.6)
 BANDWIDTHS_HZ: tuple[float, ...] = (15.0, 35.0, 90.0)
@@ -109,6 +112,19 @@ def protocol_settings(variant: str) -> dict[str, Any]:
         "hill_fiber_damping": {"elastic": HILL_FIBER_DAMPING_ELASTIC, "rigid": 0.0},
         "greedy_iterations": GREEDY_ITERATIONS,
         "variant_settings": VARIANT_SETTINGS[variant],
+    }
+
+
+def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
+    """The protocol settings written to the study manifest (:class:`Experiment` contract)."""
+    return {
+        "fs_hz": FS_HZ,
+        "n_samples": N_SAMPLES,
+        "padding": PADDING,
+        "min_freq_hz": MIN_FREQ_HZ,
+        "coherence_threshold": COHERENCE_THRESHOLD,
+        "hill_fiber_damping": {"elastic": HILL_FIBER_DAMPING_ELASTIC, "rigid": 0.0},
+        "normalisation": "F_end = tendon force at the last sample",
     }
 
 

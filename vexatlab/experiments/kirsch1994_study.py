@@ -14,6 +14,7 @@ import pandas as pd
 
 from reports.kirsch_data import KirschData
 from vexatlab.experiments import kirsch1994 as k94
+from vexatlab.provenance import versions
 from vexatlab.refdata import reference_data_record
 from vexatlab.refdata.kirsch1994 import read_kirsch1994
 from vexatlab.simulate import warm_up
@@ -41,20 +42,6 @@ TRIAL_COLUMNS = [
 ]
 
 QUICK_FORCES_N = (3.5, 8.5)
-
-
-def versions() -> dict[str, str]:
-    """Versions of vexatlab and the libraries whose numbers end up in the results."""
-    import importlib.metadata as md
-    import platform
-
-    out = {"python": platform.python_version()}
-    for name in ("vexatlab", "numpy", "scipy", "pandas", "numba", "control", "matplotlib"):
-        try:
-            out[name] = md.version(name)
-        except md.PackageNotFoundError:  # pragma: no cover
-            out[name] = "not installed"
-    return out
 
 
 def _write_csv(df: pd.DataFrame, path: Path) -> None:
@@ -205,18 +192,16 @@ def write_outputs(
         "seed": options["seed"],
         "waveform_settings": {k: v for k, v in wave_set.settings.items() if k != "versions"},
         "presets": {
-            "vexat": "cat_soleus(tendon, fit='fig12'|'fig3', model='vexat')",
-            "hill": "cat_soleus(tendon, model='hill')",
+            m: (
+                "cat_soleus(tendon, model='hill')"
+                if m == "hill"
+                else f"cat_soleus(tendon, fit='fig12'|'fig3', model={m!r})"
+                if m in k94.FIT_MODELS
+                else f"registry.get({m!r}).default_parameters(tendon)"
+            )
+            for m in options["models"]
         },
-        "protocol": {
-            "fs_hz": k94.FS_HZ,
-            "n_samples": k94.N_SAMPLES,
-            "padding": k94.PADDING,
-            "min_freq_hz": k94.MIN_FREQ_HZ,
-            "coherence_threshold": k94.COHERENCE_THRESHOLD,
-            "hill_fiber_damping": {"elastic": k94.HILL_FIBER_DAMPING_ELASTIC, "rigid": 0.0},
-            "normalisation": "F_end = tendon force at the last sample",
-        },
+        "protocol": k94.protocol(options),
         "reference_data": reference_record,
         "versions": versions(),
         "counts": counts,

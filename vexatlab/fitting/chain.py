@@ -22,7 +22,8 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from vexatlab.fitting._io import atomic_write_json, provenance, save_png
+from vexatlab._io import atomic_write_json, save_png
+from vexatlab.provenance import provenance
 from vexatlab.refdata import reference_data_record, reference_data_root
 
 __all__ = ["TOLERANCES", "fit_all"]

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq, least_squares
 
-from vexatlab.fitting._io import file_record
+from vexatlab.provenance import file_record
 from vexatlab.refdata import (
     ReferenceDataError,
     read_format_a,

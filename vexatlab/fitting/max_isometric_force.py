@@ -28,12 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from vexatlab.fitting._io import file_record
 from vexatlab.fitting.passive_force_length import (
     CAT_SOLEUS_ARCHITECTURE,
     FILES,
     tendon_force_length_curve_2019,
 )
+from vexatlab.provenance import file_record
 from vexatlab.refdata import read_format_b, reference_data_root, reference_file
 
 __all__ = ["MaxIsometricForceFit", "PASSIVE_ROWS_1_BASED", "fit_max_isometric_force"]

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vexatlab.fitting._io import file_record
+from vexatlab.provenance import file_record
 from vexatlab.refdata import read_format_a, reference_data_root, reference_file
 
 __all__ = ["FILES", "TendonDampingFit", "fit_tendon_damping", "plot_tendon_damping"]

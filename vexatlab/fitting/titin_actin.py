@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from vexatlab.fitting._io import file_record
+from vexatlab.provenance import file_record
 from vexatlab.refdata import read_format_b, reference_data_root, reference_file
 
 __all__ = [

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vexatlab.fitting._io import file_record
+from vexatlab.provenance import file_record
 from vexatlab.refdata import read_format_a, reference_data_root, reference_file
 from vexatlab.refdata.prado2005 import read_prado_2005
 

@@ -120,7 +120,7 @@ class SpringDamperParameters:
         """Write the set as TOML (atomic; floats round-trip exactly)."""
         import tomli_w
 
-        from vexatlab.params._io import atomic_write_text
+        from vexatlab._io import atomic_write_text
 
         atomic_write_text(path, tomli_w.dumps(self.to_dict()))
 

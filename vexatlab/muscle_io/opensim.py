@@ -103,7 +103,6 @@ OPENSIM_DEFAULTS = {
         "deactivation_time_constant": 0.05,
     },
 }
-_STRUCTURAL = {"GeometryPath", "name"}
 
 
 class OsimError(ValueError):

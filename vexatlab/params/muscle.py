@@ -14,8 +14,8 @@ from typing import Any
 
 import tomli_w
 
+from vexatlab._io import atomic_write_text
 from vexatlab.curves.bezier import BezierCurve
-from vexatlab.params._io import atomic_write_text
 from vexatlab.params.architecture import Architecture
 from vexatlab.params.sarcomere import ActivationParameters, CurveSettings, SarcomereParameters
 from vexatlab.params.validation import check_choice

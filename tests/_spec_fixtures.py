@@ -18,7 +18,6 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
-import pytest
 
 from vexatlab.curves.bezier import BezierCurve
 
@@ -212,18 +211,3 @@ def cat_soleus(tendon: str = "elastic", model: str = "vexat"):
 def _section(text: str) -> str:
     start = text.index(SECTION_START)
     return text[start : text.index(SECTION_END, start)]
-
-
-def test_control_point_fixture_is_the_spec_section():
-    """The fixture holds every cat soleus table the stand-ins need and, when the spec is
-    checked out beside the repository, is a verbatim copy of its §4.9 cat soleus part."""
-    sets = _parse_tables()
-    assert set(sets["ET"]) == set(_TABLE_NAMES.values())
-    assert set(sets["RT"]) == {
-        "active_force_length_calibrated", "fiber_force_length", "ecm_half", "titin_proximal",
-        "titin_distal",
-    }  # fmt: skip
-    if not SPEC_SOURCE.is_file():
-        pytest.skip(f"spec not checked out beside the repository ({SPEC_SOURCE})")
-    copy = SPEC.read_text()
-    assert _section(SPEC_SOURCE.read_text()) == copy[copy.index(SECTION_START) :]

@@ -19,8 +19,8 @@ def _tables(tab):
     A = np.zeros((s, s))
     C = np.zeros((s, s))
     for i in range(s):
-        A[i, :i] = tab.a[i][:i]
-        C[i, :i] = tab.c[i][:i]
+        A[i, :i] = tab.a[i, :i]
+        C[i, :i] = tab.c[i, :i]
     return A, C, np.array(tab.m), np.array(tab.e), np.array(tab.alpha), np.array(tab.d)
 
 

@@ -71,15 +71,27 @@ class RosenbrockTableau(NamedTuple):
     """
 
     gamma: float
-    alpha: tuple
-    d: tuple
-    a: tuple
-    c: tuple
-    m: tuple
-    e: tuple
-    dense_d2: tuple
-    dense_d3: tuple
+    alpha: np.ndarray
+    d: np.ndarray
+    a: np.ndarray
+    c: np.ndarray
+    m: np.ndarray
+    e: np.ndarray
+    dense_d2: np.ndarray
+    dense_d3: np.ndarray
     error_order: float
+
+
+def _tableau(**fields) -> RosenbrockTableau:
+    """A tableau with its coefficient tables as read-only float64 arrays (compiled code reads
+    them as constants: a runtime index into a tuple argument compiles to a branch per entry)."""
+    out = {}
+    for key, value in fields.items():
+        if isinstance(value, tuple):
+            value = np.array(value, dtype=np.float64)
+            value.setflags(write=False)
+        out[key] = value
+    return RosenbrockTableau(**out)
 
 
 _RA = (
@@ -106,7 +118,7 @@ _RC = (
 #: accurate (stage 6 is evaluated at the embedded order-3 solution y + Σ a5j U_j + U_5, and
 #: y1 adds U_6, which is also the error estimate), L-stable; γ = 1/4. Continuous extension:
 #: Hairer & Wanner code ``rodas`` (D2j, D3j), order 3.
-RODAS4 = RosenbrockTableau(
+RODAS4 = _tableau(
     gamma=0.25,
     alpha=(0.0, 0.386, 0.21, 0.63, 1.0, 1.0),
     d=(0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0),
@@ -412,7 +424,7 @@ def _rosenbrock_step(tab, p, t, h, y, f0, J, ft, W, piv, K, ynew, err, tmp, fs, 
     Returns False if W is singular.
     """
     n = y.shape[0]
-    n_stages = len(tab.alpha)
+    n_stages = tab.alpha.shape[0]
     inv_hg = 1.0 / (h * tab.gamma)
     for i in range(n):
         for j in range(n):
@@ -428,13 +440,13 @@ def _rosenbrock_step(tab, p, t, h, y, f0, J, ft, W, piv, K, ynew, err, tmp, fs, 
             for i in range(n):
                 acc = y[i]
                 for j in range(st):
-                    acc += tab.a[st][j] * K[j, i]
+                    acc += tab.a[st, j] * K[j, i]
                 tmp[i] = acc
             system_eval(p, t + tab.alpha[st] * h, tmp, fs, out, cache, False)
         for i in range(n):
             rhs = fs[i] + tab.d[st] * h * ft[i]
             for j in range(st):
-                rhs += tab.c[st][j] / h * K[j, i]
+                rhs += tab.c[st, j] / h * K[j, i]
             K[st, i] = rhs
         _lu_solve_row(W, piv, K, st)
     for i in range(n):
@@ -457,7 +469,7 @@ def _rosenbrock_dense(tab, y, ynew, K, s, y_out, k):
     for i in range(n):
         c2 = 0.0
         c3 = 0.0
-        for j in range(len(tab.alpha)):
+        for j in range(tab.alpha.shape[0]):
             if tab.dense_d2[j] != 0.0 or tab.dense_d3[j] != 0.0:
                 c2 += tab.dense_d2[j] * K[j, i]
                 c3 += tab.dense_d3[j] * K[j, i]
@@ -539,7 +551,7 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
     ynew = np.empty(n)
     err = np.empty(n)
     tmp = np.empty(n)
-    K = np.empty((len(RODAS4.alpha), n))
+    K = np.empty((RODAS4.alpha.shape[0], n))
     fs = np.empty(n)
     dfda = np.empty(n)
     dfdlp = np.empty(n)
@@ -603,7 +615,7 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
                 ok = _rosenbrock_step(
                     RODAS4, p, t, h, y, f0, J, ft, W, piv, K, ynew, err, tmp, fs, out, cache
                 )
-                nrhs += len(RODAS4.alpha) - 1
+                nrhs += RODAS4.alpha.shape[0] - 1
             else:
                 ok = _ros23_step(
                     p, t, h, y, f0, J, ft, W, piv, k1, k2, k3, f1, f2, ynew, err, tmp, out, cache

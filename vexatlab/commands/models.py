@@ -40,6 +40,23 @@ def _json_value(v):
     return v
 
 
+def _fail(message: str) -> None:
+    click.echo(f"Error: {message}", err=True)
+    sys.exit(2)
+
+
+def _model_and_tendon(name: str, tendon: str | None):
+    """The registered model ``name`` and a tendon it supports (default: its first)."""
+    try:
+        m = registry.get(name)
+    except ModelError as exc:
+        _fail(str(exc))
+    tendon = tendon or m.tendons[0]
+    if tendon not in m.tendons:
+        _fail(f"--tendon = {tendon!r}; model {name!r} allows {', '.join(m.tendons)}")
+    return m, tendon
+
+
 @click.group(name="models")
 def command() -> None:
     """List the registered muscle models, or show one's parameters."""
@@ -70,18 +87,7 @@ def list_models(as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 def show_model(name: str, tendon: str | None, as_json: bool) -> None:
     """A model's description and the parameters of its default set, with units."""
-    try:
-        m = registry.get(name)
-    except ModelError as exc:
-        click.echo(f"Error: {exc}", err=True)
-        sys.exit(2)
-    tendon = tendon or m.tendons[0]
-    if tendon not in m.tendons:
-        click.echo(
-            f"Error: --tendon = {tendon!r}; model {name!r} allows {', '.join(m.tendons)}",
-            err=True,
-        )
-        sys.exit(2)
+    m, tendon = _model_and_tendon(name, tendon)
     params = m.default_parameters(tendon)
     rows = m.parameter_rows(params)
     if as_json:
@@ -111,25 +117,12 @@ def template_model(name: str, out_path: str, tendon: str | None) -> None:
     """Write a model's default parameter set as a TOML file to edit (for --params)."""
     from pathlib import Path
 
-    try:
-        m = registry.get(name)
-    except ModelError as exc:
-        click.echo(f"Error: {exc}", err=True)
-        sys.exit(2)
-    tendon = tendon or m.tendons[0]
-    if tendon not in m.tendons:
-        click.echo(
-            f"Error: --tendon = {tendon!r}; model {name!r} allows {', '.join(m.tendons)}",
-            err=True,
-        )
-        sys.exit(2)
+    m, tendon = _model_and_tendon(name, tendon)
     path = Path(out_path)
     if path.exists():
-        click.echo(f"Error: --out = {out_path!r} exists; not overwriting it", err=True)
-        sys.exit(2)
+        _fail(f"--out = {out_path!r} exists; not overwriting it")
     try:
         m.default_parameters(tendon).to_toml(path)
     except OSError as exc:
-        click.echo(f"Error: --out = {out_path!r} cannot be written ({exc.strerror})", err=True)
-        sys.exit(2)
+        _fail(f"--out = {out_path!r} cannot be written ({exc.strerror})")
     click.echo(f"wrote {path} ({name}, {tendon} tendon defaults)")

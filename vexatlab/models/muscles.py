@@ -99,6 +99,13 @@ class MuscleModel(Model):
         lp0 = passive_operating_point_m(params, tendon)
         return OperatingPoint(lp0, static_excitation(params, tendon, lp0, target_force_N))
 
+    @staticmethod
+    def _packed(system, tau_act: int, tau_deact: int, a_min: int) -> PackedModel:
+        """A packed VEXAT/Hill system with its activation constants at those indices."""
+        c = system.constants
+        act = ActivationConstants(float(c[tau_act]), float(c[tau_deact]), float(c[a_min]))
+        return PackedModel(c, system.curves, system.n_states, act)
+
 
 class Vexat(MuscleModel):
     """The VEXAT model (Millard, Franklin & Herzog 2023)."""
@@ -131,11 +138,8 @@ class Vexat(MuscleModel):
 
     def pack(self, params, tendon: str, **options: float) -> PackedModel:
         self.resolve_options(options)
-        s = _vx.build_vexat_system(params, tendon)
-        c = s.constants
-        act = ActivationConstants(float(c[_vx.C_TAUA]), float(c[_vx.C_TAUD]),
-                                  float(c[_vx.C_AMIN]))  # fmt: skip
-        return PackedModel(c, s.curves, s.n_states, act)
+        system = _vx.build_vexat_system(params, tendon)
+        return self._packed(system, _vx.C_TAUA, _vx.C_TAUD, _vx.C_AMIN)
 
     def initial_state(self, params, packed, activation, path_length_m, path_velocity_m_per_s,
                       tendon):  # fmt: skip
@@ -166,11 +170,8 @@ class Hill(MuscleModel):
 
     def pack(self, params, tendon: str, **options: float) -> PackedModel:
         opts = self.resolve_options(options)
-        s = _hill.build_hill_system(params, tendon, opts["fiber_damping"])
-        c = s.constants
-        act = ActivationConstants(float(c[_hill.H_TAUA]), float(c[_hill.H_TAUD]),
-                                  float(c[_hill.H_AMIN]))  # fmt: skip
-        return PackedModel(c, s.curves, s.n_states, act)
+        system = _hill.build_hill_system(params, tendon, opts["fiber_damping"])
+        return self._packed(system, _hill.H_TAUA, _hill.H_TAUD, _hill.H_AMIN)
 
     def initial_state(self, params, packed, activation, path_length_m, path_velocity_m_per_s,
                       tendon):  # fmt: skip

@@ -273,3 +273,25 @@ def test_force_needing_activation_above_one(tmp_path):
 def test_unknown_preset(tmp_path):
     res = _cli("simulate", "--model", "vexat", "--preset", "fig99", "--out", tmp_path)
     _assert_one_line_error(res, "--preset = 'fig99'", "fig12", "fig3")
+
+
+def test_params_file_model_and_tendon_are_not_overridden_by_defaults(tmp_path):
+    """A --params file runs as written: its tendon and model, not the command's defaults; an
+    explicit --model of another schema is a clear error."""
+    rigid = tmp_path / "rigid.toml"
+    cat_soleus(tendon="rigid", model="hill").to_toml(rigid)
+    r = _cli("simulate", "--params", rigid, "--t-end", 0.05, "--out", tmp_path / "a")
+    assert r.exit_code == 0, r.output
+    manifest = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    assert (manifest["model"], manifest["tendon"]) == ("hill", "rigid")
+
+    from vexatlab.models.spring_damper import SpringDamperParameters
+
+    sd = tmp_path / "sd.toml"
+    SpringDamperParameters(rest_length_m=0.05).to_toml(sd)
+    r = _cli("simulate", "--params", sd, "--t-end", 0.05, "--out", tmp_path / "b")
+    assert r.exit_code == 0, r.output
+    manifest = json.loads((tmp_path / "b" / "manifest.json").read_text())
+    assert (manifest["model"], manifest["tendon"]) == ("spring-damper", "rigid")
+    r = _cli("simulate", "--params", sd, "--model", "vexat", "--out", tmp_path / "c")
+    assert r.exit_code == 2 and "takes MuscleParameters" in r.output

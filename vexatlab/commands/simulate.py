@@ -218,7 +218,7 @@ def _run(opts: dict) -> None:
     from vexatlab.models import ModelError
 
     wall0 = time.perf_counter()
-    for name, key in (("--model", "model"), ("--out", "out_dir")):
+    for name, key in (("--out", "out_dir"),):
         if opts[key] is None:
             _fail(f"{name} is required")
     from vexatlab.models import registry
@@ -232,7 +232,7 @@ def _run(opts: dict) -> None:
             params = registry.load_parameters(opts["params_file"])
         except Exception as exc:  # noqa: BLE001 - report the parser's message in one line
             _fail(f"--params = {opts['params_file']!r}: {_first_line(exc)}")
-    file_model = getattr(params, "model", None) if params is not None else None
+    file_model = registry.model_of(params) if params is not None else None
     if opts["model"] is None and file_model is None:
         _fail("--model is required (or give a --params file that names its model)")
     model = _choice("--model", opts["model"] or file_model, registry.names())

@@ -91,6 +91,16 @@ def kind(name: str) -> int:
     return names().index(get(name).name)
 
 
+def model_of(params: Any) -> str | None:
+    """The model a parameter set names (``params.model``), else the one registered model whose
+    schema it is; None when that is ambiguous or there is none."""
+    named = getattr(params, "model", None)
+    if isinstance(named, str):
+        return named
+    owners = [m.name for m in MODELS if type(params) is m.parameter_type]
+    return owners[0] if len(owners) == 1 else None
+
+
 def title(name: str) -> str:
     """Table/figure label of a model (the name itself for an unregistered one)."""
     try:
@@ -145,4 +155,6 @@ def load_parameters(path: str | PathLike[str]) -> Any:
     return model.parameter_type.from_dict(data, source=str(p))
 
 
-__all__ = ["CACHE_SIZE", "MODELS", "get", "kind", "load_parameters", "names", "title"]
+__all__ = [
+    "CACHE_SIZE", "MODELS", "get", "kind", "load_parameters", "model_of", "names", "title",
+]  # fmt: skip

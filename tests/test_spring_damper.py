@@ -148,3 +148,20 @@ def test_reference_variant_biases_damping_by_its_shifted_derivative(tmp_path):
     # a linear model: the bias belongs to the waveform, not to the operating point
     for errs in by_bw.values():
         np.testing.assert_allclose(errs, errs[0], rtol=1e-6)
+
+
+def test_study_checks_the_params_file_and_tendons_before_any_trial(tmp_path):
+    """A spring-damper file cannot parameterise VEXAT (exit 2 before any trial or folder), a
+    model without the requested tendon is named, and a skipped tendon variant is said."""
+    sd = tmp_path / "sd.toml"
+    _params().to_toml(sd)
+    out = tmp_path / "never"
+    runner = CliRunner()
+    r = runner.invoke(main, ["study", "kirsch1994", "--out", str(out), "--models",
+                             "vexat,spring-damper", "--params", str(sd)])  # fmt: skip
+    assert r.exit_code == 2 and "cannot parameterise model 'vexat'" in r.output
+    assert not out.exists()
+    r = runner.invoke(main, ["study", "kirsch1994", "--out", str(out), "--models",
+                             "spring-damper", "--tendons", "elastic"])  # fmt: skip
+    assert r.exit_code == 2 and "has none of the tendons elastic" in r.output
+    assert not out.exists()

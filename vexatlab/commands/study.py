@@ -78,11 +78,30 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
     """Run a batch study. NAME: kirsch1994 (paper Tables 4, 5 and Figs 5-8, 16)."""
     from vexatlab.experiments import kirsch1994 as k94
     from vexatlab.experiments.kirsch1994_study import run_study
+    from vexatlab.models import registry
     from vexatlab.refdata import ReferenceDataError
 
     models_l = _csv_choice(models, k94.MODELS, "--models")
     tendons_l = _csv_choice(tendons, k94.TENDONS, "--tendons")
     forces = parse_forces(forces_n)
+    for model in models_l:
+        supported = registry.get(model).tendons
+        if not set(supported) & set(tendons_l):
+            raise click.BadParameter(
+                f"model {model!r} has none of the tendons {','.join(tendons_l)} (it has "
+                f"{', '.join(supported)})", param_hint="--tendons"
+            )
+        skipped = [t for t in tendons_l if t not in supported]
+        if skipped:
+            click.echo(
+                f"note: model {model!r} has no {', '.join(skipped)} tendon variant; those "
+                "trials are not run", err=True
+            )
+    if params_file:
+        try:
+            k94.check_params_file(str(Path(params_file).resolve()), models_l)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint="--params") from None
     try:
         manifest = run_study(
             out_dir,

@@ -128,6 +128,33 @@ def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+def check_params_file(params_file: str, models: Sequence[str]) -> None:
+    """Read a ``--params`` file once, before any trial, and check that it can parameterise
+    every requested model: a muscle file serves the models on its schema (the others from its
+    architecture), any other file only its own model.
+
+    Raises
+    ------
+    ValueError
+        Naming the file and the model it cannot serve (or the parse error).
+    """
+    from vexatlab.params import MuscleParameters
+
+    user = registry.load_parameters(params_file)
+    own = registry.model_of(user)
+    for model in models:
+        schema = registry.get(model).parameter_type
+        if isinstance(user, MuscleParameters):
+            ok = issubclass(schema, MuscleParameters)
+        else:
+            ok = model == own
+        if not ok:
+            raise ValueError(
+                f"{params_file}: a {type(user).__name__} file ({own} parameters) cannot "
+                f"parameterise model {model!r}"
+            )
+
+
 def file_sha256(path: str) -> str:
     """sha256 of a file's bytes (64 hex digits)."""
     with open(path, "rb") as fh:

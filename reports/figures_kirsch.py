@@ -43,10 +43,16 @@ def model_label(model: str) -> str:
     return MODEL_LABEL.get(model, model)
 
 
-def model_color(model: str) -> str:
-    """The colour of a model in every figure (a stable pick for a model without one)."""
+def model_color(model: str, present=()) -> str:
+    """The colour of a model in the figures. A model without an entry in MODEL_COLOR gets the
+    EXTRA_COLORS entry of its rank among the other such models in ``present`` (the models of
+    the study, so two of them never share a colour in one figure up to len(EXTRA_COLORS)),
+    else one picked by a stable hash of its name."""
     if model in MODEL_COLOR:
         return MODEL_COLOR[model]
+    others = sorted({str(m) for m in present} - set(MODEL_COLOR))
+    if model in others:
+        return EXTRA_COLORS[others.index(model) % len(EXTRA_COLORS)]
     return EXTRA_COLORS[zlib.crc32(model.encode()) % len(EXTRA_COLORS)]
 
 
@@ -328,7 +334,7 @@ def fig7_stiffness_damping(
                     continue
                 ax.scatter(
                     rows["nominal_force_N"], rows[column].astype(float) * scale, s=16,
-                    color=model_color(model), label=model_label(model),
+                    color=model_color(model, sel["model"]), label=model_label(model),
                 )  # fmt: skip
                 vaf = 100.0 * rows["vaf"].astype(float)
                 notes.append(f"{model_label(model)} VAF {vaf.min():.0f}-{vaf.max():.0f}%")
@@ -405,7 +411,7 @@ def fig8_vaf_bars(
                     continue
                 xs = x_amp + (k - (len(series) - 1) / 2) * width
                 err = np.clip(np.nan_to_num(np.vstack([mean - low, high - mean])), 0.0, None)
-                color = model_color(model)
+                color = model_color(model, summary["model"])
                 ax.bar(
                     xs, mean, width, yerr=err, capsize=2,
                     color=color, alpha=1.0 if tendon == "elastic" else 0.5,

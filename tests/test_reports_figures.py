@@ -78,6 +78,8 @@ def test_a_model_without_a_colour_is_drawn_not_dropped(
     assert "my-model" in seen[fk.FIG_FILES["fig7"]]
     assert {"my-model ET", "my-model RT"} <= seen[fk.FIG_FILES["fig8"]]
     assert fk.model_color("my-model") == fk.model_color("my-model") in fk.EXTRA_COLORS
+    two = ["vexat", "model-a", "model-b"]
+    assert fk.model_color("model-a", two) != fk.model_color("model-b", two)
     cells = tables.table_cells(summary, "elastic")
     assert "my-model" in set(cells["column"])
     assert "my-model" in tables.table_html(cells)

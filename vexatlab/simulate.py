@@ -178,10 +178,7 @@ def build_problem(
     except ValueError as exc:
         raise ModelError(str(exc)) from None
     t, lp, dlp = _check_inputs(time_s, path_length_m, path_velocity_m_per_s)
-    ex, breaks = (
-        _encode_excitation(excitation) if not callable(excitation) or isinstance(
-            excitation, StepExcitation) else (np.zeros(_sys.EXC_SIZE), [])
-    )  # fmt: skip
+    ex, breaks = _encode_excitation(excitation)
     brk = np.array(sorted(b for b in breaks if t[0] < b < t[-1]), dtype=float)
     act = packed.activation
     problem = _sys.Problem(
@@ -295,16 +292,7 @@ def simulate(
         if not (np.isfinite(v) and v > 0.0):
             raise ModelError(f"{name} = {v!r}; allowed range (0, inf)")
     spec = registry.get(model)
-    if not isinstance(params, spec.parameter_type):
-        raise ModelError(
-            f"model {model!r} takes {spec.parameter_type.__name__} parameters; got "
-            f"{type(params).__name__}"
-        )
     tendon = tendon if tendon is not None else getattr(params, "tendon", spec.tendons[0])
-    if tendon not in spec.tendons:
-        raise ModelError(
-            f"tendon = {tendon!r}; model {model!r} allows {', '.join(map(repr, spec.tendons))}"
-        )
     callable_exc = callable(excitation) and not isinstance(excitation, StepExcitation)
     if callable_exc and method == "compiled":
         raise ModelError(

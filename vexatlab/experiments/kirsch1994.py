@@ -116,16 +116,10 @@ def protocol_settings(variant: str) -> dict[str, Any]:
 
 
 def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
-    """The protocol settings written to the study manifest (:class:`Experiment` contract)."""
-    return {
-        "fs_hz": FS_HZ,
-        "n_samples": N_SAMPLES,
-        "padding": PADDING,
-        "min_freq_hz": MIN_FREQ_HZ,
-        "coherence_threshold": COHERENCE_THRESHOLD,
-        "hill_fiber_damping": {"elastic": HILL_FIBER_DAMPING_ELASTIC, "rigid": 0.0},
-        "normalisation": "F_end = tendon force at the last sample",
-    }
+    """The protocol settings written to the study manifest (:class:`Experiment` contract): the
+    hashed :func:`protocol_settings` of the run's variant and the force normalisation."""
+    settings = protocol_settings(options.get("variant", "reference"))
+    return settings | {"normalisation": "F_end = tendon force at the last sample"}
 
 
 def check_params_file(params_file: str, models: Sequence[str]) -> None:

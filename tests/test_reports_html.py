@@ -150,3 +150,21 @@ def test_render_only_links_existing_outputs(tmp_path: Path) -> None:
     html = path.read_text()
     assert LINK.findall(html) == []  # nothing written yet, so nothing linked
     assert "Table 4 (elastic tendon)" in html and not (study / "summary.csv").exists()
+
+
+def test_cli_report_keeps_the_reference_data_the_study_recorded(tmp_path: Path) -> None:
+    """`vexatlab report DIR` without --reference-data redraws from the folder the study (or an
+    earlier report) recorded, not silently from the bundled data."""
+    study = make_study(tmp_path, with_fig3=False, with_waveforms=False)
+    ref = tmp_path / "ref"
+    shutil.copytree(bundled_root(), ref)
+    r = CliRunner().invoke(main, ["report", str(study), "--reference-data", str(ref)])
+    assert r.exit_code == 0, r.output
+    first = json.loads((study / "manifest.json").read_text())["reference_data"]
+    assert first["source"] == "directory" and Path(first["path"]) == ref
+    r = CliRunner().invoke(main, ["report", str(study)])
+    assert r.exit_code == 0, r.output
+    assert json.loads((study / "manifest.json").read_text())["reference_data"] == first
+    shutil.rmtree(ref)
+    r = CliRunner().invoke(main, ["report", str(study)])
+    assert r.exit_code == 2 and str(ref) in r.output

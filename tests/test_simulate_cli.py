@@ -295,3 +295,6 @@ def test_params_file_model_and_tendon_are_not_overridden_by_defaults(tmp_path):
     assert (manifest["model"], manifest["tendon"]) == ("spring-damper", "rigid")
     r = _cli("simulate", "--params", sd, "--model", "vexat", "--out", tmp_path / "c")
     assert r.exit_code == 2 and "takes MuscleParameters" in r.output
+    # a setting the model does not have is an error, not silently dropped
+    r = _cli("simulate", "--model", "vexat", "--hill-fiber-damping", 0.2, "--out", tmp_path / "d")
+    assert r.exit_code == 2 and "does not apply to model 'vexat'" in r.output

@@ -93,8 +93,9 @@ def code_fingerprint() -> str:
     """Fingerprint of the installed code that runs the trials (computed once per process).
 
     The sha256 of the source files of :data:`FINGERPRINT_PACKAGES` as installed (for an
-    editable install, the working tree) and of the vexatlab package version. It is part of
-    every :func:`trial_id`, so trials cached by other code are recomputed, not reused.
+    editable install, the working tree) and of the Python and library versions
+    (:func:`vexatlab.provenance.versions`: vexatlab, numpy, scipy, numba, control, ...). It is
+    part of every :func:`trial_id`, so trials cached by other code are recomputed, not reused.
     """
     roots: dict[str, Path] = {}
     for name in FINGERPRINT_PACKAGES:
@@ -102,11 +103,11 @@ def code_fingerprint() -> str:
         if spec is None or not spec.submodule_search_locations:
             raise RuntimeError(f"cannot locate the installed package {name!r}")
         roots[name] = Path(list(spec.submodule_search_locations)[0])
-    try:
-        version = importlib.metadata.version("vexatlab")
-    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
-        version = "unknown"
-    return source_fingerprint(roots, extra=f"vexatlab {version}")
+    from vexatlab.provenance import versions
+
+    # the libraries that compute the numbers (waveform filters, solver, spectra) count too
+    libs = {k: v for k, v in versions().items() if k != "platform"}
+    return source_fingerprint(roots, extra=json.dumps(libs, sort_keys=True))
 
 
 def trial_id(spec: Mapping[str, Any], code: str | None = None) -> str:

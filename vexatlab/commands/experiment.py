@@ -137,6 +137,13 @@ def command(
         tendon_list = ["rigid"]
     from vexatlab.refdata import ReferenceDataError
 
+    if reference_data is not None and name in ("herzog-leonard-2002", "leonard-2010"):
+        # the simulated protocol (start length, ramp and stimulation times, Leonard failure
+        # points) are the reference implementation's constants, not read from the folder
+        click.echo(
+            f"note: --reference-data changes the experimental data {name} is compared with; "
+            "the simulated protocol keeps the reference implementation's constants", err=True
+        )
     experiment = importlib.import_module(EXPERIMENTS[name])
     try:
         manifest = common.run_experiment(

@@ -268,6 +268,8 @@ def _run(opts: dict) -> None:
         params = spec.default_parameters(tendon)
     muscle = isinstance(params, MuscleParameters)
 
+    if opts["hill_fiber_damping"] is not None and "fiber_damping" not in spec.options:
+        _fail(f"--hill-fiber-damping does not apply to model {model!r} (it has no fiber damping)")
     damping = _number("--hill-fiber-damping", opts["hill_fiber_damping"], 0.0)
     if damping is None:
         damping = 0.1 if tendon == "elastic" else 0.0

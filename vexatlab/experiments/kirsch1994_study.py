@@ -13,6 +13,7 @@ from typing import Any
 import pandas as pd
 
 from reports.kirsch_data import KirschData
+from vexatlab._io import json_text
 from vexatlab.experiments import kirsch1994 as k94
 from vexatlab.provenance import versions
 from vexatlab.refdata import reference_data_record
@@ -160,7 +161,7 @@ def write_outputs(
     trials["error"] = trials["error"].fillna("")
     trials_csv = trials.to_csv(index=False, float_format="%.10g", lineterminator="\n")
     atomic_write_text(out_dir / "trials.csv", trials_csv)
-    fingerprint = _fingerprint(trials_csv, options, reference_record)
+    fingerprint = _fingerprint(trials, options, reference_record)
     previous = _previous_manifest(out_dir)
     if previous.get("outputs_fingerprint") == fingerprint and all(
         (out_dir / f).exists() for f in previous.get("files", ["-"])
@@ -174,7 +175,7 @@ def write_outputs(
             finished_utc=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             outputs_reused=True,
         )
-        atomic_write_text(out_dir / "manifest.json", json.dumps(previous, indent=2, default=str))
+        atomic_write_text(out_dir / "manifest.json", json_text(previous))
         return previous
 
     wave_set = k94.waveforms(int(options["seed"]), options["variant"])
@@ -211,26 +212,34 @@ def write_outputs(
     }
     # the report reads the manifest, so write a provisional one first
     manifest["wall_s"] = time.perf_counter() - started
-    atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=str))
+    atomic_write_text(out_dir / "manifest.json", json_text(manifest))
 
     files = reports.write_study_outputs(out_dir, summary=summary, kirsch=kirsch)
     names = {Path(f).name for f in files} | {"trials.csv", "summary.csv", "waveforms.csv"}
     manifest["files"] = sorted(names | {"report.html"})
     manifest["wall_s"] = time.perf_counter() - started
     manifest["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    atomic_write_text(out_dir / "manifest.json", json.dumps(manifest, indent=2, default=str))
+    atomic_write_text(out_dir / "manifest.json", json_text(manifest))
     reports.build_report(out_dir, rebuild_outputs=False)
     return manifest
 
 
 def _fingerprint(
-    trials_csv: str, options: dict[str, Any], reference_record: dict[str, Any]
+    trials: pd.DataFrame, options: dict[str, Any], reference_record: dict[str, Any]
 ) -> str:
-    """Hash of everything the tables, figures and report are made from."""
+    """Hash of everything the tables, figures and report are made from: the trial results
+    (without their wall times, which change on every rerun of a retried trial), the options,
+    the reference data, and the code that draws them (``reports``, vexatlab and the library
+    versions)."""
     import hashlib
 
+    import reports
+    from vexatlab.study import code_fingerprint, source_fingerprint
+
+    results = trials.drop(columns=["wall_s"]).to_csv(index=False, float_format="%.10g")
     opts = {k: v for k, v in options.items() if k != "jobs"}
-    text = json.dumps([trials_csv, opts, reference_record, versions()], sort_keys=True)
+    drawing = source_fingerprint({"reports": Path(reports.__file__).parent}, code_fingerprint())
+    text = json.dumps([results, opts, reference_record, drawing], sort_keys=True)
     return hashlib.sha1(text.encode()).hexdigest()
 
 

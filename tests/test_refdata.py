@@ -3,6 +3,7 @@ per-study readers, and the layering rule that ``reports`` reads none of it."""
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 import shutil
@@ -30,6 +31,7 @@ from vexatlab.refdata import (
     sorted_by_x,
 )
 from vexatlab.refdata import kirsch1994 as k94
+from vexatlab.refdata.locate import published_checksums, verify_bundled
 from vexatlab.refdata.prado2005 import read_prado_2005
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,6 +59,29 @@ def test_bundled_files_are_byte_identical_to_the_published_folder():
         assert bundled[name] == data, name
 
 
+def test_bundled_files_match_the_published_checksums():
+    """SHA256SUMS lists every bundled data file with the published file's sha256 (checked
+    against the published folder itself where it is here), and the bundled bytes match."""
+    sums = published_checksums()
+    assert sorted(sums) == data_files(bundled_root())
+    verify_bundled(bundled_root())  # raises on any difference
+    if SHARED.is_dir():
+        for name, digest in sums.items():
+            assert hashlib.sha256((SHARED / name).read_bytes()).hexdigest() == digest, name
+
+
+def test_a_changed_bundled_file_is_an_error(tmp_path):
+    copy = tmp_path / "data"
+    shutil.copytree(bundled_root(), copy)
+    target = copy / "kirsch1994" / "fig_KirschBoskovRymer1994_Fig12_K.csv"
+    target.write_bytes(target.read_bytes().replace(b"1", b"7", 1))
+    with pytest.raises(ReferenceDataError, match="Fig12_K.csv: bundled .* changed"):
+        verify_bundled(copy)
+    target.unlink()
+    with pytest.raises(ReferenceDataError, match="Fig12_K.csv: bundled .* missing"):
+        verify_bundled(copy)
+
+
 def test_bundled_folder_layout():
     root = bundled_root()
     assert (root / "README.md").is_file()
@@ -73,7 +98,7 @@ def test_package_data_patterns_ship_every_bundled_file():
     patterns = config["tool"]["setuptools"]["package-data"]["vexatlab.refdata"]
     package = ROOT / "vexatlab" / "refdata"
     shipped = {p.relative_to(package).as_posix() for pat in patterns for p in package.glob(pat)}
-    on_disk = {f"data/{name}" for name in _files(package / "data")}
+    on_disk = {f"data/{name}" for name in _files(package / "data")} | {"SHA256SUMS"}
     assert on_disk == shipped
     test_extra = config["project"]["optional-dependencies"]["test"]
     assert any(d.startswith("hypothesis") for d in test_extra)

@@ -27,7 +27,7 @@ def test_trial_id_is_stable_and_order_independent():
 def test_runs_caches_and_skips(tmp_path):
     rows, counts = run_trials(_specs(4), toy_trial, tmp_path, progress=False)
     assert [r["y"] for r in rows] == [0.0, 1.0, 4.0, 9.0]
-    assert counts == {"total": 4, "cached": 0, "computed": 4, "ok": 4, "failed": 0}
+    assert counts == {"total": 4, "cached": 0, "computed": 4, "retried": 0, "ok": 4, "failed": 0}
     arrays = TrialCache(tmp_path).load_arrays(rows[2]["trial_id"])
     np.testing.assert_array_equal(arrays["t"], [0.0, 2.0, 4.0])
     rows2, counts2 = run_trials(_specs(4), toy_trial, tmp_path, progress=False)
@@ -114,7 +114,7 @@ def test_code_change_recomputes_and_same_code_reuses(tmp_path, monkeypatch):
     _, counts = run_trials(_specs(3), toy_trial, tmp_path, progress=False)
     assert counts["computed"] == 3
     _, counts = run_trials(_specs(3), toy_trial, tmp_path, progress=False)
-    assert counts == {"total": 3, "cached": 3, "computed": 0, "ok": 3, "failed": 0}
+    assert counts == {"total": 3, "cached": 3, "computed": 0, "retried": 0, "ok": 3, "failed": 0}
     monkeypatch.setattr(study, "code_fingerprint", lambda: "edited code")
     rows, counts = run_trials(_specs(3), toy_trial, tmp_path, progress=False)
     assert counts["cached"] == 0 and counts["computed"] == 3
@@ -129,12 +129,12 @@ def test_failed_trial_is_retried_on_the_next_run(tmp_path):
         return run_trials(specs, _dispatch, tmp_path / "cache", progress=False)
 
     rows, counts = run()
-    assert counts == {"total": 2, "cached": 0, "computed": 2, "ok": 1, "failed": 1}
+    assert counts == {"total": 2, "cached": 0, "computed": 2, "retried": 0, "ok": 1, "failed": 1}
     assert rows[1]["status"] == "failed" and "is not there yet" in rows[1]["error"]
     ready.touch()
     rows, counts = run()
     # the finished trial is reused, the failed one is run again (and now succeeds)
-    assert counts == {"total": 2, "cached": 1, "computed": 1, "ok": 2, "failed": 0}
+    assert counts == {"total": 2, "cached": 1, "computed": 1, "retried": 1, "ok": 2, "failed": 0}
     assert rows[1]["status"] == "ok" and rows[1]["y"] == 1.0
     _, counts = run()
     assert counts["cached"] == 2 and counts["computed"] == 0

@@ -7,11 +7,13 @@ independent top-level packages that must not import ``vexatlab`` (see ARCHITECTU
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import math
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +39,9 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+            fh.flush()
+            # on disk before the rename: a crash never leaves an empty file under the real name
+            os.fsync(fh.fileno())
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
@@ -97,3 +102,41 @@ def save_png(fig, path: str | os.PathLike[str], dpi: int = 150) -> Path:
     finally:
         plt.close(fig)
     return atomic_write_bytes(path, buf.getvalue())
+
+
+@contextlib.contextmanager
+def output_lock(folder: str | os.PathLike[str]) -> Iterator[Path]:
+    """Hold an exclusive lock on an output folder (``folder/.vexatlab.lock``) while writing it.
+
+    Two runs writing one folder would interleave their outputs and their manifests; the second
+    stops at once instead. The lock is an advisory ``flock``: the OS releases it when the
+    holding process ends, however it ends (kill -9 included), so a stale lock file never blocks.
+
+    Raises
+    ------
+    BlockingIOError
+        ``errno.EBUSY``-style error naming the folder and the holder's pid, if another process
+        holds the lock.
+    """
+    import fcntl
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / ".vexatlab.lock"
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 64, 0).decode("ascii", "replace").strip() or "?"
+            raise BlockingIOError(
+                errno.EBUSY,
+                f"another vexatlab run (pid {holder}) is writing this folder; wait for it to "
+                "finish or choose another --out",
+                str(folder),
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield folder
+    finally:
+        os.close(fd)

@@ -11,6 +11,14 @@ import importlib
 
 import click
 
+from vexatlab.commands._errors import (
+    EXIT_INTERRUPTED,
+    USER_ERRORS,
+    InputError,
+    debug_enabled,
+    describe_error,
+)
+
 # command name -> (module, attribute, one-line help used when listing)
 _PKG = "vexatlab.commands"
 COMMANDS: dict[str, tuple[str, str, str]] = {
@@ -40,6 +48,23 @@ class LazyGroup(click.Group):
         module = importlib.import_module(module_name)
         return getattr(module, attr)
 
+    def invoke(self, ctx: click.Context):  # noqa: ANN201 - click's signature
+        """Run the command; turn an error a user or the OS can cause into one line, exit 2."""
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
+            raise
+        except KeyboardInterrupt:
+            click.echo("\nInterrupted: finished trials are kept; rerun to resume.", err=True)
+            ctx.exit(EXIT_INTERRUPTED)
+        except USER_ERRORS as exc:
+            if debug_enabled(ctx):
+                raise
+            raise InputError(
+                f"{describe_error(exc)}  [{type(exc).__name__}; --debug or VEXATLAB_DEBUG=1 "
+                "shows the traceback]"
+            ) from None
+
     def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         rows = [(name, help_text) for name, (_, _, help_text) in COMMANDS.items()]
         with formatter.section("Commands"):
@@ -48,11 +73,16 @@ class LazyGroup(click.Group):
 
 @click.group(cls=LazyGroup)
 @click.version_option(package_name="vexatlab")
-def main() -> None:
+@click.option("--debug", is_flag=True,
+              help="Show the full traceback of an error (also: VEXATLAB_DEBUG=1).")
+def main(debug: bool) -> None:
     """vexatlab: measure and compare the mechanical impedance of muscle models.
 
     VEXAT and Hill musculotendon models, stochastic length perturbations, Welch
     frequency responses, spring-damper fits (Millard, Franklin & Herzog, eLife 2023).
+
+    Exit status: 0 all good; 2 bad input or an OS error (one line on stderr); 3 the run
+    completed but some trials failed; 130 interrupted; 1 an internal error (a bug).
     """
 
 

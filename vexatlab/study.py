@@ -27,6 +27,7 @@ import importlib.metadata
 import importlib.util
 import io
 import json
+import os
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -144,10 +145,21 @@ class TrialCache:
 
     def has_finished(self, tid: str) -> bool:
         """True if the trial is cached and did not fail (a failed trial is to be retried)."""
+        return self.state(tid) == "finished"
+
+    def state(self, tid: str) -> str:
+        """``"missing"``, ``"finished"``, ``"failed"`` (to be retried) or ``"corrupt"`` (an
+        entry that cannot be read as a trial row: empty, truncated or not JSON; recomputed)."""
+        path = self.row_path(tid)
+        if not path.exists():
+            return "missing"
         try:
-            return self.load_row(tid).get("status") != "failed"
+            row = self.load_row(tid)
         except (OSError, ValueError):
-            return False
+            return "corrupt"
+        if not isinstance(row, dict) or row.get("trial_id", tid) != tid:
+            return "corrupt"
+        return "failed" if row.get("status") == "failed" else "finished"
 
     def load_row(self, tid: str) -> dict[str, Any]:
         return json.loads(self.row_path(tid).read_text())
@@ -253,8 +265,18 @@ def run_trials(
     ids = [trial_id(s, code) for s in specs]
     if len(set(ids)) != len(ids):
         raise ValueError("specs contains duplicate trial specifications")
-    todo = [(tid, s) for tid, s in zip(ids, specs, strict=True) if not cache.has_finished(tid)]
+    states = [cache.state(tid) for tid in ids]
+    todo = [
+        (tid, s) for tid, s, st in zip(ids, specs, states, strict=True) if st != "finished"
+    ]
     cached = len(specs) - len(todo)
+    corrupt = [tid for tid, st in zip(ids, states, strict=True) if st == "corrupt"]
+    if corrupt:
+        click.echo(
+            f"warning: {len(corrupt)} cached trial file(s) could not be read (empty, truncated "
+            f"or not JSON, e.g. {cache.row_path(corrupt[0])}); discarded and recomputed",
+            err=True,
+        )
     done = 0
     root = str(cache.root)
     cache.root.mkdir(parents=True, exist_ok=True)
@@ -284,7 +306,9 @@ def run_trials(
                         "(cached for later runs)",
                         err=True,
                     )
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            with ProcessPoolExecutor(
+                max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),)
+            ) as pool:
                 futures = [
                     pool.submit(_execute, run_trial, spec, root, tid, code) for tid, spec in todo
                 ]
@@ -306,7 +330,30 @@ def run_trials(
         "total": len(rows),
         "cached": cached,
         "computed": done,
+        "retried": states.count("failed"),
         "ok": len(rows) - n_failed,
         "failed": n_failed,
     }
     return rows, counts
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Worker start-up: end this worker when the parent process ends, however it ends.
+
+    Without this, killing the main process (SIGTERM, or kill -9) leaves its workers orphaned,
+    blocked on a pipe nobody reads. Linux's ``PR_SET_PDEATHSIG`` has the kernel send SIGTERM
+    to the worker when its parent dies; elsewhere this is a no-op.
+    """
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)

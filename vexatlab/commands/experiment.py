@@ -9,7 +9,6 @@ come from the bundled reference data unless ``--reference-data DIR`` names anoth
 from __future__ import annotations
 
 import importlib
-import os
 import shlex
 import sys
 from pathlib import Path
@@ -17,6 +16,7 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
+from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
 from vexatlab.experiments import common
 
 #: experiment name -> module
@@ -82,7 +82,7 @@ def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[i
     "--jobs",
     type=click.IntRange(min=1),
     default=None,
-    help="Worker processes [default: number of CPUs].",
+    help="Worker processes [default: number of CPUs; capped at them].",
 )
 @click.option("--quick", is_flag=True, help="Coarse variant (fewer lengths/speeds/trials).")
 @click.option(
@@ -152,7 +152,7 @@ def command(
             models=model_list,
             tendons=tendon_list,
             reference_data=reference_data,
-            jobs=jobs or os.cpu_count() or 1,
+            jobs=resolve_jobs(jobs),
             progress=not no_progress,
             options=options,
             command=shlex.join(["vexatlab", *sys.argv[1:]]) if sys.argv else "",
@@ -162,8 +162,10 @@ def command(
     counts = manifest["counts"]
     click.echo(
         f"{name}: {counts['ok']}/{counts['total']} simulations ok "
-        f"({counts['cached']} cached, {counts['failed']} failed) in {manifest['wall_s']:.1f} s "
+        f"({counts['cached']} cached, {counts.get('retried', 0)} failed before and retried, "
+        f"{counts['failed']} failed) in {manifest['wall_s']:.1f} s "
         f"-> {out_dir}"
     )
     for note in manifest.get("notes", []):
         click.echo(f"  {note}")
+    exit_if_trials_failed(counts, "simulations")

@@ -51,15 +51,22 @@ def _number(name: str, value, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=
         _fail(
             f"{name} = {value!r} is not a number; allowed range {_range(lo, hi, lo_open, hi_open)}"
         )
-    ok = np.isfinite(v) or (hi == math.inf and v == math.inf and not hi_open)
-    ok = ok and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+    ok = bool(np.isfinite(v)) and (v > lo if lo_open else v >= lo)
+    ok = ok and (v < hi if hi_open else v <= hi)
     if not ok:
         _fail(f"{name} = {value} is outside the allowed range {_range(lo, hi, lo_open, hi_open)}")
     return v
 
 
 def _range(lo, hi, lo_open, hi_open) -> str:
-    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    left = "(" if lo_open or lo == -math.inf else "["
+    right = ")" if hi_open or hi == math.inf else "]"
+    return f"{left}{lo:g}, {hi:g}{right}"
+
+
+#: Largest number of output samples of one simulated trial (``--t-end`` × ``--fs-hz``): each
+#: output column is 8 bytes a sample, and ~20 columns are written.
+MAX_SAMPLES = 5_000_000
 
 
 def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
@@ -304,6 +311,11 @@ def _run(opts: dict) -> None:
         else:
             t_end = _number("--t-end", opts["t_end"], 0.0, lo_open=True)
             t_end = 1.0 if t_end is None else t_end
+            if t_end * fs > MAX_SAMPLES:
+                _fail(
+                    f"--t-end × --fs-hz = {t_end:g} s × {fs:g} Hz = {t_end * fs:.3g} samples; "
+                    f"allowed at most {MAX_SAMPLES:,} (shorten the trial or lower the rate)"
+                )
             n = max(int(round(t_end * fs)) + 1, 2)
             t = np.linspace(0.0, t_end, n)
             if opts["ramp_change_m"] is not None:

@@ -2,25 +2,38 @@
 
 from __future__ import annotations
 
-import os
+import math
 import sys
 from pathlib import Path
 
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
+from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+
+#: Most nominal forces one study runs (each force is ~36 trials).
+MAX_FORCES = 1000
 
 
 def parse_forces(text: str) -> list[float]:
-    """Parse ``start:step:stop`` (inclusive, MATLAB style) or a comma list of forces in N."""
+    """Parse ``start:step:stop`` (inclusive, MATLAB style) or a comma list of forces in N.
+
+    At most :data:`MAX_FORCES` forces, each finite, > 0 N and given once.
+    """
     try:
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
-            if len(parts) != 3:
+            if len(parts) != 3 or not all(math.isfinite(p) for p in parts):
                 raise ValueError
             start, step, stop = parts
             if step <= 0 or stop < start:
                 raise ValueError
+            count = (stop - start) / step + 1
+            if count > MAX_FORCES:
+                raise click.BadParameter(
+                    f"{text!r} gives {count:.3g} forces; allowed at most {MAX_FORCES}",
+                    param_hint="--forces-n",
+                )
             n = int(round((stop - start) / step)) + 1
             values = [round(start + i * step, 10) for i in range(n)]
         else:
@@ -30,11 +43,27 @@ def parse_forces(text: str) -> list[float]:
             f"{text!r}: expected start:step:stop (e.g. 2.5:1:11.5) or a comma list of forces in N",
             param_hint="--forces-n",
         ) from None
-    if not values or any(not (v > 0) for v in values):
+    if not values or any(not (0 < v < math.inf) for v in values):
         raise click.BadParameter(
-            f"{text!r}: every force must be > 0 N", param_hint="--forces-n"
+            f"{text!r}: every force must be finite and > 0 N", param_hint="--forces-n"
+        )
+    if len(values) > MAX_FORCES:
+        raise click.BadParameter(
+            f"{text!r} gives {len(values)} forces; allowed at most {MAX_FORCES}",
+            param_hint="--forces-n",
+        )
+    repeated = sorted({v for v in values if values.count(v) > 1})
+    if repeated:
+        raise click.BadParameter(
+            f"{text!r}: force(s) {', '.join(f'{v:g}' for v in repeated)} N given more than "
+            "once; give each force once", param_hint="--forces-n",
         )
     return values
+
+
+def _retried(counts: dict) -> str:
+    n = counts.get("retried", 0)
+    return f", of which {n} had failed before and were retried" if n else ""
 
 
 def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
@@ -52,7 +81,7 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder (created; an existing study there is resumed).")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
-              help="Worker processes [default: all cores].")
+              help="Worker processes [default: all cores; capped at them].")
 @click.option("--models", default="vexat,hill", show_default=True,
               help="Comma list of registered models (`vexatlab models list`).")
 @click.option("--tendons", default="elastic,rigid", show_default=True,
@@ -109,7 +138,7 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
             tendons=tendons_l,
             forces_N=forces,
             quick=quick,
-            jobs=jobs or os.cpu_count(),
+            jobs=resolve_jobs(jobs),
             seed=seed,
             variant=variant,
             reference_data=reference_data,
@@ -122,6 +151,8 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
         raise reference_data_error(exc, reference_data) from None
     c = manifest["counts"]
     click.echo(
-        f"kirsch1994: {c['total']} trials ({c['cached']} from cache, {c['computed']} computed), "
+        f"kirsch1994: {c['total']} trials ({c['cached']} from cache, {c['computed']} computed"
+        f"{_retried(c)}), "
         f"{c['ok']} ok, {c['failed']} failed, {manifest['wall_s']:.1f} s -> {out_dir}/report.html"
     )
+    exit_if_trials_failed(c, "trials")

@@ -48,7 +48,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from vexatlab import protocols
-from vexatlab._io import json_text
+from vexatlab._io import json_text, output_lock
 from vexatlab.models import registry
 from vexatlab.params import MuscleParameters
 from vexatlab.provenance import versions
@@ -388,67 +388,68 @@ def run_experiment(
     reference_record = reference_data_record(reference_data)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    rows, counts = run_trials(
-        specs,
-        experiment.run_trial,
-        out_dir / "cache",
-        jobs=max(1, int(jobs)),
-        progress=progress,
-        label=experiment.NAME,
-        warm_up=warm_up,
-    )
-    ctx = ExperimentContext(
-        out_dir=out_dir,
-        rows=rows,
-        cache=TrialCache(out_dir / "cache"),
-        reference_data=root,
-        reference=reference,
-        options=opts | {"models": list(models), "tendons": list(tendons)},
-    )
-    files = write_simulation_tables(ctx)
-    fin: Finalized = experiment.finalize(ctx)
-    metrics = fin.metrics.copy()
-    for col in ("status", "error"):
-        if col in metrics:
-            metrics[col] = metrics[col].fillna("")
-    files.append(write_csv(metrics, out_dir / "metrics.csv"))
-    files.extend(p for p, _ in fin.figures)
-    section = section_html(
-        experiment.TITLE,
-        experiment.DESCRIPTION,
-        metrics,
-        fin.figures,
-        fin.notes,
-        out_dir,
-        getattr(experiment, "SECTION_COLUMNS", None),
-    )
-    atomic_write_text(out_dir / "section.html", section)
-    files.append(out_dir / "section.html")
-    manifest: dict[str, Any] = {
-        "command": command,
-        "experiment": experiment.NAME,
-        "title": experiment.TITLE,
-        "options": ctx.options | {"jobs": int(jobs)},
-        "reference_data": reference_record,
-        "protocol": experiment.protocol(ctx.options),
-        "protocol_version": PROTOCOL_VERSION,
-        "counts": counts,
-        "summary": fin.summary,
-        "notes": fin.notes,
-        "failed": [
-            {"name": r.get("name"), "error": r.get("error")}
-            for r in rows
-            if r.get("status") == "failed"
-        ],
-        "versions": versions(),
-        "started_utc": started_utc,
-        "finished_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        "wall_s": time.perf_counter() - started,
-        "section": "section.html",
-    }
-    manifest["files"] = sorted(os.path.relpath(p, out_dir) for p in files) + ["manifest.json"]
-    atomic_write_text(out_dir / "manifest.json", json_text(manifest))
-    return manifest
+    with output_lock(out_dir):
+        rows, counts = run_trials(
+            specs,
+            experiment.run_trial,
+            out_dir / "cache",
+            jobs=max(1, int(jobs)),
+            progress=progress,
+            label=experiment.NAME,
+            warm_up=warm_up,
+        )
+        ctx = ExperimentContext(
+            out_dir=out_dir,
+            rows=rows,
+            cache=TrialCache(out_dir / "cache"),
+            reference_data=root,
+            reference=reference,
+            options=opts | {"models": list(models), "tendons": list(tendons)},
+        )
+        files = write_simulation_tables(ctx)
+        fin: Finalized = experiment.finalize(ctx)
+        metrics = fin.metrics.copy()
+        for col in ("status", "error"):
+            if col in metrics:
+                metrics[col] = metrics[col].fillna("")
+        files.append(write_csv(metrics, out_dir / "metrics.csv"))
+        files.extend(p for p, _ in fin.figures)
+        section = section_html(
+            experiment.TITLE,
+            experiment.DESCRIPTION,
+            metrics,
+            fin.figures,
+            fin.notes,
+            out_dir,
+            getattr(experiment, "SECTION_COLUMNS", None),
+        )
+        atomic_write_text(out_dir / "section.html", section)
+        files.append(out_dir / "section.html")
+        manifest: dict[str, Any] = {
+            "command": command,
+            "experiment": experiment.NAME,
+            "title": experiment.TITLE,
+            "options": ctx.options | {"jobs": int(jobs)},
+            "reference_data": reference_record,
+            "protocol": experiment.protocol(ctx.options),
+            "protocol_version": PROTOCOL_VERSION,
+            "counts": counts,
+            "summary": fin.summary,
+            "notes": fin.notes,
+            "failed": [
+                {"name": r.get("name"), "error": r.get("error")}
+                for r in rows
+                if r.get("status") == "failed"
+            ],
+            "versions": versions(),
+            "started_utc": started_utc,
+            "finished_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "wall_s": time.perf_counter() - started,
+            "section": "section.html",
+        }
+        manifest["files"] = sorted(os.path.relpath(p, out_dir) for p in files) + ["manifest.json"]
+        atomic_write_text(out_dir / "manifest.json", json_text(manifest))
+        return manifest
 
 
 def rows_frame(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> pd.DataFrame:

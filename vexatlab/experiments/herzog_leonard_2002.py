@@ -59,6 +59,8 @@ TRIALS = (1, 2, 3)
 KINDS = ("active", "static", "passive")
 START_LENGTH_NORM = 0.9607448010823296  # simulationParametersHerzogLeonard2002.csv
 OUTPUT_RATE_HZ = 200.0
+#: Sample rate of the Herzog & Leonard (2002) recordings (the reference-data README).
+EXPERIMENT_RATE_HZ = 100.0
 BEFORE_RAMP_S = 0.05
 RT_PRESTRETCH = ("reference", "none")
 #: the paper's figure per speed (trial 3)
@@ -282,7 +284,22 @@ def read_reference(
         If a recording is missing or malformed (the message names the file).
     """
     keys = sorted({(int(s["speed_mm_per_s"]), int(s["trial"])) for s in specs})
-    return {(speed, trial): hl2002_traces(speed, trial, root) for speed, trial in keys}
+    traces = {(speed, trial): hl2002_traces(speed, trial, root) for speed, trial in keys}
+    for (speed, trial), tr in traces.items():
+        # the comparison reads the trace at the record's start, its ramp, the stimulation end
+        # and its last sample (the end force): a shorter trace would compare other instants
+        kp = KEY_POINTS[(speed, trial)]
+        half_sample = 0.5 / EXPERIMENT_RATE_HZ
+        if tr.time_s[0] > half_sample or tr.time_s[-1] < kp.t_end_s - half_sample:
+            from vexatlab.refdata import ReferenceDataError
+            from vexatlab.refdata.herzog_leonard2002 import FILES, FOLDER
+
+            raise ReferenceDataError(
+                f"{root / FOLDER / FILES[speed]}: trial {speed} mm/s #{trial} covers "
+                f"{tr.time_s[0]:g}-{tr.time_s[-1]:g} s; the protocol needs 0-{kp.t_end_s:g} s "
+                "(a truncated trace)"
+            )
+    return traces
 
 
 def compute_metrics(ctx: common.ExperimentContext, traces: Mapping) -> pd.DataFrame:

@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 
 from reports.kirsch_data import KirschData
-from vexatlab._io import json_text
+from vexatlab._io import json_text, output_lock
 from vexatlab.experiments import kirsch1994 as k94
 from vexatlab.provenance import versions
 from vexatlab.refdata import reference_data_record
@@ -99,39 +99,40 @@ def run_study(
         params_file=params_file,
         vexat_initialiser=vexat_initialiser,
     )
-    rows, counts = run_trials(
-        specs,
-        k94.run_trial,
-        out_dir,
-        jobs=jobs,
-        progress=progress,
-        label="kirsch1994",
-        stop_after=stop_after,
-        warm_up=warm_up,
-    )
-    return write_outputs(
-        out_dir,
-        rows,
-        counts,
-        options={
-            "models": list(models),
-            "tendons": list(tendons),
-            "forces_N": [float(f) for f in forces_N],
-            "quick": quick,
-            "jobs": jobs,
-            "seed": seed,
-            "variant": variant,
-            "reference_data": reference_record.get("path", reference_record["source"]),
-            "params_file": params_file,
-            "vexat_initialiser": vexat_initialiser
-            or k94.VARIANT_SETTINGS[variant]["vexat_initialiser"],
-        },
-        kirsch=kirsch,
-        reference_record=reference_record,
-        started=started,
-        started_utc=started_utc,
-        command=command,
-    )
+    with output_lock(out_dir):
+        rows, counts = run_trials(
+            specs,
+            k94.run_trial,
+            out_dir,
+            jobs=jobs,
+            progress=progress,
+            label="kirsch1994",
+            stop_after=stop_after,
+            warm_up=warm_up,
+        )
+        return write_outputs(
+            out_dir,
+            rows,
+            counts,
+            options={
+                "models": list(models),
+                "tendons": list(tendons),
+                "forces_N": [float(f) for f in forces_N],
+                "quick": quick,
+                "jobs": jobs,
+                "seed": seed,
+                "variant": variant,
+                "reference_data": reference_record.get("path", reference_record["source"]),
+                "params_file": params_file,
+                "vexat_initialiser": vexat_initialiser
+                or k94.VARIANT_SETTINGS[variant]["vexat_initialiser"],
+            },
+            kirsch=kirsch,
+            reference_record=reference_record,
+            started=started,
+            started_utc=started_utc,
+            command=command,
+        )
 
 
 def write_outputs(

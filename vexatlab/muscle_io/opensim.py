@@ -155,14 +155,45 @@ class OpenSimMuscle:
         }
 
 
+#: Largest .osim file read [bytes] (full-body models are a few MB).
+MAX_FILE_BYTES = 256 * 1024 * 1024
+#: Deepest element nesting read (OpenSim models nest ~10-15 levels).
+MAX_DEPTH = 200
+
+
 def _parse(path: str | os.PathLike) -> ET.Element:
+    """The XML tree of an .osim file, read with a size and a nesting-depth limit.
+
+    Entities are not expanded beyond what expat allows (no external entities; expat's
+    amplification limits apply), and a file nested deeper than :data:`MAX_DEPTH` is refused
+    while it is read, before any recursive walk could exhaust the stack.
+    """
     p = Path(path)
     if not p.is_file():
         raise OsimError(f"{p}: no such file")
+    size = p.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise OsimError(f"{p}: {size} bytes; allowed at most {MAX_FILE_BYTES} for an .osim file")
+    depth = 0
+    root: ET.Element | None = None
     try:
-        root = ET.parse(p).getroot()
+        for event, element in ET.iterparse(p, events=("start", "end")):
+            if event == "start":
+                depth += 1
+                if root is None:
+                    root = element
+                if depth > MAX_DEPTH:
+                    raise OsimError(
+                        f"{p}: elements nested {depth} deep; allowed at most {MAX_DEPTH}"
+                    )
+            else:
+                depth -= 1
     except ET.ParseError as exc:
         raise OsimError(f"{p}: not an XML file ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise OsimError(f"{p}: not an XML file (undecodable text: {exc.reason})") from None
+    if root is None:
+        raise OsimError(f"{p}: not an XML file (no root element)")
     if root.tag != "OpenSimDocument" and root.tag != "Model":
         raise OsimError(
             f"{p}: root element <{root.tag}> is not an OpenSim model (expected <OpenSimDocument>)"

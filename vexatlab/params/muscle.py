@@ -208,6 +208,12 @@ def from_dict(data: dict[str, Any], source: str = "parameters") -> MuscleParamet
         raise ValueError(f"{source}: unknown table(s) {sorted(unknown)}; allowed {sorted(known)}")
     if "muscle" not in data:
         raise ValueError(f"{source}: missing table [muscle]")
+    for section in ("muscle", *_SECTIONS):
+        if section in data and not isinstance(data[section], dict):
+            raise ValueError(
+                f"{source}: {section} = {data[section]!r} is a plain value; allowed: a table "
+                f"[{section}]"
+            )
     kwargs: dict[str, Any] = dict(data["muscle"])
     top = {f.name for f in dataclasses.fields(MuscleParameters)} - set(_SECTIONS)
     bad = set(kwargs) - top
@@ -236,11 +242,11 @@ def from_dict(data: dict[str, Any], source: str = "parameters") -> MuscleParamet
             values[key] = value
         try:
             kwargs[section] = cls(**values)
-        except TypeError as exc:  # missing required field
+        except (TypeError, ValueError) as exc:  # a missing field, a value out of range
             raise ValueError(f"{source}: [{section}]: {exc}") from None
     try:
         return MuscleParameters(**kwargs)
-    except TypeError as exc:
+    except (TypeError, ValueError) as exc:
         raise ValueError(f"{source}: [muscle]: {exc}") from None
 
 

@@ -65,9 +65,10 @@ def _finite(path: Path, lineno: int, what: str, text: str) -> float:
 def read_format_a(path: str | os.PathLike[str]) -> dict[str, NDArray[np.float64]]:
     """Parse a Format-A file (digitised series blocks) into its series.
 
-    A line whose first field is not a number is a header ``x,<label>`` and starts a series; a
-    line whose first field is a number is an ``x,y`` row of the current series; an empty line
-    ends the current series.
+    A line ``x,<label>`` (first field the letter x) is a header and starts a series; any other
+    non-empty line is an ``x,y`` row of the current series and must hold two finite numbers (a
+    non-numeric, NaN, inf or missing cell is an error naming the line, never the start of a
+    new series); an empty line ends the current series.
 
     Parameters
     ----------
@@ -96,7 +97,7 @@ def read_format_a(path: str | os.PathLike[str]) -> dict[str, NDArray[np.float64]
             label = None
             continue
         fields = [f.strip() for f in raw.split(",")]
-        if _number(fields[0]) is None:  # a header line
+        if fields[0].lower() == "x" and len(fields) == 2:  # a header line (the format's rule)
             name = fields[1] if len(fields) > 1 and fields[1] else f"series{len(series) + 1}"
             base, k = name, 2
             while name in series:  # a repeated label starts a new series, never merges
@@ -145,7 +146,7 @@ def _b_key(path: Path, index: int, field: str) -> str:
 
 
 def read_format_b(
-    path: str | os.PathLike[str], *, include_untimed: bool = False
+    path: str | os.PathLike[str], *, include_untimed: bool = False, line_numbers: bool = False
 ) -> dict[str, NDArray[np.float64]]:
     """Read a Format-B time-series table (Herzog & Leonard 2002 ``data*.csv``).
 
@@ -157,6 +158,9 @@ def read_format_b(
         Keep the rows without a time value (the F50/L50-only tail of the Fig. 6/7A file) after
         the timed ones, with empty fields read as 0 (as MATLAB ``csvread`` does), so that row
         numbers match the file's. By default those rows are dropped.
+    line_numbers : bool, default False
+        Add a ``"line"`` array: the file's line number (1 = header) of each returned row, so
+        that a caller that finds a bad value can name the line.
 
     Returns
     -------
@@ -181,6 +185,8 @@ def read_format_b(
         raise ReferenceDataError(f"{path}:1: repeated column in the header {lines[0]!r}")
     timed: list[list[float]] = []
     untimed: list[list[float]] = []
+    timed_lines: list[int] = []
+    untimed_lines: list[int] = []
     for lineno, raw in enumerate(lines[1:], start=2):
         if not raw.strip():
             continue
@@ -197,12 +203,17 @@ def read_format_b(
         ]
         if fields[0]:
             timed.append(values)
+            timed_lines.append(lineno)
         elif include_untimed:
             untimed.append([0.0 if math.isnan(v) else v for v in values])
+            untimed_lines.append(lineno)
     if not timed:
         raise ReferenceDataError(f"{path}: no data rows with a time value")
     data = np.asarray(timed + untimed, dtype=float)
-    return {key: data[:, j].copy() for j, key in enumerate(keys)}
+    out = {key: data[:, j].copy() for j, key in enumerate(keys)}
+    if line_numbers:
+        out["line"] = np.asarray(timed_lines + untimed_lines, dtype=float)
+    return out
 
 
 def read_format_c(

@@ -115,19 +115,34 @@ def hl2002_traces(
     if speed_mm_per_s not in FILES or trial not in (1, 2, 3):
         raise ReferenceDataError(f"no Herzog-Leonard 2002 trial {speed_mm_per_s} mm/s #{trial}")
     path = reference_file(reference_data_root(root), f"{FOLDER}/{FILES[speed_mm_per_s]}")
-    data = read_format_b(path)
+    data = read_format_b(path, line_numbers=True)
     n = ROWS_7A if speed_mm_per_s == 3 else None
     nn = ACTIVE_TRIALS[speed_mm_per_s][trial]
     ns = STATIC_TRIAL[speed_mm_per_s]
     npas = PASSIVE_TRIAL[speed_mm_per_s]
-    try:
-        return HL2002Traces(
-            time_s=data["time_s"][:n],
-            active_length_mm=data[f"L{nn}_mm"][:n],
-            active_force_N=data[f"F{nn}_N"][:n],
-            static_force_N=data[f"F{ns}_N"][:n],
-            passive_length_mm=data[f"L{npas}_mm"][:n],
-            passive_force_N=data[f"F{npas}_N"][:n],
-        )
-    except KeyError as exc:
-        raise ReferenceDataError(f"{path}: missing column {exc}") from None
+    columns = {
+        "active_length_mm": f"L{nn}_mm",
+        "active_force_N": f"F{nn}_N",
+        "static_force_N": f"F{ns}_N",
+        "passive_length_mm": f"L{npas}_mm",
+        "passive_force_N": f"F{npas}_N",
+    }
+    missing = [c for c in columns.values() if c not in data]
+    if missing:
+        raise ReferenceDataError(f"{path}: missing column(s) {', '.join(missing)}")
+    lines = data["line"][:n]
+    time_s = data["time_s"][:n]
+    for key in ("time_s", *columns.values()):
+        values = data[key][:n]
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise ReferenceDataError(
+                f"{path}:{int(lines[bad[0]])}: column {key!r} is empty or not a finite number "
+                f"({bad.size} such cell(s) among the {values.size} rows of trial "
+                f"{speed_mm_per_s} mm/s #{trial})"
+            )
+    steps = np.diff(time_s)
+    if steps.size and not np.all(steps > 0):
+        i = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise ReferenceDataError(f"{path}:{int(lines[i])}: time does not increase")
+    return HL2002Traces(time_s=time_s, **{f: data[k][:n] for f, k in columns.items()})

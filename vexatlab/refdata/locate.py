@@ -121,8 +121,50 @@ def _digest(root: Path) -> tuple[str, int]:
     return h.hexdigest(), len(files)
 
 
+#: ``sha256sum`` listing of the published reference data (``shared/reference-data``), shipped
+#: beside the bundled copy: every use of the bundled data checks it (:func:`verify_bundled`).
+CHECKSUMS_FILE = Path(__file__).with_name("SHA256SUMS")
+
+
+def published_checksums() -> dict[str, str]:
+    """Relative path -> sha256 of every published data file (:data:`CHECKSUMS_FILE`)."""
+    out: dict[str, str] = {}
+    for line in CHECKSUMS_FILE.read_text(encoding="ascii").splitlines():
+        if line.strip():
+            digest, name = line.split(maxsplit=1)
+            out[name.strip()] = digest
+    return out
+
+
+def verify_bundled(root: Path) -> None:
+    """Check the bundled data against the published checksums.
+
+    Raises
+    ------
+    ReferenceDataError
+        Naming the first file that is missing, extra or changed (a damaged install: a
+        changed file would give a quietly different comparison).
+    """
+    expected = published_checksums()
+    found = data_files(root)
+    for name in sorted(set(expected) - set(found)):
+        raise ReferenceDataError(f"{root / name}: bundled reference-data file missing; "
+                                 "reinstall vexatlab")  # fmt: skip
+    for name in found:
+        if name not in expected:
+            raise ReferenceDataError(f"{root / name}: not a published reference-data file "
+                                     "(not in SHA256SUMS); reinstall vexatlab")  # fmt: skip
+        digest = hashlib.sha256((root / name).read_bytes()).hexdigest()
+        if digest != expected[name]:
+            raise ReferenceDataError(
+                f"{root / name}: bundled reference-data file changed (sha256 {digest[:12]}…, "
+                f"published {expected[name][:12]}…); reinstall vexatlab"
+            )
+
+
 @functools.cache
 def _bundled_digest(root: Path) -> tuple[str, int]:
+    verify_bundled(root)
     return _digest(root)
 
 

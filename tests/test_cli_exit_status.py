@@ -1,0 +1,207 @@
+"""Exit statuses and one-line errors of every command (issue 17).
+
+Every command is run against an ``--out`` it cannot create — below a plain file (not a
+directory) and in a folder it may not write — and must stop with exit status 2 and one line
+naming the path, never a traceback. Then the study's own statuses: 3 when trials failed, 2 for
+bad input caught before any work, and the output-folder lock.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from vexatlab.cli import main
+from vexatlab.commands._errors import EXIT_INPUT, EXIT_TRIALS_FAILED
+
+FIXTURE_OSIM = Path(__file__).parent / "fixtures" / "opensim" / "two_muscle_model.osim"
+
+
+def _cli(*args, env=None):
+    return CliRunner().invoke(main, [str(a) for a in args], env=env)
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("rec") / "rec.csv"
+    fs = 1000.0
+    t = np.arange(2000) / fs
+    x = np.random.default_rng(0).standard_normal(t.size) * 1e-4
+    y = 3000.0 * x
+    path.write_text("time_s,length_m,force_N\n" + "\n".join(
+        f"{a:.6f},{b:.9e},{c:.9e}" for a, b, c in zip(t, x, y, strict=True)))  # fmt: skip
+    return path
+
+
+def _commands(out: Path, recording: Path) -> dict[str, list]:
+    """A valid invocation of every command that writes, with ``out`` as its output."""
+    toml = out / "set.toml"
+    return {
+        "study": ["study", "kirsch1994", "--quick", "--no-progress", "--out", out],
+        "experiment": ["experiment", "leonard-2010", "--quick", "--no-progress", "--out", out],
+        "fit": ["fit", "crossbridge", "--out", out],
+        "fit all": ["fit", "all", "--out", out],
+        "simulate": ["simulate", "--model", "spring-damper", "--t-end", "0.01", "--out", out],
+        "perturb": ["perturb", "--out", out],
+        "sysid": ["sysid", recording, "--input", "length_m", "--output", "force_N", "--out", out],
+        "curves": ["curves", "--out", out],
+        "muscle new": ["muscle", "new", "--max-isometric-force-N", "20",
+                       "--optimal-fiber-length-m", "0.04", "--pennation-deg", "7",
+                       "--max-contraction-velocity", "4.5", "--tendon-slack-length-m", "0.03",
+                       "--out", toml],  # fmt: skip
+        "muscle from-opensim": ["muscle", "from-opensim", FIXTURE_OSIM, "--muscle", "cat_soleus",
+                                "--out", toml],  # fmt: skip
+        "models template": ["models", "template", "vexat", "--out", toml],
+    }
+
+
+def _unwritable_folder(tmp_path: Path) -> Path:
+    """A folder in which nothing can be created, for root as for anyone else."""
+    if os.geteuid() == 0:  # root writes through permissions; sysfs refuses everyone
+        return Path("/sys/kernel")
+    ro = tmp_path / "read-only"
+    ro.mkdir()
+    ro.chmod(0o555)
+    return ro
+
+
+COMMAND_NAMES = list(_commands(Path("x"), Path("r")))
+
+
+@pytest.mark.parametrize("where", ["below-a-file", "read-only"])
+@pytest.mark.parametrize("name", COMMAND_NAMES)
+def test_unwritable_out_is_one_line_and_exit_2(tmp_path, recording, name, where):
+    if where == "below-a-file":
+        blocker = tmp_path / "a-file"
+        blocker.write_text("not a folder")
+        out = blocker / "out"
+    else:
+        out = _unwritable_folder(tmp_path) / "vexatlab-test-out"
+    res = _cli(*_commands(out, recording)[name])
+    assert res.exit_code == EXIT_INPUT, (res.exit_code, res.output)
+    assert "Traceback" not in res.output
+    assert isinstance(res.exception, SystemExit)
+    errors = [ln for ln in res.output.splitlines() if ln.startswith("Error")]
+    assert len(errors) == 1, res.output
+    assert str(out.parent) in errors[0] or str(out) in errors[0], errors[0]
+
+
+def test_debug_flag_and_environment_show_the_traceback(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    args = ["experiment", "leonard-2010", "--quick", "--no-progress", "--out", blocker / "o"]
+    quiet = _cli(*args)
+    assert quiet.exit_code == EXIT_INPUT and "--debug" in quiet.output
+    loud = _cli("--debug", *args)
+    assert isinstance(loud.exception, NotADirectoryError)  # raised through to the traceback
+    env = _cli(*args, env={"VEXATLAB_DEBUG": "1"})
+    assert isinstance(env.exception, NotADirectoryError)
+
+
+@pytest.mark.parametrize(
+    "forces, message",
+    [("5,5", "given more than once"), ("1:1e-9:2", "allowed at most"), ("inf", "finite"),
+     ("nan", "finite"), ("-1", "finite and > 0")],
+)  # fmt: skip
+def test_study_forces_are_checked_before_any_work(tmp_path, forces, message):
+    out = tmp_path / "study"
+    res = _cli("study", "kirsch1994", "--forces-n", forces, "--no-progress", "--out", out)
+    assert res.exit_code == 2 and message in res.output, res.output
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("option", ["--t-end", "--fs-hz"])
+@pytest.mark.parametrize("value", ["inf", "nan", "-1"])
+def test_simulate_non_finite_times_are_input_errors(tmp_path, option, value):
+    res = _cli("simulate", "--model", "spring-damper", option, value, "--out", tmp_path / "o")
+    assert res.exit_code == 2 and option in res.output and "Traceback" not in res.output
+
+
+def test_simulate_sample_cap(tmp_path):
+    res = _cli("simulate", "--model", "spring-damper", "--t-end", "1e5", "--fs-hz", "1000",
+               "--out", tmp_path / "o")  # fmt: skip
+    assert res.exit_code == 2 and "allowed at most" in res.output
+
+
+def test_jobs_beyond_the_cores_is_capped_with_a_warning(monkeypatch):
+    import click
+
+    from vexatlab.commands import _runs
+
+    monkeypatch.setattr(_runs, "available_cores", lambda: 2)
+    messages = []
+    monkeypatch.setattr(click, "echo", lambda msg="", **kw: messages.append(str(msg)))
+    assert _runs.resolve_jobs(16) == 2
+    assert any("--jobs 16" in m and "using 2" in m for m in messages)
+    assert _runs.resolve_jobs(None) == 2 and _runs.resolve_jobs(1) == 1
+
+
+def test_study_with_failed_trials_exits_3_with_the_count(tmp_path, monkeypatch):
+    """Every trial raising: the study completes, records them, and exits 3 saying how many."""
+    from vexatlab.experiments import kirsch1994 as k94
+
+    def broken(spec):
+        raise FloatingPointError("injected failure")
+
+    monkeypatch.setattr(k94, "run_trial", broken)
+    out = tmp_path / "study"
+    res = _cli("study", "kirsch1994", "--models", "spring-damper", "--tendons", "rigid",
+               "--forces-n", "2.5", "--jobs", "1", "--no-progress", "--out", out)  # fmt: skip
+    assert res.exit_code == EXIT_TRIALS_FAILED, res.output
+    last = res.output.strip().splitlines()[-1]
+    assert "failed" in last and "exit status 3" in last, last
+    assert (out / "trials.csv").is_file()  # the run completed: tables and report written
+
+
+def test_output_lock_keeps_a_second_run_out(tmp_path):
+    from vexatlab._io import output_lock
+
+    out = tmp_path / "out"
+    with output_lock(out):
+        child = subprocess.run(
+            [sys.executable, "-c",
+             "import sys; from vexatlab._io import output_lock\n"
+             f"with output_lock({str(out)!r}): pass"],
+            capture_output=True, text=True,
+        )  # fmt: skip
+        assert child.returncode != 0
+        assert f"pid {os.getpid()}" in child.stderr and "another vexatlab run" in child.stderr
+    with output_lock(out):  # released: the next run gets it
+        pass
+
+
+def test_study_workers_end_with_the_main_process(tmp_path):
+    """kill -9 of the main study process: its workers end too (no orphans)."""
+    out = tmp_path / "study"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "vexatlab.cli", "study", "kirsch1994", "--models", "vexat",
+         "--jobs", "2", "--no-progress", "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    children: list[int] = []
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and len(children) < 2:
+        time.sleep(0.5)
+        path = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+        if path.exists():
+            children = [int(c) for c in path.read_text().split()]
+    if len(children) < 2:
+        proc.kill()
+        pytest.skip("the study did not start its workers in time")
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 30
+    alive = children
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.2)
+        alive = [c for c in children if Path(f"/proc/{c}").exists()
+                 and "zombie" not in Path(f"/proc/{c}/status").read_text().lower()]  # fmt: skip
+    assert not alive, f"workers {alive} outlived the main process"

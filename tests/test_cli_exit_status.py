@@ -205,3 +205,71 @@ def test_study_workers_end_with_the_main_process(tmp_path):
         alive = [c for c in children if Path(f"/proc/{c}").exists()
                  and "zombie" not in Path(f"/proc/{c}/status").read_text().lower()]  # fmt: skip
     assert not alive, f"workers {alive} outlived the main process"
+
+
+# ---- reference data that is wrong is an error --------------------------------------------------
+
+
+def _broken_copy(tmp_path: Path) -> Path:
+    import shutil
+
+    from vexatlab.refdata import bundled_root
+
+    copy = tmp_path / "ref"
+    shutil.copytree(bundled_root(), copy)
+    return copy
+
+
+def test_fit_with_a_non_numeric_reference_cell_is_exit_2_naming_the_line(tmp_path):
+    """The reported defect: ``abc`` in a Kirsch Fig. 12 row started a new series, and `fit all`
+    wrote a crossbridge stiffness 567 % off with exit 0."""
+    ref = _broken_copy(tmp_path)
+    bad = ref / "kirsch1994" / "fig_KirschBoskovRymer1994_Fig12_K.csv"
+    lines = bad.read_text().splitlines()
+    lines[2] = "abc," + lines[2].split(",")[1]
+    bad.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "fit"
+    res = _cli("fit", "crossbridge", "--reference-data", ref, "--out", out)
+    assert res.exit_code == EXIT_INPUT, res.output
+    assert f"{bad}:3: x value 'abc' is not a number" in res.output
+    assert "Traceback" not in res.output
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty-cell", "nan-cell"])
+def test_hl2002_damaged_trace_is_exit_2(tmp_path, damage):
+    ref = _broken_copy(tmp_path)
+    bad = ref / "herzog-leonard2002" / "dataHerzogLeonard2002Figure7C.csv"
+    lines = bad.read_text().splitlines()
+    header = lines[0].split(",")
+    column = header.index("F65 (N)")  # the 27 mm/s 0->9 mm active trial
+    if damage == "truncated":
+        lines = lines[: len(lines) // 2]
+        expected = "a truncated trace"
+    else:
+        fields = lines[100].split(",")
+        fields[column] = "" if damage == "empty-cell" else "nan"
+        lines[100] = ",".join(fields)
+        expected = f"{bad}:101:" if damage == "empty-cell" else f"{bad}:101: column"
+    bad.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "hl"
+    res = _cli("experiment", "herzog-leonard-2002", "--speeds", "27", "--trials", "3", "--quick",
+               "--reference-data", ref, "--no-progress", "--out", out)  # fmt: skip
+    assert res.exit_code == EXIT_INPUT, res.output
+    assert expected in res.output and "Traceback" not in res.output
+    assert not (out / "metrics.csv").exists()
+
+
+def test_empty_cached_trial_file_is_discarded_with_a_warning(tmp_path, capsys):
+    from tests._toy_trials import toy_trial
+    from vexatlab.study import TrialCache, run_trials, trial_id
+
+    specs = [{"x": float(i)} for i in range(3)]
+    run_trials(specs, toy_trial, tmp_path, progress=False)
+    empty = TrialCache(tmp_path).row_path(trial_id(specs[1]))
+    empty.write_bytes(b"")
+    capsys.readouterr()
+    res_rows, counts = run_trials(specs, toy_trial, tmp_path, progress=False)
+    assert counts["cached"] == 2 and counts["computed"] == 1
+    assert [r["y"] for r in res_rows] == [0.0, 1.0, 4.0]
+    warning = capsys.readouterr().err
+    assert "1 cached trial file(s) could not be read" in warning and str(empty) in warning

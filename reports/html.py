@@ -26,6 +26,7 @@ from typing import Any
 import jinja2
 import pandas as pd
 
+from reports import comparison as rk
 from reports import figures_kirsch as fk
 from reports import paper_values as pv
 from reports import tables as tb
@@ -133,7 +134,23 @@ def _comparison_context(comparison: pd.DataFrame) -> dict[str, Any]:
                 ],
             }
         )  # fmt: skip
+    by_model = []
+    for (table, model), group in comparison.groupby(["table", "model"], sort=True):
+        out = group[~group["within_tolerance"]].copy()
+        out["_miss"] = out["rel_diff"].fillna(math.inf)
+        worst = out.sort_values("_miss", ascending=False, kind="mergesort").head(3)
+        by_model.append({
+            "table": table,
+            "model": tb.COLUMN_TITLE.get(model, model),
+            "within": int(group["within_tolerance"].sum()),
+            "total": len(group),
+            "worst": "; ".join(
+                f"{w.block} {w.amplitude_mm:g} mm/{w.bandwidth_hz:g} Hz: {w.ours_text} vs "
+                f"{w.paper_text}" for w in worst.itertuples(index=False)
+            ),
+        })  # fmt: skip
     return {
+        "comparison_by_model": by_model,
         "comparison_columns": columns,
         "comparison_rows": rows,
         "comparison_within": int(comparison["within_tolerance"].sum()),
@@ -191,6 +208,8 @@ def write_study_outputs(
     if summary is None:
         summary = summarise(trials)
     tables = tb.write_paper_tables(summary, study)
+    tables.append(rk.write_ranking(rk.rank_models(summary), study / rk.RANKING_FILE))
+    tables.extend(rk.write_comparison(trials, summary, study))
     return tables + fk.write_kirsch_figures(study, summary, trials, kirsch)
 
 
@@ -251,6 +270,7 @@ def build_report(
         write_summary(summary, study / "summary.csv")
         write_study_outputs(study, summary, kirsch, trials=trials)
     comparison = tb.paper_comparison(summary)
+    ranking = rk.rank_models(summary)
     failed = trials[trials["status"] != "ok"].sort_values("trial_id", kind="mergesort")
     timing_columns, timing_rows = _timing_rows(trials)
     counts = manifest.get("counts") or {
@@ -277,6 +297,17 @@ def build_report(
         "table_files": [f for f in [*TABLE_FILES, "summary.csv"] if (study / f).is_file()],
         "comparison_file": (study / COMPARISON_FILE).is_file(),
         **_comparison_context(comparison),
+        "headline": rk.headline(ranking, label=fk.model_label),
+        "ranking_columns": ["tendon", "rank", "model", "cells", "K/F error %", "β/F error %",
+                            "score %", "mean VAF %"],
+        "ranking_rows": [
+            [r.tendon, str(r.rank), fk.model_label(r.model), str(r.n_cells),
+             _fmt(r.mean_abs_rel_error_stiffness_percent, "%.1f"),
+             _fmt(r.mean_abs_rel_error_damping_percent, "%.1f"), _fmt(r.score_percent, "%.1f"),
+             _fmt(r.mean_vaf_percent, "%.1f")]
+            for r in ranking.itertuples(index=False)
+        ],  # fmt: skip
+        "ranking_file": (study / rk.RANKING_FILE).is_file(),
         "figures": [
             {"file": name, "caption": FIGURE_CAPTIONS[key]}
             for key, name in fk.FIG_FILES.items()

@@ -295,7 +295,7 @@ def paper_comparison(summary: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _standalone_html(title: str, body: str) -> str:
+def standalone_html(title: str, body: str) -> str:
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>{html.escape(title)}</title>"
@@ -332,7 +332,7 @@ def write_paper_tables(summary: pd.DataFrame, out_dir: str | os.PathLike[str]) -
         written.append(atomic_write_csv(out / f"{stem}.csv", cells.drop(columns="cell")))
         written.append(
             atomic_write_text(
-                out / f"{stem}.html", _standalone_html(caption, table_html(cells, caption))
+                out / f"{stem}.html", standalone_html(caption, table_html(cells, caption))
             )
         )
         written.append(atomic_write_text(out / f"{stem}.tex", table_tex(cells, caption)))

@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "simulate": (f"{_PKG}.simulate", "command", "Simulate one trial and write its CSV."),
     "sysid": (f"{_PKG}.sysid_cmd", "command", "Frequency response and K, B fit of a recording."),
     "study": (f"{_PKG}.study", "command", "Run a batch study (kirsch1994)."),
+    "compare": (f"{_PKG}.compare", "command", "Run one protocol on several models; rank them."),
     "experiment": (f"{_PKG}.experiment", "command", "Run a benchmark experiment."),
     "report": (f"{_PKG}.report", "command", "(Re)build report.html from results on disk."),
     "fit": (f"{_PKG}.fit", "command", "Fit model parameters to experimental data (App. B)."),

@@ -66,12 +66,41 @@ def _retried(counts: dict) -> str:
     return f", of which {n} had failed before and were retried" if n else ""
 
 
+def models_and_tendons(models: str, tendons: str) -> tuple[list[str], list[str]]:
+    """``--models`` and ``--tendons`` of a Kirsch study: registered names, each model with at
+    least one of the tendons (a note on stderr for the tendon variants a model lacks)."""
+    from vexatlab.experiments import kirsch1994 as k94
+    from vexatlab.models import registry
+
+    models_l = _csv_choice(models, k94.MODELS, "--models")
+    tendons_l = _csv_choice(tendons, k94.TENDONS, "--tendons")
+    for model in models_l:
+        supported = registry.get(model).tendons
+        if not set(supported) & set(tendons_l):
+            raise click.BadParameter(
+                f"model {model!r} has none of the tendons {','.join(tendons_l)} (it has "
+                f"{', '.join(supported)})", param_hint="--tendons"
+            )
+        skipped = [t for t in tendons_l if t not in supported]
+        if skipped:
+            click.echo(
+                f"note: model {model!r} has no {', '.join(skipped)} tendon variant; those "
+                "trials are not run", err=True
+            )
+    return models_l, tendons_l
+
+
 def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
     values = [v.strip() for v in text.split(",") if v.strip()]
     bad = [v for v in values if v not in allowed]
     if bad or not values:
         raise click.BadParameter(
             f"{text!r}: allowed a comma list of {', '.join(allowed)}", param_hint=hint
+        )
+    repeated = sorted({v for v in values if values.count(v) > 1})
+    if repeated:
+        raise click.BadParameter(
+            f"{text!r}: {', '.join(repeated)} given more than once", param_hint=hint
         )
     return values
 
@@ -107,25 +136,10 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
     """Run a batch study. NAME: kirsch1994 (paper Tables 4, 5 and Figs 5-8, 16)."""
     from vexatlab.experiments import kirsch1994 as k94
     from vexatlab.experiments.kirsch1994_study import run_study
-    from vexatlab.models import registry
     from vexatlab.refdata import ReferenceDataError
 
-    models_l = _csv_choice(models, k94.MODELS, "--models")
-    tendons_l = _csv_choice(tendons, k94.TENDONS, "--tendons")
+    models_l, tendons_l = models_and_tendons(models, tendons)
     forces = parse_forces(forces_n)
-    for model in models_l:
-        supported = registry.get(model).tendons
-        if not set(supported) & set(tendons_l):
-            raise click.BadParameter(
-                f"model {model!r} has none of the tendons {','.join(tendons_l)} (it has "
-                f"{', '.join(supported)})", param_hint="--tendons"
-            )
-        skipped = [t for t in tendons_l if t not in supported]
-        if skipped:
-            click.echo(
-                f"note: model {model!r} has no {', '.join(skipped)} tendon variant; those "
-                "trials are not run", err=True
-            )
     if params_file:
         try:
             k94.check_params_file(str(Path(params_file).resolve()), models_l)

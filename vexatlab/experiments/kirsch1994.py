@@ -167,6 +167,7 @@ def trial_specs(
     variant: str = "reference",
     params_file: str | None = None,
     vexat_initialiser: str | None = None,
+    params_files: Mapping[str, str] | None = None,
 ) -> list[dict[str, Any]]:
     """The run matrix of spec kirsch1994 §2.1 as JSON-able trial specifications.
 
@@ -180,6 +181,8 @@ def trial_specs(
     specification, so it also names the cache entries. So are the sha256 of the content of
     ``params_file`` (``params_sha256``) and of :func:`protocol_settings`
     (``protocol_sha256``): an edited parameter file or protocol gives new trials.
+    ``params_files`` (model name -> file) gives one model its own file, in place of
+    ``params_file`` for that model (``vexatlab compare --params NAME=FILE``).
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant = {variant!r}; allowed {', '.join(VARIANTS)}")
@@ -210,13 +213,16 @@ def trial_specs(
                 f"{name} = {list(values)!r}; each must be a finite number in "
                 f"({lo:g}, {hi:g}) {unit}"
             )
+    per_model = dict(params_files or {})
+    unknown = sorted(set(per_model) - set(models))
+    if unknown:
+        raise ValueError(f"params_files names model(s) {unknown} that are not run; run: "
+                         f"{', '.join(models)}")  # fmt: skip
     specs: list[dict[str, Any]] = []
     protocol = json.dumps(protocol_settings(variant), sort_keys=True)
-    common = {
+    shared = {
         "seed": int(seed),
         "variant": variant,
-        "params_file": params_file,
-        "params_sha256": file_sha256(params_file) if params_file else None,
         "protocol_sha256": hashlib.sha256(protocol.encode()).hexdigest(),
         "vexat_initialiser": vexat_initialiser,
     }
@@ -224,6 +230,15 @@ def trial_specs(
         for model in models:
             if tendon not in registry.get(model).tendons:
                 continue
+            model_file = per_model.get(model, params_file)
+            common = {
+                "seed": shared["seed"],
+                "variant": variant,
+                "params_file": model_file,
+                "params_sha256": file_sha256(model_file) if model_file else None,
+                "protocol_sha256": shared["protocol_sha256"],
+                "vexat_initialiser": vexat_initialiser,
+            }
             for force in forces_N:
                 for amp in amplitudes_mm:
                     for bw in bandwidths_hz:
@@ -238,7 +253,7 @@ def trial_specs(
                             }
                             | common
                         )
-            if include_fig3 and params_file is None and model in FIT_MODELS:
+            if include_fig3 and model_file is None and model in FIT_MODELS:
                 for bw in FIG3_BANDWIDTHS_HZ:
                     specs.append(
                         {

@@ -6,7 +6,7 @@ import datetime as _dt
 import json
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +65,7 @@ def run_study(
     progress: bool = True,
     stop_after: int | None = None,
     command: str = "",
+    params_files: Mapping[str, str] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the study into ``out_dir`` and write every output; return the manifest.
 
@@ -98,6 +99,7 @@ def run_study(
         variant=variant,
         params_file=params_file,
         vexat_initialiser=vexat_initialiser,
+        params_files=params_files,
     )
     with output_lock(out_dir):
         rows, counts = run_trials(
@@ -126,7 +128,8 @@ def run_study(
                 "params_file": params_file,
                 "vexat_initialiser": vexat_initialiser
                 or k94.VARIANT_SETTINGS[variant]["vexat_initialiser"],
-            },
+            }
+            | ({"params_files": dict(params_files)} if params_files else {}),
             kirsch=kirsch,
             reference_record=reference_record,
             started=started,

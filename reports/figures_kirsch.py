@@ -159,6 +159,11 @@ def fig5_waveforms(
 
 
 # --------------------------------------------------------------------------- Fig 6 / 16
+#: The protocol of Kirsch et al.'s Fig. 3 (the frequency-response example): 1.6 mm at 5 N.
+FIG3_AMPLITUDE_MM = 1.6
+FIG3_FORCE_N = 5.0
+
+
 def load_trace(traces_dir: str | os.PathLike[str], trial_id: str) -> dict[str, NDArray] | None:
     """The arrays of ``traces/<trial_id>.npz``, or None if the file is absent or unreadable."""
     path = Path(traces_dir) / f"{trial_id}.npz"
@@ -210,8 +215,15 @@ def _frequency_panels(
     f_hz = trace["freq_hz"][lo : hi + 1]
     gain = trace["gain_N_per_m"][lo : hi + 1] / 1000.0
     phase = np.degrees(trace["phase_rad"][lo : hi + 1])
-    ax_g.plot(f_hz, gain, color=model_color(trial["model"]), label="model")
-    ax_p.plot(f_hz, phase, color=model_color(trial["model"]), label="model")
+    color = model_color(trial["model"])
+    ax_g.plot(f_hz, gain, color=color, label="model")
+    ax_p.plot(f_hz, phase, color=color, label="model")
+    # the fitted spring-damper's own response, K + j 2 pi f beta, over the model's (paper Fig. 6)
+    omega = 2.0 * np.pi * f_hz
+    ax_g.plot(f_hz, np.hypot(k_n_per_mm, omega * b_ns_per_mm), color=color, ls=":", lw=1.2,
+              label="K-B fit")  # fmt: skip
+    ax_p.plot(f_hz, np.degrees(np.arctan2(omega * b_ns_per_mm, k_n_per_mm)), color=color,
+              ls=":", lw=1.2, label="K-B fit")  # fmt: skip
     if fig3 is not None:
         for ax, kind, y, unit, fmt in (
             (ax_g, "gain", gain, "N/mm", "%1.2f"),
@@ -260,16 +272,31 @@ def fig_frequency_response(
     """
     number = 6 if tendon == "elastic" else 16
     title = f"Fig. {number}: frequency response, {tendon} tendon"
-    sel = trials[
-        (trials["fit"] == "fig3") & (trials["tendon"] == tendon) & (trials["status"] == "ok")
-    ]
+    ok = trials[(trials["tendon"] == tendon) & (trials["status"] == "ok")]
+    sel = ok[ok["fit"] == "fig3"]
+    # a model without a Fig.-3 fit (spring-damper, a user's model) shows its 1.6 mm Fig.-12
+    # trials at the force nearest the Fig.-3 protocol's 5 N
+    others = ok[(ok["fit"] == "fig12") & ~ok["model"].isin(set(sel["model"]))
+                & np.isclose(ok["amplitude_mm"].astype(float), FIG3_AMPLITUDE_MM)]  # fmt: skip
+    extra = []
+    for _, group in others.groupby("model", sort=True):
+        gap = (group["target_force_N"].astype(float) - FIG3_FORCE_N).abs()
+        extra.append(group[np.isclose(gap, gap.min())])
+    if extra:
+        sel = pd.concat([sel, *extra], ignore_index=True)
+        if not sel[sel["fit"] == "fig3"].empty:
+            sel = sel[sel["bandwidth_hz"].astype(float).isin(
+                set(sel.loc[sel["fit"] == "fig3", "bandwidth_hz"].astype(float)))]  # fmt: skip
     if sel.empty:
         return placeholder(out_path, title, f"no successful fig3 trials for the {tendon} tendon")
     models = ordered_models(sel["model"])
     bandwidths = sorted(set(sel["bandwidth_hz"].astype(float)))[:2]
     fig = _figure(15.0, 2.9 * len(models))
     axes = np.atleast_2d(fig.subplots(len(models), 3 * len(bandwidths)))
-    fig.suptitle(title + " (1.6 mm, 5 N)", fontsize=10)
+    nearest = "" if (sel["fit"] == "fig3").all() else (
+        "; models without a Fig.-3 fit: their Fig.-12 trial at the force nearest 5 N")
+    fig.suptitle(title + f" (1.6 mm, 5 N{nearest}; dotted: the fitted K-B response)",
+                 fontsize=10)  # fmt: skip
     for i, model in enumerate(models):
         for j, bw in enumerate(bandwidths):
             panels = list(axes[i, 3 * j : 3 * j + 3])
@@ -281,6 +308,10 @@ def fig_frequency_response(
             trial = rows.sort_values("trial_id").iloc[0]
             trace = load_trace(traces_dir, str(trial["trial_id"]))
             _frequency_panels(panels, trial, trace, fig3)
+            if trial["fit"] != "fig3" and trace is not None:
+                panels[0].set_title(f"{model_label(model)} {bw:g} Hz, "
+                                    f"{float(trial['target_force_N']):g} N", loc="left",
+                                    fontsize=9)  # fmt: skip
     return atomic_savefig(out_path, fig, dpi=DPI)
 
 

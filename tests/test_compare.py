@@ -125,3 +125,10 @@ def test_compare_params_file_of_another_model_is_an_error(tmp_path, spring_file)
         "compare", "--models", "vexat,spring-damper", "--params", f"vexat={spring_file}",
         "--out", str(tmp_path / "cmp")])  # fmt: skip
     assert res.exit_code == 2 and "cannot parameterise model 'vexat'" in res.output
+
+
+def test_ramp_protocol_refuses_models_it_cannot_run(tmp_path):
+    res = CliRunner().invoke(main, ["compare", "--protocol", "herzog-leonard-2002", "--models",
+                                    "vexat,spring-damper", "--out", str(tmp_path / "c")])
+    assert res.exit_code == 2 and "spring-damper: herzog-leonard-2002 runs the muscle" in res.output
+    assert not (tmp_path / "c").exists()

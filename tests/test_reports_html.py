@@ -42,6 +42,9 @@ def test_report_references_only_existing_local_files(built: Path) -> None:
     local = [u for u in links if not u.startswith(("https://", "http://"))]
     assert "fig7_stiffness_damping.png" in local and "table4_elastic_tendon.tex" in local
     for url in local:
+        if url.startswith("#"):  # an in-page link: its target must exist
+            assert f'id="{url[1:]}"' in html, url
+            continue
         assert (built / url).is_file(), url
     # the only external URL is the one inside the extra fragment's <a>; nothing is fetched
     assert not re.search(r"<(?:script|link)\b", html)
@@ -148,7 +151,8 @@ def test_render_only_links_existing_outputs(tmp_path: Path) -> None:
     study = make_study(tmp_path, with_fig3=False, with_waveforms=False)
     path = reports.build_report(study, rebuild_outputs=False)
     html = path.read_text()
-    assert LINK.findall(html) == []  # nothing written yet, so nothing linked
+    # nothing written yet, so no file is linked (in-page links only)
+    assert [u for u in LINK.findall(html) if not u.startswith("#")] == []
     assert "Table 4 (elastic tendon)" in html and not (study / "summary.csv").exists()
 
 

@@ -56,8 +56,10 @@ def parse_params(values: tuple[str, ...], models: list[str]) -> dict[str, str]:
               help="Comma list of registered models [default: every registered model].")
 @click.option("--tendons", default="elastic,rigid", show_default=True,
               help="Comma list: elastic,rigid (a model runs the variants it has).")
-@click.option("--protocol", type=click.Choice(["kirsch1994"]), default="kirsch1994",
-              show_default=True, help="The protocol every model runs.")
+@click.option("--protocol", type=click.Choice(["kirsch1994", "herzog-leonard-2002"]),
+              default="kirsch1994", show_default=True,
+              help="The protocol every model runs (herzog-leonard-2002: the lengthening ramps, "
+              "force traces against the experiment; muscle models only).")
 @click.option("--params", "params", multiple=True, metavar="NAME=FILE",
               help="A parameter file for one model (repeatable) in place of its preset.")
 @click.option("--forces-n", default="2.5:1:11.5", show_default=True,
@@ -90,6 +92,9 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
     from vexatlab.models import registry
     from vexatlab.refdata import ReferenceDataError
 
+    if protocol == "herzog-leonard-2002":
+        _ramp_comparison(models, tendons, params, quick, reference_data, jobs, progress, out_dir)
+        return
     models_l, tendons_l = models_and_tendons(models or ",".join(k94.MODELS), tendons)
     forces = list(QUICK_FORCES_N) if quick else parse_forces(forces_n)
     params_files = parse_params(params, models_l)
@@ -118,3 +123,57 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
         f"{manifest['wall_s']:.1f} s -> {out_dir}/report.html"
     )
     exit_if_trials_failed(c, "trials")
+
+
+def _ramp_comparison(models, tendons, params, quick, reference_data, jobs, progress,
+                     out_dir) -> None:  # fmt: skip
+    """``--protocol herzog-leonard-2002``: the experiment over the chosen muscle models, and
+    each model's force RMSE against the recordings (ramp and recovery), best first."""
+    import shlex
+
+    import pandas as pd
+
+    from vexatlab.experiments import common
+    from vexatlab.experiments import herzog_leonard_2002 as hl
+    from vexatlab.models import registry
+    from vexatlab.refdata import ReferenceDataError
+
+    if params:
+        raise click.BadParameter(
+            "herzog-leonard-2002 runs the cat soleus presets; --params applies to --protocol "
+            "kirsch1994", param_hint="--params",
+        )
+    chosen = [m.strip() for m in (models or ",".join(common.MODELS)).split(",") if m.strip()]
+    unable = [m for m in chosen if m not in common.MODELS]
+    if unable or not chosen:
+        raise click.BadParameter(
+            f"{', '.join(unable) or '(none)'}: herzog-leonard-2002 runs the muscle models on "
+            f"the cat-soleus presets ({', '.join(common.MODELS)}); registered models: "
+            f"{', '.join(registry.names())}", param_hint="--models",
+        )
+    tendon_list = [t.strip() for t in tendons.split(",") if t.strip()]
+    if not tendon_list or any(t not in common.TENDONS for t in tendon_list):
+        raise click.BadParameter(f"{tendons!r}: allowed a comma list of elastic,rigid",
+                                 param_hint="--tendons")  # fmt: skip
+    options = {"quick": quick, "speeds": [3, 9, 27], "trials": [1, 2, 3],
+               "rt_prestretch": "reference"}  # fmt: skip
+    try:
+        manifest = common.run_experiment(
+            hl, out_dir, models=chosen, tendons=tendon_list, reference_data=reference_data,
+            jobs=resolve_jobs(jobs), progress=progress, options=options,
+            command=shlex.join(["vexatlab", *sys.argv[1:]]),
+        )  # fmt: skip
+    except ReferenceDataError as exc:
+        raise reference_data_error(exc, reference_data) from None
+    metrics = pd.read_csv(Path(out_dir) / "metrics.csv")
+    rmse = (metrics.groupby(["model", "tendon"])[["rmse_ramp_N", "rmse_recovery_N"]].mean()
+            .assign(mean=lambda d: d.mean(axis=1)).sort_values("mean"))  # fmt: skip
+    for (model, tendon), r in rmse.iterrows():
+        click.echo(f"{registry.title(model)} ({tendon} tendon): force RMSE against Herzog & "
+                   f"Leonard 2002, ramp {r['rmse_ramp_N']:.2f} N, recovery "
+                   f"{r['rmse_recovery_N']:.2f} N (mean over the trials)")  # fmt: skip
+    c = manifest["counts"]
+    click.echo(f"compare (herzog-leonard-2002): {len(chosen)} models, {c['total']} simulations "
+               f"({c['cached']} cached, {c['failed']} failed) in {manifest['wall_s']:.1f} s -> "
+               f"{out_dir}")  # fmt: skip
+    exit_if_trials_failed(c, "simulations")

@@ -105,8 +105,8 @@ def save_png(fig, path: str | os.PathLike[str], dpi: int = 150) -> Path:
 
 
 @contextlib.contextmanager
-def output_lock(folder: str | os.PathLike[str]) -> Iterator[Path]:
-    """Hold an exclusive lock on an output folder (``folder/.vexatlab.lock``) while writing it.
+def output_lock(folder: str | os.PathLike[str], name: str = ".vexatlab.lock") -> Iterator[Path]:
+    """Hold an exclusive lock on an output folder (``folder/name``) while writing it.
 
     Two runs writing one folder would interleave their outputs and their manifests; the second
     stops at once instead. The lock is an advisory ``flock``: the OS releases it when the
@@ -122,7 +122,7 @@ def output_lock(folder: str | os.PathLike[str]) -> Iterator[Path]:
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / ".vexatlab.lock"
+    path = folder / name
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
     try:
         try:

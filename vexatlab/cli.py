@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "perturb": (f"{_PKG}.perturb", "command", "Generate the stochastic length waveforms."),
     "simulate": (f"{_PKG}.simulate", "command", "Simulate one trial and write its CSV."),
     "sysid": (f"{_PKG}.sysid_cmd", "command", "Frequency response and K, B fit of a recording."),
+    "paper": (f"{_PKG}.paper", "command", "Everything the paper reports, in one folder."),
     "study": (f"{_PKG}.study", "command", "Run a batch study (kirsch1994)."),
     "compare": (f"{_PKG}.compare", "command", "Run one protocol on several models; rank them."),
     "experiment": (f"{_PKG}.experiment", "command", "Run a benchmark experiment."),

@@ -1,0 +1,178 @@
+"""Everything the paper reports, into one folder with one report (``vexatlab paper``).
+
+Millard, Franklin & Herzog (eLife 2023): the Kirsch et al. (1994) study (Tables 4/5, Figs 5-8,
+16) in the folder itself, and beside it, as sections of the same ``report.html``: Herzog &
+Leonard 2002 (Figs 9, 17, 18), Leonard et al. 2010 (Fig. 10), force-length and force-velocity
+(Figs 11, 12) and the App. B fitting chain. Each part keeps its own resumable cache, so an
+interrupted run resumes where it stopped; ``paper.json`` records what ran and how long each
+part took.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import html
+import importlib
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from vexatlab._io import atomic_write_text, json_text, output_lock
+from vexatlab.provenance import versions
+
+#: The parts in the order they run; the sub-folder of each (the study is the folder itself).
+PARTS: dict[str, str] = {
+    "herzog-leonard-2002": "herzog-leonard-2002",
+    "leonard-2010": "leonard-2010",
+    "force-length": "force-length",
+    "force-velocity": "force-velocity",
+    "fit": "fit",
+    "kirsch1994": ".",
+}
+EXPERIMENT_MODULES: dict[str, str] = {
+    "herzog-leonard-2002": "vexatlab.experiments.herzog_leonard_2002",
+    "leonard-2010": "vexatlab.experiments.leonard_2010",
+    "force-length": "vexatlab.experiments.force_length",
+    "force-velocity": "vexatlab.experiments.force_velocity",
+}
+PAPER_FILE = "paper.json"
+
+
+def check_parts(only: Sequence[str] | None) -> list[str]:
+    """The parts to run, in :data:`PARTS` order; ``ValueError`` naming an unknown one."""
+    if only is None:
+        return list(PARTS)
+    bad = [p for p in only if p not in PARTS]
+    if bad or not only:
+        raise ValueError(f"parts {bad or list(only)!r}; allowed a non-empty subset of "
+                         f"{', '.join(PARTS)}")  # fmt: skip
+    return [p for p in PARTS if p in only]
+
+
+def fit_section(summary: dict[str, Any], out_dir: Path) -> str:
+    """The App. B fitting chain as a report fragment: every fitted value beside the preset's."""
+    from vexatlab.experiments.common import section_html
+
+    rows = []
+    for tendon, rec in summary["models"].items():
+        for r in rec["comparison"].values():
+            rows.append({
+                "tendon": tendon, "field": r["field"], "fitted": r["fitted"],
+                "preset": r["preset"], "relative_error": r.get("relative_error"),
+                "tolerance": r.get("tolerance"),
+                "within_tolerance": r.get("within_tolerance"),
+            })  # fmt: skip
+    figures = [(p, p.stem.replace("_", " ")) for p in sorted(out_dir.glob("*.png"))]
+    return section_html(
+        "Appendix B: fitting the cat soleus parameters",
+        html.escape(
+            "The reference's fitting chain on the digitised data: maximum isometric force and "
+            "passive force-length (Herzog & Leonard 2002), tendon damping (Netti et al.), titin "
+            "geometry (Trombitás et al. 1998), titin-actin damping, crossbridge stiffness and "
+            "damping (Kirsch et al. Fig. 12); each fitted value beside the preset's."
+        ),
+        pd.DataFrame(rows),
+        figures,
+        [],
+        out_dir,
+    )
+
+
+def run_paper(
+    out_dir: str | Path,
+    *,
+    only: Sequence[str] | None = None,
+    quick: bool = False,
+    jobs: int = 1,
+    reference_data: str | Path | None = None,
+    progress: bool = True,
+    command: str = "",
+    echo: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Run the chosen parts into ``out_dir`` and build its one ``report.html``.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        The paper folder: the Kirsch study in it, each other part in a sub-folder.
+    only : sequence of str, optional
+        Parts to run (:data:`PARTS`; default all).
+    quick : bool, default False
+        The reduced variant of every part (smoke test).
+    jobs : int, default 1
+        Worker processes of each part.
+    reference_data : path-like, optional
+        Folder laid out like the bundled reference data (default: the bundled data).
+    progress : bool, default True
+        Progress bars on stderr.
+    command : str
+        The command line, for the manifests.
+    echo : callable
+        Where the one-line progress of the parts goes.
+
+    Returns
+    -------
+    dict
+        ``paper.json``'s content: per part its folder, wall time [s] and trial counts.
+    """
+    from vexatlab.experiments import common
+    from vexatlab.experiments.kirsch1994_study import run_study
+    from vexatlab.fitting.chain import fit_all
+
+    parts = check_parts(only)
+    out = Path(out_dir)
+    started = time.perf_counter()
+    record: dict[str, Any] = {
+        "command": command,
+        "parts": {},
+        "started_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "options": {"only": parts, "quick": quick, "jobs": jobs,
+                    "reference_data": str(reference_data) if reference_data else "bundled"},
+    }  # fmt: skip
+    with output_lock(out, name=".vexatlab-paper.lock"):
+        for i, part in enumerate(parts, start=1):
+            echo(f"paper: [{i}/{len(parts)}] {part}")
+            t0 = time.perf_counter()
+            folder = out / PARTS[part]
+            counts: dict[str, int] = {}
+            if part in EXPERIMENT_MODULES:
+                options: dict[str, Any] = {"quick": quick}
+                if part == "herzog-leonard-2002":
+                    options |= {"speeds": [3, 9, 27], "trials": [1, 2, 3],
+                                "rt_prestretch": "reference"}  # fmt: skip
+                tendons = ["rigid"] if part == "leonard-2010" else list(common.TENDONS)
+                manifest = common.run_experiment(
+                    importlib.import_module(EXPERIMENT_MODULES[part]), folder,
+                    models=list(common.MODELS), tendons=tendons, reference_data=reference_data,
+                    jobs=jobs, progress=progress, options=options, command=command,
+                )  # fmt: skip
+                counts = manifest["counts"]
+            elif part == "fit":
+                summary = fit_all(reference_data, folder, echo=lambda _msg: None)
+                atomic_write_text(folder / "section.html", fit_section(summary, folder))
+            else:
+                manifest = run_study(out, quick=quick, jobs=jobs, reference_data=reference_data,
+                                     progress=progress, command=command)  # fmt: skip
+                counts = manifest["counts"]
+            record["parts"][part] = {
+                "folder": PARTS[part],
+                "wall_s": time.perf_counter() - t0,
+                "counts": counts,
+            }
+        if (out / "trials.csv").is_file():
+            import reports
+
+            # every part's section.html, whichever ran last
+            reports.build_report(out, rebuild_outputs=False)
+            record["report"] = "report.html"
+        else:
+            record["report"] = None
+            echo(f"paper: no Kirsch study in {out} (run the kirsch1994 part): no report.html")
+        record["wall_s"] = time.perf_counter() - started
+        record["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+        record["versions"] = versions()
+        atomic_write_text(out / PAPER_FILE, json_text(record))
+    return record

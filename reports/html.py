@@ -37,12 +37,24 @@ from reports.summary import read_trials, summarise, write_summary
 REPORT_FILE = "report.html"
 SECTION_FILE = "section.html"
 FIGURE_CAPTIONS: dict[str, str] = {
-    "fig5": "Fig. 5: A, the 1.6 mm perturbation waveforms; B, their normalised amplitude spectra.",
-    "fig6": "Fig. 6: frequency response of the elastic-tendon models (Fig.-3 fits, 1.6 mm, 5 N).",
-    "fig16": "Fig. 16: frequency response of the rigid-tendon models (Fig.-3 fits, 1.6 mm, 5 N).",
-    "fig7": "Fig. 7: stiffness and damping vs force at 0.8 mm, 35 Hz (Kirsch Fig. 12 in grey).",
-    "fig8": "Fig. 8: norm. stiffness, norm. damping and VAF per waveform (mean, min-max).",
+    "fig5": "Fig. 5: A, the 1.6 mm perturbation waveforms; B, their normalised amplitude "
+    "spectra. Look for: flat power up to each bandwidth (15, 35, 90 Hz), then the filter's "
+    "roll-off; the analysis band of every trial ends near its bandwidth.",
+    "fig6": "Fig. 6: frequency response of the elastic-tendon models (Fig.-3 fits, 1.6 mm, 5 N); "
+    "dashed grey: Kirsch et al. Fig. 3; dotted: each model's fitted K-B response. Look for: "
+    "a gain that rises with frequency and a phase between 0 and 90 degrees, as in the cat; how "
+    "well the dotted spring-damper follows the model (the VAF).",
+    "fig16": "Fig. 16: frequency response of the rigid-tendon models (as Fig. 6). Look for: the "
+    "same shapes without the tendon's series compliance.",
+    "fig7": "Fig. 7: stiffness K and damping B vs force at 0.8 mm, 35 Hz; grey: Kirsch et al. "
+    "Fig. 12 (soleus circles, medial gastrocnemius squares). Look for: which model's points "
+    "lie on the grey band, and whether K and B grow with force as the cat's do.",
+    "fig8": "Fig. 8: force-normalised stiffness, damping and VAF of every waveform (bars: mean "
+    "over the forces, whiskers: min-max), Kirsch et al. beside the models. Look for: bars near "
+    "Kirsch's, and a VAF above 78 % (Kirsch's lowest) where a spring-damper describes the model.",
 }
+#: figures shown beside the answer on the report's first screen
+HEADLINE_FIGURES = ("fig7", "fig8")
 FAILED_COLUMNS: list[str] = [
     "trial_id", "model", "tendon", "fit", "amplitude_mm", "bandwidth_hz", "target_force_N",
     "status", "error",
@@ -309,7 +321,7 @@ def build_report(
         ],  # fmt: skip
         "ranking_file": (study / rk.RANKING_FILE).is_file(),
         "figures": [
-            {"file": name, "caption": FIGURE_CAPTIONS[key]}
+            {"file": name, "caption": FIGURE_CAPTIONS[key], "headline": key in HEADLINE_FIGURES}
             for key, name in fk.FIG_FILES.items()
             if (study / name).is_file()
         ],

@@ -103,7 +103,7 @@ def test_compare_runs_a_users_file_and_recovers_its_impedance(tmp_path, spring_f
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["options"]["params_files"] == {"spring-damper": str(spring_file.resolve())}
     html = (out / "report.html").read_text()
-    assert html.index('id="answer"') < html.index("<h2>Protocol</h2>")
+    assert html.index('id="answer"') < html.index('id="tables"') < html.index("<h3>Protocol</h3>")
     assert "Spring-damper" in res.output and "closest to the cat soleus" in res.output
 
 

@@ -61,8 +61,8 @@ def test_report_contents(built: Path) -> None:
     ):  # fmt: skip
         assert text in html, text
     assert 'class="out"' in html  # synthetic Hill values are far from the paper's
-    assert "<h2>extra_experiment</h2>" in html and 'src="extra_experiment/plot.png"' in html
-    assert "<h2>Appendix</h2>" in html and "<p>hello</p>" in html
+    assert ">extra_experiment</h2>" in html and 'src="extra_experiment/plot.png"' in html
+    assert ">Appendix</h2>" in html and "<p>hello</p>" in html
     for name in ("summary.csv", "paper_comparison.csv", "table5_rigid_tendon.html"):
         assert (built / name).is_file()
 

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import jinja2
+import numpy as np
 import pandas as pd
 
 from reports import comparison as rk
@@ -151,15 +152,16 @@ def _comparison_context(comparison: pd.DataFrame) -> dict[str, Any]:
         out = group[~group["within_tolerance"]].copy()
         out["_miss"] = out["rel_diff"].fillna(math.inf)
         worst = out.sort_values("_miss", ascending=False, kind="mergesort").head(3)
+        ran = bool(np.isfinite(group["ours_value"].to_numpy(float)).any())
         by_model.append({
             "table": table,
-            "model": tb.COLUMN_TITLE.get(model, model),
+            "model": fk.model_label(model),
             "within": int(group["within_tolerance"].sum()),
             "total": len(group),
             "worst": "; ".join(
                 f"{w.block} {w.amplitude_mm:g} mm/{w.bandwidth_hz:g} Hz: {w.ours_text} vs "
                 f"{w.paper_text}" for w in worst.itertuples(index=False)
-            ),
+            ) if ran else "not run in this study",
         })  # fmt: skip
     return {
         "comparison_by_model": by_model,

@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from reports import comparison as rk
+from reports import ensemble as ens
 from reports import figures_kirsch as fk
 from reports import paper_values as pv
 from reports import tables as tb
@@ -224,6 +225,8 @@ def write_study_outputs(
     tables = tb.write_paper_tables(summary, study)
     tables.append(rk.write_ranking(rk.rank_models(summary), study / rk.RANKING_FILE))
     tables.extend(rk.write_comparison(trials, summary, study))
+    if ens.is_ensemble(trials):
+        tables.extend(ens.write_ensemble(trials, summary, study))
     return tables + fk.write_kirsch_figures(study, summary, trials, kirsch)
 
 

@@ -61,6 +61,36 @@ def parse_forces(text: str) -> list[float]:
     return values
 
 
+#: Most seeds one ensemble runs (each seed is a whole study).
+MAX_SEEDS = 1000
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``--seeds``: ``start:stop`` (inclusive) or a comma list of distinct integers >= 0, at
+    most :data:`MAX_SEEDS` of them."""
+    try:
+        if ":" in text:
+            start, stop = (int(p) for p in text.split(":"))
+            if start < 0 or stop < start:
+                raise ValueError
+            if stop - start + 1 > MAX_SEEDS:
+                raise click.BadParameter(f"{text!r} gives {stop - start + 1} seeds; allowed at "
+                                         f"most {MAX_SEEDS}", param_hint="--seeds")  # fmt: skip
+            values = list(range(start, stop + 1))
+        else:
+            values = [int(p) for p in text.split(",") if p.strip()]
+    except ValueError:
+        raise click.BadParameter(f"{text!r}: expected start:stop (e.g. 0:19) or a comma list of "
+                                 "integers >= 0", param_hint="--seeds") from None  # fmt: skip
+    if not values or any(v < 0 for v in values) or len(set(values)) != len(values):
+        raise click.BadParameter(f"{text!r}: expected distinct integers >= 0",
+                                 param_hint="--seeds")  # fmt: skip
+    if len(values) > MAX_SEEDS:
+        raise click.BadParameter(f"{text!r} gives {len(values)} seeds; allowed at most "
+                                 f"{MAX_SEEDS}", param_hint="--seeds")  # fmt: skip
+    return values
+
+
 def _retried(counts: dict) -> str:
     n = counts.get("retried", 0)
     return f", of which {n} had failed before and were retried" if n else ""
@@ -124,6 +154,9 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
               show_default=True, help="Reproduce the reference code, or the paper text.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the waveform base vector.")
+@click.option("--seeds", default=None,
+              help="A seed ensemble in place of --seed: start:stop (inclusive, e.g. 0:19) or a "
+              "comma list; every table cell as mean, SD and 2.5/97.5 % quantiles over them.")
 @click.option("--params", "params_file", type=click.Path(exists=True, dir_okay=False),
               default=None, help="A TOML parameter set used in place of the cat soleus presets.")
 @click.option("--vexat-initialiser", type=click.Choice(["greedy", "equilibrium"]), default=None,
@@ -132,7 +165,7 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
               "published runs did) or the exact equilibrium (paper variant).")
 @click.option("--progress/--no-progress", default=True, show_default=True)
 def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_data, variant,
-            seed, params_file, vexat_initialiser, progress) -> None:
+            seed, seeds, params_file, vexat_initialiser, progress) -> None:
     """Run a batch study. NAME: kirsch1994 (paper Tables 4, 5 and Figs 5-8, 16)."""
     from vexatlab.experiments import kirsch1994 as k94
     from vexatlab.experiments.kirsch1994_study import run_study
@@ -140,6 +173,11 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
 
     models_l, tendons_l = models_and_tendons(models, tendons)
     forces = parse_forces(forces_n)
+    seed_list = parse_seeds(seeds) if seeds is not None else None
+    if seed_list is not None and click.get_current_context().get_parameter_source(
+        "seed"
+    ) is not click.core.ParameterSource.DEFAULT:
+        raise click.UsageError("give --seed or --seeds, not both")
     if params_file:
         try:
             k94.check_params_file(str(Path(params_file).resolve()), models_l)
@@ -154,6 +192,7 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
             quick=quick,
             jobs=resolve_jobs(jobs),
             seed=seed,
+            seeds=seed_list,
             variant=variant,
             reference_data=reference_data,
             params_file=str(Path(params_file).resolve()) if params_file else None,

@@ -66,11 +66,15 @@ def run_study(
     stop_after: int | None = None,
     command: str = "",
     params_files: Mapping[str, str] | None = None,
+    seeds: Sequence[int] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the study into ``out_dir`` and write every output; return the manifest.
 
     Finished trials are cached in ``out_dir/cache``; rerunning with the same options computes
     only what is missing. ``stop_after`` interrupts after that many new trials (test hook).
+    ``seeds`` (several waveform seeds, in place of ``seed``) runs the whole matrix once per seed:
+    the tables then hold the pooled means, and ``ensemble_summary.csv`` and the
+    ``paper_comparison.csv`` columns ``paper_quantile``/``within_ensemble_95`` the spread.
     The Kirsch et al. (1994) data the figures overlay are read first, from ``reference_data``
     (a folder laid out like the bundled one) or, by default, the bundled data; the manifest's
     ``reference_data`` says which (:func:`vexatlab.refdata.reference_data_record`).
@@ -91,16 +95,23 @@ def run_study(
         forces_N = QUICK_FORCES_N
         tendons = ["elastic"]
     jobs = jobs or os.cpu_count() or 1
-    specs = k94.trial_specs(
-        models=models,
-        tendons=tendons,
-        forces_N=forces_N,
-        seed=seed,
-        variant=variant,
-        params_file=params_file,
-        vexat_initialiser=vexat_initialiser,
-        params_files=params_files,
-    )
+    seed_list = [int(seed)] if seeds is None else [int(s) for s in seeds]
+    if not seed_list or len(set(seed_list)) != len(seed_list):
+        raise ValueError(f"seeds = {list(seed_list)!r}; allowed distinct integers >= 0")
+    specs = [
+        spec
+        for one_seed in seed_list
+        for spec in k94.trial_specs(
+            models=models,
+            tendons=tendons,
+            forces_N=forces_N,
+            seed=one_seed,
+            variant=variant,
+            params_file=params_file,
+            vexat_initialiser=vexat_initialiser,
+            params_files=params_files,
+        )
+    ]
     with output_lock(out_dir):
         rows, counts = run_trials(
             specs,
@@ -122,14 +133,15 @@ def run_study(
                 "forces_N": [float(f) for f in forces_N],
                 "quick": quick,
                 "jobs": jobs,
-                "seed": seed,
+                "seed": seed_list[0],
                 "variant": variant,
                 "reference_data": reference_record.get("path", reference_record["source"]),
                 "params_file": params_file,
                 "vexat_initialiser": vexat_initialiser
                 or k94.VARIANT_SETTINGS[variant]["vexat_initialiser"],
             }
-            | ({"params_files": dict(params_files)} if params_files else {}),
+            | ({"params_files": dict(params_files)} if params_files else {})
+            | ({"seeds": seed_list} if len(seed_list) > 1 else {}),
             kirsch=kirsch,
             reference_record=reference_record,
             started=started,
@@ -161,7 +173,9 @@ def write_outputs(
     for col in TRIAL_COLUMNS:
         if col not in trials:
             trials[col] = float("nan") if col not in ("status", "error") else ""
-    trials = trials[TRIAL_COLUMNS]
+    ensemble = len(options.get("seeds", [])) > 1
+    # one seed: the schema's columns exactly (byte-stable); an ensemble adds each trial's seed
+    trials = trials[[*TRIAL_COLUMNS[:1], "seed", *TRIAL_COLUMNS[1:]] if ensemble else TRIAL_COLUMNS]
     trials["error"] = trials["error"].fillna("")
     trials_csv = trials.to_csv(index=False, float_format="%.10g", lineterminator="\n")
     atomic_write_text(out_dir / "trials.csv", trials_csv)

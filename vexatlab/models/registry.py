@@ -17,6 +17,7 @@ from typing import Any
 from numba import njit
 
 from vexatlab.models import ModelError
+from vexatlab.models import ehtm as _ehtm
 from vexatlab.models import hill as _hill
 from vexatlab.models import spring_damper as _spring_damper
 from vexatlab.models import vexat as _vexat
@@ -29,6 +30,7 @@ MODELS: tuple[Model, ...] = (
     VEXAT,
     HILL,
     _spring_damper.MODEL,
+    _ehtm.MODEL,
 )
 
 #: Curve-cache slots that serve every registered model (one scratch array per trial).
@@ -45,6 +47,8 @@ def model_evaluate(kind, y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, o
         _hill.hill_evaluate_cached(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     elif kind == 2:
         _spring_damper.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
+    elif kind == 3:
+        _ehtm.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     else:
         return False
     return True
@@ -59,6 +63,8 @@ def model_jacobian(kind, y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfd
         return hill_jacobian_cached(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
     if kind == 2:
         return _spring_damper.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
+    if kind == 3:
+        return _ehtm.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
     return False
 
 

@@ -604,7 +604,7 @@ def evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off):
     # reference's convention): CE ∥ PEE in series with SEE ∥ SDE
     z_fiber = complex(kce + kpee, dce)
     z_tendon = complex(ksee, d_sde)
-    if z_fiber == 0.0 or z_tendon == 0.0:
+    if abs(z_fiber) == 0.0 or abs(z_tendon) == 0.0:
         zm = complex(0.0, 0.0)
     else:
         zm = 1.0 / (1.0 / z_fiber + 1.0 / z_tendon)
@@ -763,11 +763,14 @@ class Ehtm(Model):
         lce = math.nan
         for _ in range(1 if static else 50):
             if static:
+
                 def res(x: float) -> float:
                     return float(static_residual(x, q, lp, c)) / fmax
             else:
-                def res(x: float) -> float:
-                    return float(ce_velocity(x, q, lp, dlp, c)[0]) - target_v
+
+                def res(x: float, target: float = target_v) -> float:
+                    return float(ce_velocity(x, q, lp, dlp, c)[0]) - target
+
             grid = np.linspace(lo, hi, _N_SCAN)
             values = np.array([res(x) for x in grid])
             roots = []

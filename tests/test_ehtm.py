@@ -236,3 +236,23 @@ def test_kirsch_hold_of_the_cat_soleus_is_transient_free(target_N):
     r = simulate("ehtm", p, t, np.full(t.size, op.path_length_m), np.zeros(t.size), op.excitation)
     drift = float(np.max(np.abs(r.tendon_force_N - target_N)))
     assert drift <= 1e-6 * p.max_isometric_force_N, drift
+
+
+def test_hold_linearisation_takes_the_concentric_branch():
+    """At a hold ℓ̇_CE is 0 up to round-off; the CE damping is the concentric slope
+    F_max (q F_isom + A_rel)/(ℓ_opt B_rel) whatever the sign of the round-off, so the hold's
+    musculotendon stiffness rises smoothly with the Kirsch force."""
+    p = E.cat_soleus_kbr1994()
+    c = E.pack_constants(p)
+    stiffness = []
+    for target in [2.5 + i for i in range(10)]:
+        op = E.MODEL.operating_point(p, "elastic", target)
+        q, lp = op.excitation, op.path_length_m
+        (lce,) = E.MODEL.initial_state(p, E.MODEL.pack(p, "elastic"), q, lp, 0.0, "elastic")
+        o, _ = _outputs(p, q, lce, lp, 0.0)
+        fisom = o["isometric_force_length_multiplier"]
+        arel, brel = E._concentric_hill(lce, q, fisom, c)
+        slope = p.max_isometric_force_N * (q * fisom + arel) / (p.optimal_ce_length_m * brel)
+        assert o["ce_damping_Ns_per_m"] == pytest.approx(slope, rel=1e-12)
+        stiffness.append(o["musculotendon_stiffness_N_per_m"])
+    assert np.all(np.diff(stiffness) > 0), stiffness

@@ -136,6 +136,8 @@ MODEL_NAME = "ehtm"
 RESIDUAL_TOLERANCE_NORM = 1e-8
 #: Relative step of the central difference for the CE stiffness output [ℓ_opt].
 _FD_STEP_NORM = 1e-6
+#: CE speed below which the linearisation takes the CE at rest [ℓ_opt B_rel,0]
+_REST_VELOCITY_NORM = 1e-12
 _N_SCAN = 800
 
 
@@ -593,13 +595,20 @@ def evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off):
     fce = _ce_force(q, fisom, arel, brel, v, c)
     d_sde = c[C_DSEMAX] * ((1.0 - c[C_RSE]) * (fce + fpee) / fmax + c[C_RSE])
     fsde = d_sde * (dlp - v)
-    # linearised element impedances about this state: the CE stiffness at fixed velocity by a
-    # central difference (A_rel, B_rel depend on F_isom on the eccentric and descending
-    # branches; a difference is simpler than their chain rule and accurate to ~1e-10)
+    # linearised element impedances about this state. A CE velocity at round-off level (a
+    # hold) counts as 0, where the paper's code takes the concentric branch: the hold's
+    # damping must not flip by the factor S_e with the sign of round-off
+    v_lin = v if abs(v) > _REST_VELOCITY_NORM * lopt * c[C_BREL0] else 0.0
+    # the CE stiffness at fixed velocity by a central difference (A_rel, B_rel depend on
+    # F_isom on the eccentric and descending branches; a difference is simpler than their
+    # chain rule and accurate to ~1e-10)
     h = _FD_STEP_NORM * lopt
-    kce = (_ce_force_at(lce + h, q, v, c) - _ce_force_at(lce - h, q, v, c)) / (2.0 * h)
-    den = 1.0 - v / (lopt * brel)
-    dce = fmax * (q * fisom + arel) / (lopt * brel) / (den * den)
+    kce = (_ce_force_at(lce + h, q, v_lin, c) - _ce_force_at(lce - h, q, v_lin, c)) / (2.0 * h)
+    arel_l, brel_l = _concentric_hill(lce, q, fisom, c)
+    if v_lin > 0.0:
+        arel_l, brel_l = _eccentric_hill(q, fisom, arel_l, brel_l, c)
+    den = 1.0 - v_lin / (lopt * brel_l)
+    dce = fmax * (q * fisom + arel_l) / (lopt * brel_l) / (den * den)
     # the musculotendon impedance as VEXAT and Hill report it (complex k + i d, the
     # reference's convention): CE ∥ PEE in series with SEE ∥ SDE
     z_fiber = complex(kce + kpee, dce)

@@ -256,3 +256,54 @@ def test_hold_linearisation_takes_the_concentric_branch():
         assert o["ce_damping_Ns_per_m"] == pytest.approx(slope, rel=1e-12)
         stiffness.append(o["musculotendon_stiffness_N_per_m"])
     assert np.all(np.diff(stiffness) > 0), stiffness
+
+
+# ---- the cat soleus of the benchmark: its card and its curve functions ----------------------
+
+BENCHMARK = Path(__file__).parent / "fixtures" / "ehtm_benchmark_curves.json"
+#: preset field -> name in catsoleusHL2002Umat41Parameters.k (the card maps them, l. 17-21)
+CARD_NAMES = {
+    "max_isometric_force_N": "fceOptAT", "optimal_ce_length_m": "lceOptAT",
+    "descending_width_norm": "dWdes", "descending_exponent": "nuCEdes",
+    "ascending_width_norm": "dWasc", "ascending_exponent": "nuCEasc",
+    "hill_a_rel0": "Arel", "hill_b_rel0_per_s": "Brel", "eccentric_slope_factor": "Secc",
+    "eccentric_force_factor": "Fecc", "pee_rest_length_norm": "LPEE0", "pee_exponent": "nuPEE",
+    "pee_force_norm": "FPEE", "see_rest_length_m": "ltSlk", "see_nonlinear_strain": "dUSEEnll",
+    "see_linear_strain": "duSEEl", "see_transition_force_N": "dFSEE0",
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def benchmark():
+    return json.loads(BENCHMARK.read_text(encoding="utf-8"))
+
+
+def test_cat_soleus_preset_is_the_benchmark_card(benchmark):
+    card = benchmark["card_parameters"]
+    p = E.cat_soleus_kbr1994()
+    for field, name in CARD_NAMES.items():
+        assert getattr(p, field) == card[name]["value"], field
+    # the card's maximum shortening velocity is ℓ_opt B_rel0/A_rel0 (the Hill asymptote at q=1)
+    assert p.hill_b_rel0_per_s / p.hill_a_rel0 == pytest.approx(card["vceMax"]["value"], 1e-6)
+
+
+def test_cat_soleus_curves_are_the_benchmark_curves(benchmark):
+    """F_isom, F_PEE, F_SEE and the CE force-velocity against the benchmark's calc*Umat41.m
+    (the eccentric branch only at q = 1, ℓ_opt, where calcFvUmat41's derivation holds)."""
+    p = E.cat_soleus_kbr1994()
+    c = E.pack_constants(p)
+    tol = 1e-12 * p.max_isometric_force_N
+    for lce, fisom, fpee in zip(benchmark["ce_length_m"],
+                                benchmark["isometric_force_length_multiplier"],
+                                benchmark["pee_force_N"], strict=True):  # fmt: skip
+        assert E.isometric_force(lce, c) == pytest.approx(fisom, rel=1e-13, abs=1e-15)
+        assert E.pee_force(lce, c)[0] == pytest.approx(fpee, abs=tol)
+    for lsee, fsee in zip(benchmark["see_length_m"], benchmark["see_force_N"], strict=True):
+        assert E.see_force(lsee, c)[0] == pytest.approx(fsee, abs=tol)
+    fv = benchmark["force_velocity"]
+    eccentric = 0
+    for lce, q, v, f in zip(fv["ce_length_m"], fv["activity"], fv["ce_velocity_m_per_s"],
+                            fv["ce_force_N"], strict=True):  # fmt: skip
+        assert E._ce_force_at(lce, q, v, c) == pytest.approx(f, abs=1e-9 * p.max_isometric_force_N)
+        eccentric += v > 0
+    assert eccentric >= 10

@@ -307,3 +307,28 @@ def test_cat_soleus_curves_are_the_benchmark_curves(benchmark):
         assert E._ce_force_at(lce, q, v, c) == pytest.approx(f, abs=1e-9 * p.max_isometric_force_N)
         eccentric += v > 0
     assert eccentric >= 10
+
+
+def test_simulate_command_takes_the_presets_and_the_activity(tmp_path, oracle):
+    """``vexatlab simulate --model ehtm --preset haeufle2014-mus01 --activation q
+    --path-length-m L``: a hold at the Octave static equilibrium force."""
+    import pandas as pd
+
+    s = oracle["static"]
+    pairs = list(zip(s["path_length_m"], s["activity"], strict=True))
+    i = pairs.index((0.264, 0.5))
+    out = str(tmp_path / "a")
+    args = ["simulate", "--model", "ehtm", "--preset", "haeufle2014-mus01", "--activation",
+            "0.5", "--path-length-m", "0.264", "--t-end", "0.05", "--out", out]  # fmt: skip
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 0, r.output
+    trial = pd.read_csv(tmp_path / "a" / "trial.csv")
+    assert trial["activation"].iloc[0] == 0.5
+    np.testing.assert_allclose(trial["tendon_force_N"], s["tendon_force_N"][i], rtol=1e-9)
+    r = CliRunner().invoke(main, args[:4] + ["nope"] + args[5:])
+    assert r.exit_code == 2
+    assert "--preset = 'nope' is not allowed; allowed values: cat-soleus-kbr1994" in r.output
+    r = CliRunner().invoke(main, ["models", "show", "ehtm"])
+    assert "presets (vexatlab simulate --preset NAME): cat-soleus-kbr1994, haeufle2014-mus01" in (
+        r.output
+    )

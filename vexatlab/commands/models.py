@@ -30,6 +30,7 @@ def _model_record(name: str) -> dict:
         "parameter_schema": m.parameter_type.__name__,
         "parameter_file_keys": list(m.parameter_file_keys),
         "options": dict(m.options),
+        "presets": list(m.presets),
         "outputs": list(m.output_names),
     }
 
@@ -102,6 +103,8 @@ def show_model(name: str, tendon: str | None, as_json: bool) -> None:
         return
     click.echo(f"{m.name}: {m.description}")
     click.echo(f"default parameters ({tendon} tendon): {getattr(params, 'name', '')}")
+    if m.presets:
+        click.echo(f"presets (vexatlab simulate --preset NAME): {', '.join(m.presets)}")
     width = max(len(k) for k, _, _ in rows)
     for key, value, unit in rows:
         text = f"{value!r}" if not isinstance(value, str) else value

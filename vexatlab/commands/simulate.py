@@ -146,9 +146,10 @@ def _load_waveform(path: str, column: str | None, velocity_column: str | None):
 )
 @click.option(
     "--preset",
-    default="fig12",
-    show_default=True,
-    help="Cat soleus preset: fig12 (Tables 4/5) or fig3 (XE fit to Kirsch Fig. 3).",
+    default=None,
+    help="Named parameter set. VEXAT/Hill: the cat soleus fit, fig12 (Tables 4/5; default) or "
+    "fig3 (XE fit to Kirsch Fig. 3); another model: one of its presets (`vexatlab models show "
+    "NAME`) [default: the model's default set].",
 )
 @click.option(
     "--params", "params_file", default=None, help="Parameter TOML file (overrides --preset)."
@@ -261,8 +262,11 @@ def _run(opts: dict) -> None:
     elif issubclass(spec.parameter_type, MuscleParameters):
         from vexatlab.presets import cat_soleus
 
-        preset = _choice("--preset", opts["preset"], ("fig12", "fig3"))
+        preset = _choice("--preset", opts["preset"] or "fig12", ("fig12", "fig3"))
         params = cat_soleus(tendon=tendon, fit=preset, model=model)
+    elif opts["preset"] is not None:
+        preset = _choice("--preset", opts["preset"], tuple(spec.presets))
+        params = spec.presets[preset]()
     else:
         preset = "default"
         params = spec.default_parameters(tendon)

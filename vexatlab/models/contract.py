@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -136,6 +136,10 @@ class Model(abc.ABC):
         Scratch slots the kernels use (0: none).
     options : Mapping[str, float]
         Per-simulation model options and their defaults (e.g. the Hill fiber damping).
+    presets : Mapping[str, Callable[[], Any]]
+        Named parameter sets besides :meth:`default_parameters` (name → factory; ``vexatlab
+        simulate --preset NAME``); empty for VEXAT and Hill, whose cat soleus fits are chosen
+        by the simulate command's ``--preset fig12|fig3``.
     """
 
     name: ClassVar[str]
@@ -149,6 +153,7 @@ class Model(abc.ABC):
     output_names: ClassVar[tuple[str, ...]]
     cache_size: ClassVar[int] = 0
     options: ClassVar[Mapping[str, float]] = {}
+    presets: ClassVar[Mapping[str, Callable[[], Any]]] = {}
 
     # ---- states ----------------------------------------------------------------------------
     @abc.abstractmethod

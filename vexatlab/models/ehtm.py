@@ -707,6 +707,7 @@ class Ehtm(Model):
     has_activation_dynamics = True
     has_analytic_jacobian = False
     output_names = OUTPUT_NAMES
+    presets = PRESETS
 
     def state_names(self, tendon: str) -> tuple[str, ...]:
         return ("ce_length_m",)

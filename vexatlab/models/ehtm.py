@@ -37,8 +37,8 @@ paper), file ``ElectronicSupplementaryMaterial/mtc_model_matlab.m``:
   d_SE,max = D_SE F_max A_rel0/(ℓ_opt B_rel0) (``muscle_param_mus01.m`` l. 107).
 
 The LS-DYNA implementation (``chriskbach/Extended-Hill-type-Muscle-Model-for-LS-DYNA``, commit
-654e1a2, ``sourcecode/dyn21_for_publication.f``, subroutine ``hill_model`` and
-``calc_damping``) has the same equations.
+654e1a2, ``sourcecode/dyn21_for_publication.f``, subroutines ``hill_model`` l. 499-605 and
+``calc_damping`` l. 754-772) has the same equations.
 
 Departures, all at the level of arithmetic or outside any state reached in practice:
 

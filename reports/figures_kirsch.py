@@ -274,9 +274,11 @@ def fig_frequency_response(
     title = f"Fig. {number}: frequency response, {tendon} tendon"
     ok = trials[(trials["tendon"] == tendon) & (trials["status"] == "ok")]
     sel = ok[ok["fit"] == "fig3"]
-    # a model without a Fig.-3 fit (spring-damper, a user's model) shows its 1.6 mm Fig.-12
-    # trials at the force nearest the Fig.-3 protocol's 5 N
-    others = ok[(ok["fit"] == "fig12") & ~ok["model"].isin(set(sel["model"]))
+    # a model outside the paper's (which have Fig.-3 fits: VEXAT, Hill), e.g. the
+    # spring-damper or a user's model, shows its 1.6 mm Fig.-12 trials at the force nearest
+    # the Fig.-3 protocol's 5 N
+    paper_models = {"vexat", "hill"}
+    others = ok[(ok["fit"] == "fig12") & ~ok["model"].isin(set(sel["model"]) | paper_models)
                 & np.isclose(ok["amplitude_mm"].astype(float), FIG3_AMPLITUDE_MM)]  # fmt: skip
     extra = []
     for _, group in others.groupby("model", sort=True):

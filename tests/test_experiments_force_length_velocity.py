@@ -74,14 +74,14 @@ def test_fv_ramp_protocol_consistent():
     assert speed == pytest.approx(2.0 * p.architecture.optimal_fiber_length_m / cos_ao)
 
 
-def _run(tmp_path, name):
+def _run(tmp_path, name, exit_code=0):
     from vexatlab.commands.experiment import command
 
     out = tmp_path / name
     args = [name, "--out", str(out), "--models", "hill", "--tendons", "rigid", "--quick",
             "--jobs", "1", "--no-progress"]  # fmt: skip
     result = CliRunner().invoke(command, args)
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == exit_code, result.output
     return out
 
 
@@ -138,7 +138,7 @@ def test_failing_simulation_is_recorded_and_the_rest_completes(tmp_path, monkeyp
         return real(model, params, time_s, path, vel, excitation, **kw)
 
     monkeypatch.setattr(common, "simulate_arrays", flaky)
-    out = _run(tmp_path, "force-length")
+    out = _run(tmp_path, "force-length", exit_code=3)  # completed, one simulation failed
     metrics = pd.read_csv(out / "metrics.csv", keep_default_na=False)
     failed = metrics[metrics["status"] == "failed"]
     assert list(failed["kind"]) == ["passive"]

@@ -31,7 +31,7 @@ import os
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -186,14 +186,39 @@ def _execute(
     cache_root: str,
     tid: str | None = None,
     code: str | None = None,
+    keep_arrays: bool = True,
 ) -> dict:
     """Run one trial in a worker, turning exceptions into a failed row, and cache it.
 
     ``tid`` and ``code`` (the trial id and code fingerprint the parent computed) default to
-    those of this process.
+    those of this process; ``keep_arrays`` False drops the trial's arrays (traces).
     """
     code = code_fingerprint() if code is None else code
     tid = trial_id(spec, code) if tid is None else tid
+    row, arrays = _run_one(run_trial, spec, tid, code)
+    TrialCache(Path(cache_root)).store(tid, TrialResult(row=row, arrays=arrays if keep_arrays
+                                                        else {}))  # fmt: skip
+    return row
+
+
+def _execute_batch(
+    run_trial: TrialFunction,
+    items: Sequence[tuple[str, Mapping[str, Any]]],
+    code: str,
+    keep_arrays: bool,
+) -> list[tuple[str, dict, dict]]:
+    """Run a batch of trials (one task of a distributed executor) and return their rows and
+    arrays; the client stores them, so workers need no access to the cache folder."""
+    out = []
+    for tid, spec in items:
+        row, arrays = _run_one(run_trial, spec, tid, code)
+        out.append((tid, row, arrays if keep_arrays else {}))
+    return out
+
+
+def _run_one(
+    run_trial: TrialFunction, spec: Mapping[str, Any], tid: str, code: str
+) -> tuple[dict, dict]:
     start = time.perf_counter()
     try:
         result = run_trial(spec)
@@ -210,8 +235,7 @@ def _execute(
     row["trial_id"] = tid
     row["code_fingerprint"] = code
     row["wall_s"] = time.perf_counter() - start
-    TrialCache(Path(cache_root)).store(tid, TrialResult(row=row, arrays=result.arrays))
-    return row
+    return row, result.arrays
 
 
 def run_trials(
@@ -224,6 +248,9 @@ def run_trials(
     label: str = "trials",
     stop_after: int | None = None,
     warm_up: Callable[[], None] | None = None,
+    executor: Executor | None = None,
+    batch_size: int = 1,
+    keep_arrays: bool = True,
 ) -> tuple[list[dict[str, Any]], dict[str, int]]:
     """Run every trial not yet in the cache and return all rows in ``specs`` order.
 
@@ -250,6 +277,15 @@ def run_trials(
         for more than one worker): it compiles, or loads, the numba kernels the trials use, so
         the workers load them from numba's on-disk cache instead of each compiling the same
         code at the same time (on a fresh install that would double the wait).
+    executor : concurrent.futures.Executor, optional
+        Run the trials on this executor instead of a local process pool (e.g. a Dask
+        ``Client.get_executor()``), ``batch_size`` trials per task; the results come back to
+        this process, which caches each batch as it arrives (workers need not see the cache
+        folder). ``jobs`` is then ignored.
+    batch_size : int, default 1
+        Trials per executor task.
+    keep_arrays : bool, default True
+        Cache the trials' arrays (traces); False keeps only the rows.
 
     Returns
     -------
@@ -289,9 +325,29 @@ def run_trials(
         file=None if progress else io.StringIO(),
     )
     with bar:
-        if jobs <= 1 or len(todo) <= 1:
+        if executor is not None:
+            size = max(1, int(batch_size))
+            batches = [todo[i : i + size] for i in range(0, len(todo), size)]
+            futures = [
+                executor.submit(_execute_batch, run_trial, batch, code, keep_arrays)
+                for batch in batches
+            ]
+            try:
+                for fut in as_completed(futures):
+                    results = fut.result()
+                    for tid, row, arrays in results:
+                        cache.store(tid, TrialResult(row=row, arrays=arrays))
+                    done += len(results)
+                    bar.update(len(results))
+                    if stop_after is not None and done >= stop_after:
+                        raise StudyInterrupted(f"stopped after {done} trials")
+            except BaseException:
+                for f in futures:
+                    f.cancel()
+                raise
+        elif jobs <= 1 or len(todo) <= 1:
             for tid, spec in todo:
-                _execute(run_trial, spec, root, tid, code)
+                _execute(run_trial, spec, root, tid, code, keep_arrays)
                 done += 1
                 bar.update(1)
                 if stop_after is not None and done >= stop_after:
@@ -310,7 +366,8 @@ def run_trials(
                 max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),)
             ) as pool:
                 futures = [
-                    pool.submit(_execute, run_trial, spec, root, tid, code) for tid, spec in todo
+                    pool.submit(_execute, run_trial, spec, root, tid, code, keep_arrays)
+                    for tid, spec in todo
                 ]
                 try:
                     for fut in as_completed(futures):

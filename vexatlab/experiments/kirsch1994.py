@@ -428,15 +428,22 @@ def reference_vexat_initial_state(
 
 def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     """Simulate and analyse one trial (module-level so that worker processes can run it)."""
+    params = parameters(
+        spec["model"], spec["tendon"], spec["fit"], spec.get("params_file"),
+        spec.get("params_sha256"),
+    )  # fmt: skip
+    return run_trial_with(spec, params)
+
+
+def run_trial_with(spec: Mapping[str, Any], params: Any) -> TrialResult:
+    """:func:`run_trial` on a given parameter set (a sweep's point); ``spec`` supplies the
+    model, tendon, amplitude, bandwidth, target force, seed and variant."""
     import sysid
     from vexatlab.protocols import operating_point
     from vexatlab.simulate import simulate
 
     model, tendon = spec["model"], spec["tendon"]
     vs = VARIANT_SETTINGS[spec["variant"]]
-    params = parameters(
-        model, tendon, spec["fit"], spec.get("params_file"), spec.get("params_sha256")
-    )
     # this trial's own waveform, so that any amplitude/bandwidth grid of trial_specs is served
     amp, bw = float(spec["amplitude_mm"]), float(spec["bandwidth_hz"])
     wave_set = waveforms(int(spec["seed"]), spec["variant"], (amp,), (bw,))

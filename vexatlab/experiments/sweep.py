@@ -1,0 +1,333 @@
+"""Parameter sweeps: K/F, β/F and VAF of one Kirsch trial as functions of model parameters.
+
+A sweep file (TOML) names a registered model, its tendon, a base parameter set (the model's
+preset, or a parameter file), one Kirsch trial (amplitude, bandwidth, force, seed, variant) and
+the parameters to vary::
+
+    model = "vexat"
+    tendon = "elastic"
+    base = "preset"                      # or a parameter file, relative to this file
+    [protocol]
+    amplitude_mm = 1.6
+    bandwidth_hz = 90.0
+    force_N = 5.0
+    [sample]
+    method = "grid"                      # grid | random | latin-hypercube
+    n = 20                               # points (random, latin-hypercube)
+    seed = 0
+    [sensitivity]
+    relative_step = 0.05                 # one-at-a-time, around the base point; 0: none
+    [parameters]
+    "sarcomere.crossbridge_stiffness_norm" = {min = 30.0, max = 70.0, n = 5}
+    "sarcomere.crossbridge_damping_norm" = {values = [0.2, 0.35, 0.5]}
+
+Parameter names are the dotted field paths of the model's parameter schema
+(:func:`parameter_names`); a typo is an error listing the allowed names. Every point is a trial
+of the study runner (:func:`vexatlab.study.run_trials`): cached by content, resumable, and run
+on a local process pool or a Dask cluster.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vexatlab.experiments import kirsch1994 as k94
+from vexatlab.models import registry
+from vexatlab.study import TrialResult
+
+SAMPLE_METHODS = ("grid", "random", "latin-hypercube")
+#: Most trials one sweep may hold (points plus sensitivity trials).
+MAX_TRIALS = 10_000_000
+RESULT_COLUMNS = (
+    "kind", "point", "parameter", "stiffness_N_per_m", "damping_Ns_per_m",
+    "norm_stiffness_per_mm", "norm_damping_s_per_mm", "vaf_percent", "band_lo_hz",
+    "band_hi_hz", "nominal_force_N", "activation", "status", "error", "trial_id", "wall_s",
+)  # fmt: skip
+
+
+class SweepError(ValueError):
+    """A sweep file that cannot be run (the message names the file and the field)."""
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed, validated sweep file (see the module docstring)."""
+
+    source: str
+    model: str
+    tendon: str
+    base_file: str | None
+    amplitude_mm: float
+    bandwidth_hz: float
+    force_N: float
+    seed: int
+    variant: str
+    method: str
+    n: int
+    sample_seed: int
+    relative_step: float
+    ranges: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+def parameter_names(params: Any, prefix: str = "") -> list[str]:
+    """The dotted paths of every real-valued field of a parameter set (nested dataclasses)."""
+    out = []
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        if dataclasses.is_dataclass(value):
+            out.extend(parameter_names(value, f"{prefix}{f.name}."))
+        elif isinstance(value, float):
+            out.append(f"{prefix}{f.name}")
+    return out
+
+
+def get_value(params: Any, name: str) -> float:
+    """The value of the dotted field ``name``."""
+    for part in name.split("."):
+        params = getattr(params, part)
+    return float(params)
+
+
+def apply(params: Any, overrides: Mapping[str, float]) -> Any:
+    """A copy of ``params`` with the dotted fields of ``overrides`` replaced (each level is
+    rebuilt, so the schema's validation runs on the new values)."""
+    nested: dict[str, dict[str, float]] = {}
+    direct: dict[str, Any] = {}
+    for name, value in overrides.items():
+        head, _, rest = name.partition(".")
+        if rest:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            direct[head] = float(value)
+    for head, sub in nested.items():
+        direct[head] = apply(getattr(params, head), sub)
+    return dataclasses.replace(params, **direct)
+
+
+def _number(source: str, where: str, value: Any, lo: float = -math.inf, lo_open: bool = False):
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    ok = ok and math.isfinite(float(value)) and (value > lo if lo_open else value >= lo)
+    if not ok:
+        bracket = "(" if lo_open else "["
+        raise SweepError(f"{source}: {where} = {value!r}; allowed a finite number in "
+                         f"{bracket}{lo:g}, inf)")  # fmt: skip
+    return float(value)
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep file; :class:`SweepError` names the file and the field."""
+    p = Path(path)
+    src = str(p)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SweepError(f"{src}: cannot read the sweep file ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{src}: not a valid TOML file: {exc}") from None
+    known = {"model", "tendon", "base", "protocol", "sample", "sensitivity", "parameters"}
+    if set(data) - known:
+        raise SweepError(f"{src}: unknown key(s) {sorted(set(data) - known)}; allowed "
+                         f"{sorted(known)}")  # fmt: skip
+    model = data.get("model")
+    if model not in registry.names():
+        raise SweepError(f"{src}: model = {model!r}; registered models: "
+                         f"{', '.join(registry.names())}")  # fmt: skip
+    tendons = registry.get(model).tendons
+    tendon = data.get("tendon", tendons[0])
+    if tendon not in tendons:
+        raise SweepError(f"{src}: tendon = {tendon!r}; model {model!r} has {', '.join(tendons)}")
+    base = data.get("base", "preset")
+    base_file = None
+    if base != "preset":
+        if not isinstance(base, str):
+            raise SweepError(f"{src}: base = {base!r}; allowed \"preset\" or a parameter file")
+        base_path = (p.parent / base).resolve()
+        if not base_path.is_file():
+            raise SweepError(f"{src}: base = {base!r}: no such file {base_path}")
+        base_file = str(base_path)
+        try:
+            k94.check_params_file(base_file, [model])
+        except ValueError as exc:
+            raise SweepError(f"{src}: base: {exc}") from None
+    tables = {}
+    for name in ("protocol", "sample", "sensitivity", "parameters"):
+        table = data.get(name, {})
+        if not isinstance(table, dict):
+            raise SweepError(f"{src}: {name} = {table!r} is a plain value; allowed a table [{name}]")
+        tables[name] = table
+    proto, sample, sens = tables["protocol"], tables["sample"], tables["sensitivity"]
+    for name, table, allowed in (
+        ("protocol", proto, {"amplitude_mm", "bandwidth_hz", "force_N", "seed", "variant"}),
+        ("sample", sample, {"method", "n", "seed"}),
+        ("sensitivity", sens, {"relative_step"}),
+    ):
+        if set(table) - allowed:
+            raise SweepError(f"{src}: unknown key(s) {sorted(set(table) - allowed)} in [{name}]; "
+                             f"allowed {sorted(allowed)}")  # fmt: skip
+    amplitude = _number(src, "protocol.amplitude_mm", proto.get("amplitude_mm", 1.6), 0.0, True)
+    bandwidth = _number(src, "protocol.bandwidth_hz", proto.get("bandwidth_hz", 90.0), 0.0, True)
+    if not bandwidth < 0.5 * k94.FS_HZ:
+        raise SweepError(f"{src}: protocol.bandwidth_hz = {bandwidth:g}; allowed below "
+                         f"{0.5 * k94.FS_HZ:g} Hz")  # fmt: skip
+    force = _number(src, "protocol.force_N", proto.get("force_N", 5.0), 0.0, True)
+    seed = proto.get("seed", 0)
+    variant = proto.get("variant", "reference")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise SweepError(f"{src}: protocol.seed = {seed!r}; allowed an integer >= 0")
+    if variant not in k94.VARIANTS:
+        raise SweepError(f"{src}: protocol.variant = {variant!r}; allowed {', '.join(k94.VARIANTS)}")
+    method = sample.get("method", "grid")
+    if method not in SAMPLE_METHODS:
+        raise SweepError(f"{src}: sample.method = {method!r}; allowed {', '.join(SAMPLE_METHODS)}")
+    n = sample.get("n", 0)
+    if method != "grid" and (not isinstance(n, int) or isinstance(n, bool) or n < 1):
+        raise SweepError(f"{src}: sample.n = {n!r}; allowed an integer >= 1 for {method}")
+    sample_seed = sample.get("seed", 0)
+    if not isinstance(sample_seed, int) or isinstance(sample_seed, bool) or sample_seed < 0:
+        raise SweepError(f"{src}: sample.seed = {sample_seed!r}; allowed an integer >= 0")
+    step = _number(src, "sensitivity.relative_step", sens.get("relative_step", 0.05), 0.0)
+    if step >= 1.0:
+        raise SweepError(f"{src}: sensitivity.relative_step = {step:g}; allowed [0, 1)")
+    base_params = k94.parameters(model, tendon, "fig12", base_file)
+    allowed_names = parameter_names(base_params)
+    ranges: dict[str, dict[str, Any]] = {}
+    if not tables["parameters"]:
+        raise SweepError(f"{src}: [parameters] is empty; name at least one of "
+                         f"{', '.join(allowed_names)}")  # fmt: skip
+    for name, rng in tables["parameters"].items():
+        if name not in allowed_names:
+            raise SweepError(f"{src}: [parameters] {name!r} is not a parameter of model "
+                             f"{model!r}; allowed: {', '.join(allowed_names)}")  # fmt: skip
+        ranges[name] = _range(src, name, rng, method)
+    spec = SweepSpec(src, model, tendon, base_file, amplitude, bandwidth, force, int(seed),
+                     variant, method, int(n), int(sample_seed), step, ranges)  # fmt: skip
+    total = len(points(spec)) + (1 + 2 * len(ranges) if step > 0 else 0)
+    if total > MAX_TRIALS:
+        raise SweepError(f"{src}: {total} trials; allowed at most {MAX_TRIALS}")
+    return spec
+
+
+def _range(src: str, name: str, rng: Any, method: str) -> dict[str, Any]:
+    where = f"[parameters] {name!r}"
+    if not isinstance(rng, dict):
+        raise SweepError(f"{src}: {where} = {rng!r}; allowed {{min, max, n[, scale]}} or "
+                         "{values = [...]}")  # fmt: skip
+    if "values" in rng:
+        if set(rng) != {"values"} or not isinstance(rng["values"], list) or not rng["values"]:
+            raise SweepError(f"{src}: {where}: values must be a non-empty list, alone")
+        if method != "grid":
+            raise SweepError(f"{src}: {where}: a values list needs sample.method = \"grid\"")
+        return {"values": [_number(src, f"{where} value", v) for v in rng["values"]]}
+    allowed = {"min", "max", "n", "scale"}
+    if set(rng) - allowed or not {"min", "max"} <= set(rng):
+        raise SweepError(f"{src}: {where}: keys {sorted(rng)}; allowed min, max, n, scale")
+    lo, hi = _number(src, f"{where}.min", rng["min"]), _number(src, f"{where}.max", rng["max"])
+    scale = rng.get("scale", "linear")
+    if scale not in ("linear", "log") or not lo < hi or (scale == "log" and lo <= 0):
+        raise SweepError(f"{src}: {where}: min {lo:g}, max {hi:g}, scale {scale!r}; allowed "
+                         "min < max, scale linear or log (log: min > 0)")  # fmt: skip
+    out: dict[str, Any] = {"min": lo, "max": hi, "scale": scale}
+    if method == "grid":
+        n = rng.get("n")
+        if not isinstance(n, int) or isinstance(n, bool) or n < 2:
+            raise SweepError(f"{src}: {where}.n = {n!r}; allowed an integer >= 2 (grid)")
+        out["n"] = n
+    return out
+
+
+def _scaled(u: np.ndarray, rng: Mapping[str, Any]) -> np.ndarray:
+    lo, hi = rng["min"], rng["max"]
+    if rng["scale"] == "log":
+        return np.exp(np.log(lo) + u * (np.log(hi) - np.log(lo)))
+    return lo + u * (hi - lo)
+
+
+def points(spec: SweepSpec) -> list[dict[str, float]]:
+    """The sweep's points, each a {parameter: value} dict, in a reproducible order."""
+    names = list(spec.ranges)
+    if spec.method == "grid":
+        axes = []
+        for name in names:
+            rng = spec.ranges[name]
+            axes.append(rng["values"] if "values" in rng
+                        else list(_scaled(np.linspace(0.0, 1.0, rng["n"]), rng)))  # fmt: skip
+        return [dict(zip(names, map(float, combo), strict=True))
+                for combo in itertools.product(*axes)]  # fmt: skip
+    if spec.method == "random":
+        u = np.random.default_rng(spec.sample_seed).random((spec.n, len(names)))
+    else:
+        from scipy.stats import qmc
+
+        u = qmc.LatinHypercube(d=len(names), seed=spec.sample_seed).random(spec.n)
+    cols = [_scaled(u[:, j], spec.ranges[name]) for j, name in enumerate(names)]
+    return [{name: float(cols[j][i]) for j, name in enumerate(names)} for i in range(spec.n)]
+
+
+def trial_specs(spec: SweepSpec) -> list[dict[str, Any]]:
+    """One trial specification per point, then the sensitivity trials (the base point, and
+    each parameter at base × (1 ± relative_step))."""
+    base_sha = k94.file_sha256(spec.base_file) if spec.base_file else None
+    protocol = json.dumps(k94.protocol_settings(spec.variant), sort_keys=True)
+    common = {
+        "model": spec.model, "tendon": spec.tendon, "fit": "fig12",
+        "amplitude_mm": spec.amplitude_mm, "bandwidth_hz": spec.bandwidth_hz,
+        "target_force_N": spec.force_N, "seed": spec.seed, "variant": spec.variant,
+        "params_file": spec.base_file, "params_sha256": base_sha,
+        "protocol_sha256": hashlib.sha256(protocol.encode()).hexdigest(),
+        "vexat_initialiser": k94.VARIANT_SETTINGS[spec.variant]["vexat_initialiser"],
+    }  # fmt: skip
+    specs = [common | {"kind": "point", "point": i, "parameter": "", "overrides": p}
+             for i, p in enumerate(points(spec))]  # fmt: skip
+    if spec.relative_step > 0:
+        base = k94.parameters(spec.model, spec.tendon, "fig12", spec.base_file)
+        specs.append(common | {"kind": "base", "point": -1, "parameter": "", "overrides": {}})
+        for name in spec.ranges:
+            value = get_value(base, name)
+            for sign, kind in ((-1, "minus"), (1, "plus")):
+                specs.append(common | {"kind": kind, "point": -1, "parameter": name,
+                                       "overrides": {name: value * (1 + sign * spec.relative_step)}})  # fmt: skip
+    return specs
+
+
+def sweep_trial(spec: Mapping[str, Any]) -> TrialResult:
+    """One sweep trial: the base set with the trial's overrides, through the Kirsch trial."""
+    base = k94.parameters(spec["model"], spec["tendon"], spec["fit"], spec.get("params_file"),
+                          spec.get("params_sha256"))  # fmt: skip
+    params = apply(base, spec["overrides"])
+    result = k94.run_trial_with(spec, params)
+    force = result.row["nominal_force_N"]
+    result.row["norm_stiffness_per_mm"] = result.row["stiffness_N_per_m"] / 1000.0 / force
+    result.row["norm_damping_s_per_mm"] = result.row["damping_Ns_per_m"] / 1000.0 / force
+    result.row["vaf_percent"] = 100.0 * result.row["vaf"]
+    return result
+
+
+def sensitivities(rows: Sequence[Mapping[str, Any]], step: float) -> dict[str, dict[str, float]]:
+    """Normalised one-at-a-time sensitivities d ln(output) / d ln(p) at the base point, by
+    central differences: (ln y+ - ln y-) / (ln(1+h) - ln(1-h)); NaN where an output is not
+    positive or a trial failed."""
+    by = {(r["kind"], r["parameter"]): r for r in rows if r["kind"] != "point"}
+    out: dict[str, dict[str, float]] = {}
+    outputs = ("stiffness_N_per_m", "damping_Ns_per_m", "vaf_percent")
+    for (kind, name), plus in by.items():
+        if kind != "plus":
+            continue
+        minus = by.get(("minus", name), {})
+        out[name] = {}
+        for y in outputs:
+            a, b = float(plus.get(y, math.nan)), float(minus.get(y, math.nan))
+            ok = a > 0 and b > 0 and plus.get("status") == "ok" and minus.get("status") == "ok"
+            out[name][y] = (math.log(a) - math.log(b)) / (math.log1p(step) - math.log1p(-step)) \
+                if ok else math.nan
+    return out

@@ -5,7 +5,8 @@ input/output recording:
 
 - :func:`frequency_response` -- H1 = G_yx / G_xx, coherence^2, confidence bounds
   (MATLAB ``cpsd``/``tfestimate`` parity defaults; scipy ``csd``/``welch`` underneath);
-- :func:`select_band` -- coherence-based analysis band (reference or paper-text rule);
+- :func:`select_band` -- coherence-based analysis band (reference or paper-text rule), by
+  default ending at the input's power bandwidth (:func:`input_bandwidth`);
 - :func:`fit_spring_damper` -- K + j omega B (optionally - omega^2 M) by Levenberg-Marquardt;
 - :func:`vaf`, :func:`vaf_time`, :func:`vaf_gain`, :func:`vaf_phase` -- variance accounted for;
 - :func:`analyse` -- the whole per-trial pipeline of Millard, Franklin & Herzog (2023);
@@ -21,7 +22,7 @@ Welch PD (1967). IEEE Trans Audio Electroacoust 15(2):70-73.
 """
 
 from sysid._validate import fs_from_time
-from sysid.band import Band, select_band
+from sysid.band import Band, input_bandwidth, select_band
 from sysid.confidence import ConfidenceBounds, frf_confidence
 from sysid.errors import SysIdInputError
 from sysid.fit import ImpedanceFit, fit_spring_damper, model_response
@@ -40,6 +41,7 @@ __all__ = [
     "analyse",
     "fit_spring_damper",
     "frequency_response",
+    "input_bandwidth",
     "frf_confidence",
     "fs_from_time",
     "matlab_welch_defaults",

@@ -11,7 +11,13 @@ import pandas as pd
 from numpy.typing import ArrayLike
 
 from sysid._validate import as_signal, check_not_constant, choice, positive
-from sysid.band import BAND_RULES, Band, select_band
+from sysid.band import (
+    BAND_RULES,
+    DEFAULT_POWER_FRACTION,
+    INPUT_BANDWIDTH_RULE,
+    Band,
+    select_band,
+)
 from sysid.errors import SysIdInputError
 from sysid.fit import MODELS, OBJECTIVES, ImpedanceFit, fit_spring_damper
 from sysid.frf import FrequencyResponse, frequency_response
@@ -119,6 +125,9 @@ class Analysis:
             vaf_gain=clean(self.vaf_gain),
             vaf_phase=clean(self.vaf_phase),
             band_hz=[clean(self.band.lo_hz), clean(self.band.hi_hz)],
+            band_upper_limit_source=self.band.hi_source,
+            input_bandwidth_hz=clean(self.band.input_bandwidth_hz),
+            band_warning=self.band.warning,
             band_indices=[self.band.lo_index, self.band.hi_index],
             n_band_bins=self.band.n_bins,
             n_segments=self.frf.n_segments,
@@ -149,7 +158,7 @@ def analyse(
     y: ArrayLike,
     xdot: ArrayLike,
     fs_hz: float,
-    bandwidth_hz: float | None,
+    bandwidth_hz: float | str | None,
     *,
     lo_hz: float = 4.0,
     band_rule: str = "reference",
@@ -159,6 +168,7 @@ def analyse(
     reference_index: int | None = 99,
     xddot: ArrayLike | None = None,
     margin_hz: float = 1.0,
+    power_fraction: float = DEFAULT_POWER_FRACTION,
     **welch_settings: Any,
 ) -> Analysis:
     """The reference's per-trial analysis: FRF, band, spring-damper fit and VAF.
@@ -178,8 +188,12 @@ def analyse(
         derivative that drove the simulation).
     fs_hz : float
         Sample rate in Hz (the reference uses the nominal 333 Hz).
-    bandwidth_hz : float or None
-        Upper band limit in Hz (the perturbation bandwidth); None = Nyquist.
+    bandwidth_hz : float, "nyquist" or None
+        Upper band limit in Hz (the perturbation bandwidth); "nyquist": the highest bin;
+        None: the input's power bandwidth, :func:`sysid.input_bandwidth` (the lowest
+        frequency below which ``power_fraction`` of the input power at ``f >= lo_hz`` lies;
+        see :mod:`sysid.band`). Without it the band would end only where the coherence
+        drops, which on a low-noise recording is far above the input's bandwidth.
     lo_hz : float, default 4.0
         Lower band limit in Hz.
     band_rule : {"reference", "paper"}, default "reference"
@@ -195,6 +209,8 @@ def analyse(
         ``xdot``.
     margin_hz : float, default 1.0
         Widening of the band limits by the reference rule.
+    power_fraction : float, default 0.9
+        Input-power fraction of the default upper band limit.
     **welch_settings
         Passed to :func:`sysid.frequency_response` (window, nperseg, noverlap, nfft, detrend,
         symmetric_window, confidence_level).
@@ -233,13 +249,27 @@ def analyse(
     frf = frequency_response(xa, ya, fs, **welch_settings)
     n_par = 3 if model == "spring-damper-mass" else 2
     band = select_band(
-        frf, lo_hz, bandwidth_hz, band_rule, threshold, margin_hz=margin_hz, min_bins=n_par
+        frf,
+        lo_hz,
+        bandwidth_hz,
+        band_rule,
+        threshold,
+        margin_hz=margin_hz,
+        min_bins=n_par,
+        power_fraction=power_fraction,
     )
     settings: dict[str, Any] = {
         "band_rule": band_rule,
         "threshold": float(threshold),
         "lo_hz": float(lo_hz),
-        "hi_hz": None if bandwidth_hz is None else float(bandwidth_hz),
+        "hi_hz": bandwidth_hz
+        if bandwidth_hz is None or isinstance(bandwidth_hz, str)
+        else float(bandwidth_hz),
+        "hi_hz_source": band.hi_source,
+        "hi_hz_used": band.hi_limit_hz,
+        "input_bandwidth_hz": band.settings["input_bandwidth_hz"],
+        "input_bandwidth_rule": INPUT_BANDWIDTH_RULE,
+        "power_fraction": float(power_fraction),
         "margin_hz": float(margin_hz),
         "objective": objective,
         "model": model,

@@ -191,3 +191,59 @@ def test_sysid_bad_input(recording, tmp_path):
         assert "Traceback" not in res.output
         lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
         assert len(lines) == 1, (args, res.stderr)
+
+
+# --- issue 15: the default band ends where the input has power ---------------------------
+
+K_SD, B_SD = 3712.0, 13.7  # the spring-damper of issue 15
+
+
+@pytest.mark.parametrize("bw", [15, 35, 90])
+@pytest.mark.parametrize("noise", [0.0, 0.05])
+def test_sysid_default_band_is_safe(waveform_dir, tmp_path, bw, noise):
+    """No --hi-hz: y = K x + B xdot (xdot the true derivative: the waveform's own velocity
+    column), the perturb waveform of each bandwidth, without and with 5 % output noise (rms of
+    the noise = 5 % of the rms of y, noise seed 1: seed 0 would replay the waveform's own base
+    vector, i.e. noise correlated with the input) -> K and B within 1 %. Before the fix the band
+    ran to ~160 Hz and gave K +56 %, B -61 % (15 Hz, no noise)."""
+    df = pd.read_csv(waveform_dir / "waveforms.csv")
+    x = df[f"length_1.6mm_{bw}hz_m"].to_numpy()
+    v = df[f"velocity_1.6mm_{bw}hz_m_per_s"].to_numpy()
+    y = K_SD * x + B_SD * v
+    y = y + noise * np.std(y) * np.random.default_rng(1).standard_normal(y.size)
+    rec = _write(tmp_path, "rec.csv", pd.DataFrame({"time_s": df["time_s"], "length_m": x,
+                                                    "force_N": y}))  # fmt: skip
+    res = run(["sysid", rec, "--input", "length_m", "--output", "force_N",
+               "--out", tmp_path / "o"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    fit = json.loads((tmp_path / "o" / "fit.json").read_text())
+    assert fit["stiffness_N_per_m"] == pytest.approx(K_SD, rel=0.01)
+    assert fit["damping_Ns_per_m"] == pytest.approx(B_SD, rel=0.01)
+    # the band used and its rule are printed and recorded
+    assert fit["band_upper_limit_source"] == "input-power"
+    bw_in = fit["input_bandwidth_hz"]
+    assert bw < bw_in < 1.6 * bw
+    assert fit["band_hz"][1] <= bw_in + 1.0
+    assert "cumulative" in fit["settings"]["input_bandwidth_rule"]
+    assert fit["settings"]["hi_hz"] is None and fit["settings"]["hi_hz_used"] == bw_in
+    assert f"{fit['band_hz'][1]:.3f} Hz" in res.stdout and "power bandwidth" in res.stdout
+    assert "Warning" not in res.stderr
+
+
+def test_sysid_warns_when_given_band_passes_input_bandwidth(waveform_dir, tmp_path):
+    df = pd.read_csv(waveform_dir / "waveforms.csv")
+    x = df["length_1.6mm_15hz_m"].to_numpy()
+    y = K_SD * x + B_SD * df["velocity_1.6mm_15hz_m_per_s"].to_numpy()
+    rec = _write(tmp_path, "rec.csv", pd.DataFrame({"time_s": df["time_s"], "length_m": x,
+                                                    "force_N": y}))  # fmt: skip
+    common = ["sysid", rec, "--input", "length_m", "--output", "force_N"]
+    res = run([*common, "--hi-hz", 90, "--out", tmp_path / "o"])
+    assert res.exit_code == 0, res.output
+    assert res.stderr.startswith("Warning: the band") and "input's bandwidth" in res.stderr
+    fit = json.loads((tmp_path / "o" / "fit.json").read_text())
+    assert "extends past" in fit["band_warning"]
+    assert fit["band_upper_limit_source"] == "given"
+    # the nominal bandwidth is inside the input's power bandwidth: no warning
+    ok = run([*common, "--hi-hz", 15, "--out", tmp_path / "o2"])
+    assert ok.exit_code == 0 and "Warning" not in ok.stderr
+    assert json.loads((tmp_path / "o2" / "fit.json").read_text())["band_warning"] == ""

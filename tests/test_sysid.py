@@ -409,3 +409,54 @@ def test_fs_from_time():
     rev = t[::-1]
     with pytest.raises(SysIdInputError, match="increasing"):
         sysid.fs_from_time(rev)
+
+
+# --- issue 15: default upper band limit from the input auto-spectrum -------------------
+
+
+def test_input_bandwidth_rule():
+    f = np.arange(257) * 0.650390625
+    gxx = np.where(f <= 20.0, 1.0, 0.0)  # flat input power up to 20 Hz, none above
+    frf = SimpleNamespace(freq_hz=f, G_xx=gxx, coherence_sq=np.ones(257), H=np.ones(257))
+    inside = (f >= 4.0) & (f <= 20.0)
+    k = np.nonzero(inside)[0]
+    expected = f[k[int(np.ceil(0.9 * k.size)) - 1]]  # the bin where 90 % of the power is reached
+    assert sysid.input_bandwidth(frf) == expected
+    assert sysid.input_bandwidth(frf, power_fraction=1.0) == f[k[-1]]
+    assert sysid.input_bandwidth(frf, lo_hz=10.0) > expected  # power below lo_hz is not counted
+    with pytest.raises(SysIdInputError, match="power_fraction"):
+        sysid.input_bandwidth(frf, power_fraction=0.0)
+    with pytest.raises(SysIdInputError, match="G_xx"):
+        sysid.input_bandwidth(_fake_frf(np.ones(257)))
+
+
+@pytest.mark.parametrize("bw, lo, hi", [(15, 1.3, 1.6), (35, 1.2, 1.35), (90, 1.0, 1.05)])
+def test_default_band_ends_at_input_power_bandwidth(ws, bw, lo, hi):
+    x, y, v = spring_damper(ws, bw)
+    frf = sysid.frequency_response(x, y, FS)
+    bw_in = sysid.input_bandwidth(frf)
+    assert lo * bw < bw_in < hi * bw  # 2nd-order Butterworth: ~1.4 f_c, Nyquist-limited at 90 Hz
+    band = sysid.select_band(frf)
+    assert band.hi_source == "input-power" and band.hi_limit_hz == bw_in
+    assert band.input_bandwidth_hz == bw_in and band.warning == ""
+    assert band.hi_hz <= bw_in + 1.0  # the reference rule's 1 Hz margin
+    assert band.settings["hi_hz_source"] == "input-power"
+    nyq = sysid.select_band(frf, hi_hz="nyquist")
+    assert nyq.hi_source == "nyquist" and nyq.hi_limit_hz == frf.freq_hz[-1]
+    assert nyq.hi_hz > 150.0 and "extends past" in nyq.warning  # coherence ~1 up to Nyquist
+    a = sysid.analyse(x, y, v, FS, None)
+    assert a.fit.stiffness_N_per_m == pytest.approx(K_FIG4, rel=1e-3)
+    assert a.fit.damping_Ns_per_m == pytest.approx(B_FIG4, rel=3e-3)
+    assert a.to_dict()["band_upper_limit_source"] == "input-power"
+    with pytest.raises(SysIdInputError, match="hi_hz"):
+        sysid.select_band(frf, hi_hz="half")
+
+
+def test_given_band_limit_is_unchanged_by_the_default_rule(ws):
+    """The study passes its band explicitly: the band of a given hi_hz is what it always was."""
+    x, y, _ = spring_damper(ws, 35)
+    frf = sysid.frequency_response(x, y, FS)
+    band = sysid.select_band(frf, 4.0, 35.0)
+    assert band.hi_source == "given" and band.hi_index == 55 and band.warning == ""
+    wide = sysid.select_band(frf, 4.0, 80.0)
+    assert "extends past the input's bandwidth" in wide.warning

@@ -71,7 +71,9 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
     "--hi-hz",
     type=float,
     default=None,
-    help="Upper band limit in Hz, e.g. the perturbation bandwidth (default: Nyquist).",
+    help="Upper band limit in Hz, e.g. the perturbation bandwidth (default: the input's "
+    "power bandwidth, the lowest frequency below which 90 % of the input power at f >= "
+    "--lo-hz lies; the band used is printed and written to fit.json).",
 )
 @click.option(
     "--threshold", type=float, default=0.67, show_default=True, help="Coherence-squared threshold."
@@ -255,10 +257,24 @@ def command(
     plt.close(fig)
     _atomic_write_bytes(out / "bode.png", buf.getvalue())
 
+    band = result.band
+    if hi_hz is None:
+        limit = (
+            f"upper limit {band.hi_limit_hz:.4g} Hz = the input's power bandwidth (90 % of the "
+            f"input power at f >= {lo_hz:g} Hz lies below it; --hi-hz not given)"
+        )
+    else:
+        limit = f"upper limit --hi-hz {hi_hz:g} Hz"
+    if band.warning:
+        click.echo(
+            f"Warning: {band.warning}; --hi-hz {band.input_bandwidth_hz:.4g} or no --hi-hz "
+            "keeps the band where the input has power",
+            err=True,
+        )
     if result.ok:
         click.echo(
             f"K = {result.stiffness_N_per_m:.6g} N/m, B = {result.damping_Ns_per_m:.6g} N s/m, "
-            f"VAF = {result.vaf_time:.4f}, band {result.band.lo_hz:.3f}-{result.band.hi_hz:.3f} Hz"
+            f"VAF = {result.vaf_time:.4f}, band {band.lo_hz:.3f}-{band.hi_hz:.3f} Hz ({limit})"
             f"; wrote {out}"
         )
     else:

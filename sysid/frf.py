@@ -30,6 +30,12 @@ from sysid.errors import SysIdInputError
 
 DETRENDS = (False, "constant", "linear")
 
+#: cap of the default segment length: MATLAB's ``fix(N / 4.5)`` grows with the record, and with
+#: it the number of bins (10 M samples: 2.2 M segment samples, a 328 MB frf.csv); capped, a long
+#: record averages more segments instead (4096 samples: 2049 bins, ``df = fs / 4096``; records
+#: up to 18436 samples, the Kirsch protocol's 2048 among them, are unaffected)
+DEFAULT_MAX_NPERSEG = 4096
+
 
 def matlab_welch_defaults(n_samples: int) -> dict[str, int]:
     """MATLAB's default Welch segmentation for a record of ``n_samples``.
@@ -190,6 +196,7 @@ def frequency_response(
     detrend: bool | str = False,
     symmetric_window: bool = True,
     confidence_level: float = 0.95,
+    max_nperseg: int | None = DEFAULT_MAX_NPERSEG,
 ) -> FrequencyResponse:
     """H1 frequency response, coherence and confidence bounds from input x(t), output y(t).
 
@@ -205,7 +212,8 @@ def frequency_response(
         Window name for :func:`scipy.signal.get_window` or the window samples themselves
         (then ``nperseg`` is its length).
     nperseg : int, optional
-        Segment length; default MATLAB's ``fix(N / 4.5)`` (455 for N = 2048).
+        Segment length; default MATLAB's ``fix(N / 4.5)`` (455 for N = 2048), capped at
+        ``max_nperseg``.
     noverlap : int, optional
         Overlap in samples; default ``fix(nperseg / 2)`` (227), must be < nperseg.
     nfft : int, optional
@@ -218,6 +226,9 @@ def frequency_response(
         periodic form).
     confidence_level : float, default 0.95
         Level of the stored confidence bounds, in (0, 1).
+    max_nperseg : int or None, default 4096
+        Cap of the default segment length (ignored when ``nperseg`` or a window array is
+        given; None: no cap, MATLAB's default for any length). See ``DEFAULT_MAX_NPERSEG``.
 
     Returns
     -------
@@ -254,7 +265,16 @@ def frequency_response(
         )
     if isinstance(window, str):
         defaults = matlab_welch_defaults(n)
-        L = defaults["nperseg"] if nperseg is None else int(nperseg)
+        if nperseg is None:
+            L = defaults["nperseg"]
+            if max_nperseg is not None:
+                if int(max_nperseg) < 2:
+                    raise SysIdInputError(f"max_nperseg: got {max_nperseg!r}, must be >= 2")
+                L = min(L, int(max_nperseg))
+            nperseg_rule = f"fix(N / 4.5) (MATLAB), capped at {max_nperseg}"
+        else:
+            L = int(nperseg)
+            nperseg_rule = "given"
         window_name: str = window
         win_arr = None
     else:
@@ -268,6 +288,7 @@ def frequency_response(
             raise SysIdInputError(f"nperseg: got {nperseg}, must equal len(window) = {L}")
         window_name = "custom"
         defaults = {"nperseg": L}
+        nperseg_rule = "len(window)"
     if L < 2:
         raise SysIdInputError(
             f"nperseg: got {L} (record of {n} samples); a segment needs >= 2 samples"
@@ -310,6 +331,7 @@ def frequency_response(
         "window": window_name,
         "symmetric_window": bool(symmetric_window) if window_name != "custom" else None,
         "nperseg": L,
+        "nperseg_rule": nperseg_rule,
         "noverlap": ov,
         "nfft": nf,
         "detrend": detrend,

@@ -35,6 +35,15 @@ def recording(waveform_dir, tmp_path_factory):
     return path
 
 
+@pytest.fixture(scope="module")
+def recording_no_time(recording, tmp_path_factory):
+    """The recording without its time column, for --fs (the perturb time grid is the
+    reference's (N/fs)/(N-1) step, 332.84 Hz, which disagrees with --fs 333)."""
+    path = tmp_path_factory.mktemp("rec_no_time") / "rec.csv"
+    pd.read_csv(recording).drop(columns="time_s").to_csv(path, index=False)
+    return path
+
+
 def run(args):
     return CliRunner().invoke(main, [str(a) for a in args])
 
@@ -83,9 +92,9 @@ def test_perturb_bad_input(tmp_path, args, text):
     assert "Traceback" not in res.output
 
 
-def test_sysid_outputs(recording, tmp_path):
-    res = run(["sysid", recording, "--input", "length_m", "--output", "force_N", "--fs", 333,
-               "--hi-hz", 35, "--out", tmp_path])  # fmt: skip
+def test_sysid_outputs(recording_no_time, tmp_path):
+    res = run(["sysid", recording_no_time, "--input", "length_m", "--output", "force_N",
+               "--fs", 333, "--hi-hz", 35, "--out", tmp_path])  # fmt: skip
     assert res.exit_code == 0, res.output
     frf = pd.read_csv(tmp_path / "frf.csv")
     assert list(frf.columns[:7]) == FRF_COLUMNS
@@ -123,8 +132,8 @@ def test_sysid_options_time_column_mm_mass_paper(recording, tmp_path):
     assert fit["stiffness_N_per_m"] == pytest.approx(4460.0, rel=0.01)
 
 
-def test_sysid_no_coherent_band_is_a_flagged_result(recording, tmp_path):
-    df = pd.read_csv(recording)
+def test_sysid_no_coherent_band_is_a_flagged_result(recording_no_time, tmp_path):
+    df = pd.read_csv(recording_no_time)
     # unrelated noise; with 7 segments a few random bins can still pass 0.67 (P ~ 0.33^6 per
     # independent bin), so the seed is fixed to one whose band holds none
     df["noise_N"] = np.random.default_rng(7).standard_normal(len(df))
@@ -145,7 +154,7 @@ def _write(tmp_path, name, df):
     return p
 
 
-def _bad_cases(recording, tmp_path):
+def _bad_cases(recording, recording_no_time, tmp_path):
     base = pd.read_csv(recording)
     nan = base.copy()
     nan.loc[50, "force_N"] = np.nan
@@ -161,13 +170,17 @@ def _bad_cases(recording, tmp_path):
     text["force_N"] = text["force_N"].astype(str)
     text.loc[3, "force_N"] = "oops"
     short = base.iloc[:300]
+    # the --fs cases read files without a time column (with one, --fs must agree with it)
+    nan, inf, text, const, short = (d.drop(columns="time_s") for d in (nan, inf, text, const,
+                                                                         short))  # fmt: skip
+    rec = recording_no_time
     garbage = tmp_path / "garbage.csv"
     garbage.write_bytes(b"\xff\xfe\x00\x01\x02binary\x00")
     common = ["--input", "length_m", "--output", "force_N"]
     return [
         ([tmp_path / "missing.csv", *common, "--fs", 333], "does not exist"),
-        ([recording, "--input", "nope", "--output", "force_N", "--fs", 333], "unknown column"),
-        ([recording, "--input", "length_m", "--output", "F", "--fs", 333], "unknown column"),
+        ([rec, "--input", "nope", "--output", "force_N", "--fs", 333], "unknown column"),
+        ([rec, "--input", "length_m", "--output", "F", "--fs", 333], "unknown column"),
         ([_write(tmp_path, "nan.csv", nan), *common, "--fs", 333], "NaN/inf"),
         ([_write(tmp_path, "inf.csv", inf), *common, "--fs", 333], "NaN/inf"),
         ([_write(tmp_path, "text.csv", text), *common, "--fs", 333], "NaN/inf"),
@@ -176,15 +189,16 @@ def _bad_cases(recording, tmp_path):
         ([_write(tmp_path, "const.csv", const), *common, "--fs", 333], "constant"),
         ([_write(tmp_path, "short.csv", short), *common, "--fs", 333, "--nperseg", 455],
          "shorter than one Welch segment"),
-        ([recording, *common, "--fs", 333, "--time-col", "time_s"], "not both"),
-        ([recording, *common, "--fs", 0], "--fs"),
+        ([recording, *common, "--fs", 333, "--time-col", "time_s"], "disagrees"),
+        ([recording, *common, "--fs", 1000], "--fs 1000 Hz disagrees with time column"),
+        ([rec, *common, "--fs", 0], "--fs"),
         ([garbage, *common, "--fs", 333], "RECORDING"),
-        ([recording, *common, "--fs", 333, "--threshold", 2], "threshold"),
+        ([rec, *common, "--fs", 333, "--threshold", 2], "threshold"),
     ]  # fmt: skip
 
 
-def test_sysid_bad_input(recording, tmp_path):
-    for args, text in _bad_cases(recording, tmp_path):
+def test_sysid_bad_input(recording, recording_no_time, tmp_path):
+    for args, text in _bad_cases(recording, recording_no_time, tmp_path):
         res = run(["sysid", *args, "--out", tmp_path / "o"])
         assert res.exit_code == 2, (args, res.output)
         assert text in res.output, (args, res.output)
@@ -247,3 +261,67 @@ def test_sysid_warns_when_given_band_passes_input_bandwidth(waveform_dir, tmp_pa
     ok = run([*common, "--hi-hz", 15, "--out", tmp_path / "o2"])
     assert ok.exit_code == 0 and "Warning" not in ok.stderr
     assert json.loads((tmp_path / "o2" / "fit.json").read_text())["band_warning"] == ""
+
+
+# --- issue 17: --fs vs the time column, the Welch segment cap, the perturb --samples cap ------
+
+
+def test_sysid_fs_must_agree_with_time_column(tmp_path):
+    """Issue 17: `--fs 1000` on a 333 Hz file with a time column gave K 997 instead of 857 N/m,
+    exit 0. Now: exit 2, one line naming both rates; agreeing rates are accepted."""
+    import perturbations
+
+    ws = perturbations.reference_waveforms(bandwidths_hz=(35.0,), amplitudes_mm=(1.6,),
+                                           time_grid_kind="uniform")  # fmt: skip
+    w = ws.waveforms[0]
+    assert ws.time_s[1] == pytest.approx(1 / 333.0)
+    rec = _write(tmp_path, "r.csv", pd.DataFrame({"time_s": ws.time_s, "length_m": w.length_m,
+                 "force_N": 857.0 * w.length_m + 8.9 * w.velocity_m_per_s}))  # fmt: skip
+    common = ["sysid", rec, "--input", "length_m", "--output", "force_N"]
+    bad = run([*common, "--fs", 1000, "--out", tmp_path / "o"])
+    assert bad.exit_code == 2 and "Traceback" not in bad.output
+    lines = [ln for ln in bad.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1
+    assert "--fs 1000 Hz" in lines[0] and "333 Hz" in lines[0] and "'time_s'" in lines[0]
+    assert not (tmp_path / "o").exists()  # nothing written
+    for args in (["--fs", 333.0 * (1 + 5e-7)], ["--fs", 333, "--time-col", "time_s"], []):
+        ok = run([*common, *args, "--out", tmp_path / "ok"])
+        assert ok.exit_code == 0, (args, ok.output)
+        fit = json.loads((tmp_path / "ok" / "fit.json").read_text())
+        assert fit["stiffness_N_per_m"] == pytest.approx(857.0, rel=1e-3)
+    off = run([*common, "--fs", 333.0 * (1 + 2e-6), "--out", tmp_path / "o"])
+    assert off.exit_code == 2 and "disagrees" in off.stderr
+
+
+def test_sysid_default_segment_is_capped(tmp_path):
+    """frf.csv does not grow with the record: fix(N/4.5) is capped at 4096 samples."""
+    import sysid
+
+    rng = np.random.default_rng(3)
+    rows = {}
+    for n in (40_000, 80_000):
+        x = rng.standard_normal(n)
+        rec = _write(tmp_path, f"r{n}.csv", pd.DataFrame({"length_m": x, "force_N": 2.0 * x}))
+        res = run(["sysid", rec, "--input", "length_m", "--output", "force_N", "--fs", 1000,
+                   "--out", tmp_path / f"o{n}"])  # fmt: skip
+        assert res.exit_code == 0, res.output
+        rows[n] = pd.read_csv(tmp_path / f"o{n}" / "frf.csv").shape[0]
+        s = json.loads((tmp_path / f"o{n}" / "fit.json").read_text())["settings"]["welch"]
+        assert s["nperseg"] == 4096 and "capped at 4096" in s["nperseg_rule"]
+    assert rows[40_000] == rows[80_000] == 2049
+    long = rng.standard_normal(1_000_000)
+    frf = sysid.frequency_response(long, long, 1000.0)
+    assert frf.freq_hz.size == 2049 and frf.n_segments == 487
+    # short records keep MATLAB's default (the Kirsch protocol's 2048 samples: 455)
+    assert sysid.frequency_response(long[:18436], long[:18436], 1.0).settings["nperseg"] == 4096
+    assert sysid.frequency_response(long[:18000], long[:18000], 1.0).settings["nperseg"] == 4000
+    free = sysid.frequency_response(long[:40_000], long[:40_000], 1.0, max_nperseg=None)
+    assert free.settings["nperseg"] == 8888
+
+
+def test_perturb_samples_cap(tmp_path):
+    res = run(["perturb", "--out", tmp_path / "o", "--samples", 10_000_000])
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "--samples: got 10000000, at most 1000000" in lines[0]
+    assert not (tmp_path / "o").exists()

@@ -128,8 +128,6 @@ def test_trial_csv_feeds_sysid_without_dc_offset(tmp_path, waveform_csv):
         "tendon_force_N",
         "--velocity-col",
         "path_velocity_m_per_s",
-        "--fs",
-        "333",
         "--hi-hz",
         "90",
         "--out",

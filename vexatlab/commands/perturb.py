@@ -13,6 +13,10 @@ import click
 DEFAULT_AMPLITUDES = "0.4,0.8,1.6"
 DEFAULT_BANDWIDTHS = "15,35,90"
 
+#: most samples per waveform (waveforms.csv holds two columns per waveform: 1 M samples of the
+#: nine default waveforms are about 350 MB, 50 min at 333 Hz)
+MAX_SAMPLES = 1_000_000
+
 
 def _fail(ctx: click.Context, message: str) -> None:
     click.echo(f"Error: {message}", err=True)
@@ -55,7 +59,7 @@ def _float_list(ctx: click.Context, param: click.Parameter, value: str) -> list[
     default=2048,
     show_default=True,
     type=int,
-    help="Samples per waveform.",
+    help=f"Samples per waveform (at most {MAX_SAMPLES}).",
 )
 @click.option(
     "--padding",
@@ -119,6 +123,14 @@ def command(
     from vexatlab._io import atomic_write_bytes as _atomic_write_bytes
     from vexatlab._io import atomic_write_text as _atomic_write_text
 
+    if n_samples > MAX_SAMPLES:
+        n_values = n_samples * (1 + 2 * len(amplitudes_mm) * len(bandwidths_hz))
+        _fail(
+            ctx,
+            f"--samples: got {n_samples}, at most {MAX_SAMPLES} samples per waveform "
+            f"(waveforms.csv would hold {n_values} values)",
+        )
+        return
     try:
         ws = perturbations.reference_waveforms(
             seed=seed,

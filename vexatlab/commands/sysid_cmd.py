@@ -14,6 +14,9 @@ import click
 INPUT_SCALE_TO_M = {"m": 1.0, "mm": 1e-3}
 OUTPUT_SCALE_TO_N = {"N": 1.0, "mN": 1e-3}
 
+#: largest relative difference allowed between --fs and the rate of the time column
+FS_RTOL = 1e-6
+
 
 def _fail(ctx: click.Context, message: str) -> NoReturn:
     click.echo(f"Error: {message}", err=True)
@@ -28,10 +31,15 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
 @click.option(
     "--time-col",
     default=None,
-    help="Column of sample times in s (default: time_s, unless --fs is given).",
+    help="Column of sample times in s (default: time_s). With --fs too, the two rates must "
+    "agree to 1e-6 relative.",
 )
 @click.option(
-    "--fs", "fs_hz", type=float, default=None, help="Sample rate in Hz (instead of a time column)."
+    "--fs",
+    "fs_hz",
+    type=float,
+    default=None,
+    help="Sample rate in Hz (for a file without a time column; with one, it must agree).",
 )
 @click.option(
     "--input-unit",
@@ -100,7 +108,13 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
     show_default=True,
     help="0-based sample subtracted from y (99 = MATLAB sample 100); -1: none.",
 )
-@click.option("--nperseg", type=int, default=None, help="Welch segment length (MATLAB default).")
+@click.option(
+    "--nperseg",
+    type=int,
+    default=None,
+    help="Welch segment length (default MATLAB's fix(N/4.5), capped at 4096 samples so that "
+    "frf.csv stays at most 2049 rows however long the record).",
+)
 @click.option("--noverlap", type=int, default=None, help="Welch overlap (default nperseg // 2).")
 @click.option("--nfft", type=int, default=None, help="FFT length (MATLAB default).")
 @click.option(
@@ -146,8 +160,6 @@ def command(
     from vexatlab._io import atomic_write_text as _atomic_write_text
     from vexatlab._io import json_text
 
-    if fs_hz is not None and time_col is not None:
-        _fail(ctx, "give either --time-col or --fs, not both")
     path = Path(recording)
     if not path.is_file():
         _fail(ctx, f"RECORDING: file {recording!r} does not exist")
@@ -182,6 +194,17 @@ def command(
             if not (math.isfinite(fs_hz) and fs_hz > 0):
                 _fail(ctx, f"--fs: got {fs_hz!r}, must be a finite number > 0 Hz")
             fs, fs_source = float(fs_hz), "--fs"
+            tcol = time_col or ("time_s" if "time_s" in df.columns else None)
+            if tcol is not None:  # both given: they must agree
+                fs_t = sysid.fs_from_time(column(tcol, "--time-col"))
+                if abs(fs - fs_t) > FS_RTOL * fs_t:
+                    _fail(
+                        ctx,
+                        f"--fs {fs:.10g} Hz disagrees with time column {tcol!r} "
+                        f"({fs_t:.10g} Hz; relative difference {abs(fs - fs_t) / fs_t:.2g}, "
+                        f"allowed {FS_RTOL:g}); drop --fs or give a file without a time column",
+                    )
+                fs_source = f"--fs (agrees with time column {tcol!r}, {fs_t!r} Hz)"
         x = column(input_col, "--input") * INPUT_SCALE_TO_M[input_unit]
         y = column(output_col, "--output") * OUTPUT_SCALE_TO_N[output_unit]
         if velocity_col is not None:

@@ -8,6 +8,8 @@ input/output recording:
 - :func:`select_band` -- coherence-based analysis band (reference or paper-text rule), by
   default ending at the input's power bandwidth (:func:`input_bandwidth`);
 - :func:`fit_spring_damper` -- K + j omega B (optionally - omega^2 M) by Levenberg-Marquardt;
+- :func:`fit_intervals` -- confidence intervals of K, B (M): segment jackknife corrected
+  for the overlap of Welch segments;
 - :func:`vaf`, :func:`vaf_time`, :func:`vaf_gain`, :func:`vaf_phase` -- variance accounted for;
 - :func:`analyse` -- the whole per-trial pipeline of Millard, Franklin & Herzog (2023);
 - :func:`fs_from_time` -- sample rate of a uniform, increasing time vector.
@@ -27,6 +29,7 @@ from sysid.confidence import ConfidenceBounds, frf_confidence
 from sysid.errors import SysIdInputError
 from sysid.fit import ImpedanceFit, fit_spring_damper, model_response
 from sysid.frf import FrequencyResponse, frequency_response, matlab_welch_defaults
+from sysid.intervals import ParameterIntervals, fit_intervals
 from sysid.plot import plot_frf
 from sysid.result import Analysis, analyse
 from sysid.vaf import vaf, vaf_gain, vaf_phase, vaf_time
@@ -37,8 +40,10 @@ __all__ = [
     "ConfidenceBounds",
     "FrequencyResponse",
     "ImpedanceFit",
+    "ParameterIntervals",
     "SysIdInputError",
     "analyse",
+    "fit_intervals",
     "fit_spring_damper",
     "frequency_response",
     "input_bandwidth",

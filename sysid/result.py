@@ -21,6 +21,7 @@ from sysid.band import (
 from sysid.errors import SysIdInputError
 from sysid.fit import MODELS, OBJECTIVES, ImpedanceFit, fit_spring_damper
 from sysid.frf import FrequencyResponse, frequency_response
+from sysid.intervals import INTERVAL_METHOD, ParameterIntervals, fit_intervals
 from sysid.vaf import vaf, vaf_gain, vaf_phase
 
 
@@ -66,6 +67,9 @@ class Analysis:
         The value subtracted from y (``y[reference_index]``, or 0).
     settings : dict
         Every option (band rule, objective, model, Welch settings, versions, ...).
+    intervals : ParameterIntervals or None
+        Confidence intervals of K, B (and M) (:func:`sysid.fit_intervals`), when requested
+        with ``intervals=True`` and a fit exists.
     """
 
     frf: FrequencyResponse
@@ -78,6 +82,7 @@ class Analysis:
     reason: str
     y_offset_N: float
     settings: dict[str, Any] = field(repr=False)
+    intervals: ParameterIntervals | None = field(default=None, repr=False)
 
     @property
     def stiffness_N_per_m(self) -> float:
@@ -120,6 +125,11 @@ class Analysis:
         d["damping_Ns_per_m_stderr"] = clean(fit.damping_stderr_Ns_per_m) if fit else None
         if self.settings["model"] == "spring-damper-mass":
             d["mass_kg_stderr"] = clean(fit.mass_stderr_kg) if fit else None
+        if self.settings.get("intervals"):
+            if self.intervals is not None:
+                d.update(self.intervals.to_dict())
+            else:
+                d.update(stiffness_ci95_N_per_m=None, damping_ci95_Ns_per_m=None)
         d.update(
             vaf=clean(self.vaf_time),
             vaf_gain=clean(self.vaf_gain),
@@ -169,6 +179,7 @@ def analyse(
     xddot: ArrayLike | None = None,
     margin_hz: float = 1.0,
     power_fraction: float = DEFAULT_POWER_FRACTION,
+    intervals: bool = False,
     **welch_settings: Any,
 ) -> Analysis:
     """The reference's per-trial analysis: FRF, band, spring-damper fit and VAF.
@@ -211,6 +222,10 @@ def analyse(
         Widening of the band limits by the reference rule.
     power_fraction : float, default 0.9
         Input-power fraction of the default upper band limit.
+    intervals : bool, default False
+        Also compute 95 % confidence intervals of the fitted parameters by the
+        overlap-corrected segment jackknife of :func:`sysid.fit_intervals` (a few ms; None
+        with fewer than 3 Welch segments).
     **welch_settings
         Passed to :func:`sysid.frequency_response` (window, nperseg, noverlap, nfft, detrend,
         symmetric_window, confidence_level).
@@ -275,6 +290,7 @@ def analyse(
         "model": model,
         "reference_index": reference_index,
         "vaf": "time domain, all samples, y vs K x + B xdot (+ M xddot)",
+        "intervals": INTERVAL_METHOD if intervals else None,
         "welch": frf.settings,
         "versions": _versions(),
     }
@@ -300,4 +316,5 @@ def analyse(
         v_g = vaf_gain(frf, band, fit)
     except SysIdInputError:
         v_g = nan
-    return Analysis(frf, band, fit, v_t, v_g, v_p, True, "", y_off, settings)
+    ci = fit_intervals(xa, ya, frf, band, fit, 0.95) if intervals and frf.n_segments >= 3 else None
+    return Analysis(frf, band, fit, v_t, v_g, v_p, True, "", y_off, settings, ci)

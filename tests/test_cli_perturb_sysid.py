@@ -108,6 +108,10 @@ def test_sysid_outputs(recording_no_time, tmp_path):
         assert key in fit
     assert fit["n_segments"] == 7
     assert fit["band_hz"] == pytest.approx([3.251953125, 35.771484375])
+    k_lo, k_hi = fit["stiffness_ci95_N_per_m"]
+    b_lo, b_hi = fit["damping_ci95_Ns_per_m"]
+    assert k_lo < fit["stiffness_N_per_m"] < k_hi and b_lo < fit["damping_Ns_per_m"] < b_hi
+    assert "jackknife" in fit["intervals"]["method"] and fit["intervals"]["level"] == 0.95
     s = fit["settings"]
     assert s["band_rule"] == "reference" and s["objective"] == "reference"
     assert s["welch"]["nperseg"] == 455 and "versions" in s

@@ -460,3 +460,98 @@ def test_given_band_limit_is_unchanged_by_the_default_rule(ws):
     assert band.hi_source == "given" and band.hi_index == 55 and band.warning == ""
     wide = sysid.select_band(frf, 4.0, 80.0)
     assert "extends past the input's bandwidth" in wide.warning
+
+
+# --- confidence intervals of K and B (issue 15) ------------------------------------------
+
+
+def _noisy_spring_dampers(n_draws, bw, seed, n=1024, pad=100, snr_db=20.0, K=3712.0, B=13.7):
+    """n_draws records: a new Kirsch-style input each (2nd-order Butterworth-filtered normal
+    noise, zero padding, 1.6 mm signed max), y = K x + B xdot (spectral derivative) plus white
+    output noise at snr_db."""
+    rng = np.random.default_rng(seed)
+    base = rng.standard_normal((n_draws, n))
+    base[:, :pad] = 0.0
+    base[:, n - pad - 1 :] = 0.0
+    x = signal.lfilter(*pt.butterworth_lowpass(bw, FS), base, axis=1)
+    x *= 1.6e-3 / x.max(axis=1, keepdims=True)
+    s = 2j * np.pi * np.fft.rfftfreq(n, 1.0 / FS)
+    s[-1] = 0.0
+    v = np.fft.irfft(np.fft.rfft(x, axis=1) * s, n=n, axis=1)
+    y = K * x + B * v
+    y += rng.standard_normal(y.shape) * y.std(axis=1, keepdims=True) / 10 ** (snr_db / 20)
+    return x, y
+
+
+def test_fit_intervals_cover_true_k_and_b():
+    """95 % intervals of the reference (default) objective cover the true K and B of a known
+    noisy spring-damper in 88-99 % of 200 draws (new input and noise per draw)."""
+    K, B, bw = 3712.0, 13.7, 35.0
+    x, y = _noisy_spring_dampers(200, bw, seed=2024)
+    hits = np.zeros((200, 2), dtype=bool)
+    for i in range(200):
+        frf = sysid.frequency_response(x[i], y[i], FS)
+        band = sysid.select_band(frf, 4.0, bw)
+        fit = sysid.fit_spring_damper(frf, band)
+        ci = sysid.fit_intervals(x[i], y[i], frf, band, fit)
+        (k_lo, k_hi), (b_lo, b_hi) = ci.stiffness_ci_N_per_m, ci.damping_ci_Ns_per_m
+        assert k_lo < fit.stiffness_N_per_m < k_hi and b_lo < fit.damping_Ns_per_m < b_hi
+        hits[i] = (k_lo <= K <= k_hi, b_lo <= B <= b_hi)
+    coverage = hits.mean(axis=0)
+    assert np.all((0.88 <= coverage) & (coverage <= 0.99)), coverage
+
+
+def test_fit_intervals_mechanics(ws):
+    x, y, v = spring_damper(ws, 35)
+    y = add_noise(y, 20.0, 11)
+    frf = sysid.frequency_response(x, y, FS)
+    band = sysid.select_band(frf, 4.0, 35.0)
+    # the per-segment periodograms reproduce the Welch estimate
+    from sysid.intervals import refit, segment_periodograms
+
+    S_yx, S_xx = segment_periodograms(x, y, frf)
+    np.testing.assert_allclose(S_yx.mean(axis=0), frf.G_yx, rtol=1e-10)
+    np.testing.assert_allclose(S_xx.mean(axis=0), frf.G_xx, rtol=1e-10)
+    # the vectorised refit finds the optimiser's solution for every objective and model
+    f = frf.freq_hz[band.indices]
+    S_yx, S_xx = S_yx[:, band.indices], S_xx[:, band.indices]
+    H = (S_yx.sum(0) - S_yx) / (S_xx.sum(0) - S_xx)
+    for objective in ("reference", "least-squares"):
+        for model in ("spring-damper", "spring-damper-mass"):
+            fit = sysid.fit_spring_damper(frf, band, objective=objective, model=model)
+            fast = refit(f, H, fit)
+            slow = [
+                sysid.fit_spring_damper(
+                    SimpleNamespace(freq_hz=f, H=h), np.arange(f.size), objective, model
+                ).params
+                for h in H
+            ]
+            # (MINPACK stops at ftol = 1e-8: on the quartic objective ~1e-5 in K, B)
+            np.testing.assert_allclose(fast[:, :2], np.asarray(slow)[:, :2], rtol=1e-4)
+    fit = sysid.fit_spring_damper(frf, band)
+    ci = sysid.fit_intervals(x, y, frf, band, fit)
+    assert ci.n_segments == ci.n_groups == 7 and ci.replicates.shape == (7, 2)
+    assert ci.overlap_inflation == pytest.approx(1.108, abs=2e-3)  # Hamming, 50 % overlap
+    assert 5.5 < ci.dof < 6.0
+    assert set(ci.to_dict()) == {"stiffness_ci95_N_per_m", "damping_ci95_Ns_per_m", "intervals"}
+    # no overlap: no correction, G - 1 degrees of freedom
+    frf0 = sysid.frequency_response(x, y, FS, noverlap=0)
+    band0 = sysid.select_band(frf0, 4.0, 35.0)
+    ci0 = sysid.fit_intervals(x, y, frf0, band0, sysid.fit_spring_damper(frf0, band0))
+    assert ci0.overlap_inflation == pytest.approx(1.0) and ci0.dof == pytest.approx(3.0)
+    # long records: at most max_groups refits
+    long_x = np.tile(x, 8)
+    long_y = np.tile(y, 8)
+    frfl = sysid.frequency_response(long_x, long_y, FS, nperseg=455)
+    bandl = sysid.select_band(frfl, 4.0, 35.0)
+    cil = sysid.fit_intervals(long_x, long_y, frfl, bandl, sysid.fit_spring_damper(frfl, bandl))
+    assert cil.n_segments > 20 and cil.n_groups == 20
+    a = sysid.analyse(x, y, v, FS, 35.0, intervals=True)
+    d = a.to_dict()
+    assert d["stiffness_ci95_N_per_m"] == list(a.intervals.stiffness_ci_N_per_m)
+    assert "jackknife" in d["settings"]["intervals"]
+    with pytest.raises(SysIdInputError, match="reproduce"):
+        sysid.fit_intervals(x[::-1], y, frf, band, fit)
+    with pytest.raises(SysIdInputError, match="level"):
+        sysid.fit_intervals(x, y, frf, band, fit, level=1.5)
+    assert sysid.analyse(x, y, v, FS, 35.0).intervals is None  # off by default (the study)

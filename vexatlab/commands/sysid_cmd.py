@@ -228,6 +228,7 @@ def command(
             objective=objective,
             model=model,
             reference_index=None if offset_index < 0 else offset_index,
+            intervals=True,
             **welch,
         )
     except (sysid.SysIdInputError, perturbations.PerturbationInputError) as exc:

@@ -10,6 +10,8 @@ input/output recording:
 - :func:`fit_spring_damper` -- K + j omega B (optionally - omega^2 M) by Levenberg-Marquardt;
 - :func:`fit_intervals` -- confidence intervals of K, B (M): segment jackknife corrected
   for the overlap of Welch segments;
+- :func:`impulse_response` -- two-sided correlation IRF with pseudo-inverse (MDL) order
+  selection and bounds (Westwick & Kearney 2003), its FRF and K/B/M fit;
 - :func:`vaf`, :func:`vaf_time`, :func:`vaf_gain`, :func:`vaf_phase` -- variance accounted for;
 - :func:`analyse` -- the whole per-trial pipeline of Millard, Franklin & Herzog (2023);
 - :func:`fs_from_time` -- sample rate of a uniform, increasing time vector.
@@ -30,6 +32,7 @@ from sysid.errors import SysIdInputError
 from sysid.fit import ImpedanceFit, fit_spring_damper, model_response
 from sysid.frf import FrequencyResponse, frequency_response, matlab_welch_defaults
 from sysid.intervals import ParameterIntervals, fit_intervals
+from sysid.irf import ImpulseResponse, impulse_response
 from sysid.plot import plot_frf
 from sysid.result import Analysis, analyse
 from sysid.vaf import vaf, vaf_gain, vaf_phase, vaf_time
@@ -40,12 +43,14 @@ __all__ = [
     "ConfidenceBounds",
     "FrequencyResponse",
     "ImpedanceFit",
+    "ImpulseResponse",
     "ParameterIntervals",
     "SysIdInputError",
     "analyse",
     "fit_intervals",
     "fit_spring_damper",
     "frequency_response",
+    "impulse_response",
     "input_bandwidth",
     "frf_confidence",
     "fs_from_time",

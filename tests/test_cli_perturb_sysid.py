@@ -329,3 +329,27 @@ def test_perturb_samples_cap(tmp_path):
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "--samples: got 10000000, at most 1000000" in lines[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_sysid_method_irf(recording, tmp_path):
+    res = run(["sysid", recording, "--input", "length_m", "--output", "force_N",
+               "--method", "irf", "--out", tmp_path / "o"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    irf = pd.read_csv(tmp_path / "o" / "irf.csv")
+    assert list(irf.columns) == ["lag_s", "irf", "lower", "upper"]
+    assert len(irf) == 35 and irf["lag_s"].iloc[0] < 0 < irf["lag_s"].iloc[-1]
+    assert (irf["lower"] <= irf["irf"]).all() and (irf["irf"] <= irf["upper"]).all()
+    fit = json.loads((tmp_path / "o" / "fit.json").read_text())
+    assert fit["method"] == "irf" and fit["ok"]
+    assert fit["stiffness_N_per_m"] == pytest.approx(4460.0, rel=1e-3)
+    assert fit["damping_Ns_per_m"] == pytest.approx(8.9, rel=1e-3)
+    assert 1 <= fit["irf_order"] <= 35 and "description length" in fit["settings"]["method"]
+    assert (tmp_path / "o" / "irf.png").stat().st_size > 10_000
+    assert not (tmp_path / "o" / "frf.csv").exists()
+    assert "IRF: K = " in res.stdout
+    res = run(["sysid", recording, "--input", "length_m", "--output", "force_N",
+               "--method", "irf", "--irf-lags", 600, "--out", tmp_path / "o2"])  # fmt: skip
+    assert res.exit_code == 2 and "lags" in res.stderr and "Traceback" not in res.output
+    res = run(["sysid", recording, "--input", "length_m", "--output", "force_N",
+               "--irf-lags", 5, "--out", tmp_path / "o3"])  # fmt: skip
+    assert res.exit_code == 2 and "--method irf" in res.stderr

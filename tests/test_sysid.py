@@ -555,3 +555,69 @@ def test_fit_intervals_mechanics(ws):
     with pytest.raises(SysIdInputError, match="level"):
         sysid.fit_intervals(x, y, frf, band, fit, level=1.5)
     assert sysid.analyse(x, y, v, FS, 35.0).intervals is None  # off by default (the study)
+
+
+# --- impulse response (issue 15) ---------------------------------------------------------
+
+
+def test_impulse_response_of_a_known_filter():
+    """White input through a known 2nd-order low-pass (and a 2-sample advance): the estimate
+    matches the true IRF, its bounds cover it, the acausal part is ~0, H matches the filter."""
+    fs, n = 1000.0, 20_000
+    rng = np.random.default_rng(8)
+    x = rng.standard_normal(n)
+    b, a = signal.butter(2, 100.0 / (fs / 2))
+    y_clean = signal.lfilter(b, a, x)
+    y = y_clean + 0.1 * y_clean.std() * rng.standard_normal(n)
+    r = sysid.impulse_response(x, y, fs, lags=(10, 30))
+    true = np.zeros(41)
+    true[10:] = signal.lfilter(b, a, np.r_[1.0, np.zeros(30)]) * fs  # h = impulse response / dt
+    assert r.lags_s[0] == pytest.approx(-0.010) and r.lags_s[-1] == pytest.approx(0.030)
+    assert np.max(np.abs(r.irf - true)) < 0.02 * np.max(np.abs(true))
+    inside = (r.lower <= true) & (true <= r.upper)
+    assert inside.mean() >= 0.85
+    assert np.all(r.lower < r.irf) and np.all(r.irf < r.upper)
+    assert r.vaf > 0.98 and 1 <= r.order <= 41 and np.argmin(r.mdl) + 1 == r.order
+    _, h_true = signal.freqz(b, a, worN=r.freq_hz, fs=fs)
+    sel = r.freq_hz < 200.0
+    assert np.max(np.abs(r.H[sel] - h_true[sel])) < 0.02
+    np.testing.assert_allclose(r.frequency_response(r.freq_hz), r.H)
+    np.testing.assert_allclose(r.predict(x)[100:-100], y_clean[100:-100], atol=0.05 * y.std())
+    df = r.to_dataframe()
+    assert list(df.columns) == ["lag_s", "irf", "lower", "upper"] and len(df) == 41
+
+
+@pytest.mark.parametrize("bw", [15, 35, 90])
+def test_impulse_response_spring_damper_k_b(ws, bw):
+    """A spring-damper driven by the Kirsch waveform: K and B from the IRF within 0.1 %
+    without noise; with 20 dB output noise within 3 % and within 2 % of the Welch path (over
+    20 noise seeds the IRF's rms errors were 0.2-0.6 % (K), 0.5-1.1 % (B), max 2.5 %; IRF vs
+    Welch max 1.7 %). A band-limited input makes the Toeplitz matrix ill-conditioned, which the
+    pseudo-inverse handles."""
+    x, y, v = spring_damper(ws, bw, K=3712.0, B=13.7)
+    clean = sysid.impulse_response(x, y, FS)
+    assert clean.fit.stiffness_N_per_m == pytest.approx(3712.0, rel=1e-3)
+    assert clean.fit.damping_Ns_per_m == pytest.approx(13.7, rel=1e-3)
+    y = add_noise(y, 20.0, 21)
+    r = sysid.impulse_response(x, y, FS)
+    assert r.fit.stiffness_N_per_m == pytest.approx(3712.0, rel=0.03)
+    assert r.fit.damping_Ns_per_m == pytest.approx(13.7, rel=0.03)
+    a = sysid.analyse(x, y, v, FS, None)
+    assert r.fit.stiffness_N_per_m == pytest.approx(a.stiffness_N_per_m, rel=0.02)
+    assert r.fit.damping_Ns_per_m == pytest.approx(a.damping_Ns_per_m, rel=0.02)
+    assert r.order < r.irf.size or bw == 90  # MDL drops the directions the input lacks
+    assert r.settings["lags_negative"] == r.settings["lags_positive"] == 17  # 50 ms
+
+
+def test_impulse_response_bad_input():
+    x = np.random.default_rng(0).standard_normal(200)
+    with pytest.raises(SysIdInputError, match="lags"):
+        sysid.impulse_response(x, x, FS, lags=100)
+    with pytest.raises(SysIdInputError, match="lags"):
+        sysid.impulse_response(x, x, FS, lags=(-1, 3))
+    with pytest.raises(SysIdInputError, match="order"):
+        sysid.impulse_response(x, x, FS, lags=3, order=8)
+    with pytest.raises(SysIdInputError, match="equal"):
+        sysid.impulse_response(x, x[:-1], FS, lags=3)
+    r = sysid.impulse_response(x, 2 * x, FS, lags=3, order=7)
+    assert r.order == 7 and r.settings["order_rule"] == "given"

@@ -118,6 +118,20 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
 @click.option("--noverlap", type=int, default=None, help="Welch overlap (default nperseg // 2).")
 @click.option("--nfft", type=int, default=None, help="FFT length (MATLAB default).")
 @click.option(
+    "--method",
+    type=click.Choice(["welch", "irf"]),
+    default="welch",
+    show_default=True,
+    help="welch: H1 frequency response + fit (frf.csv, bode.png); irf: two-sided impulse "
+    "response with pseudo-inverse (MDL) order selection and its K/B fit (irf.csv, irf.png).",
+)
+@click.option(
+    "--irf-lags",
+    type=int,
+    default=None,
+    help="IRF lags each side in samples (default 50 ms); only with --method irf.",
+)
+@click.option(
     "--out",
     "out_dir",
     required=True,
@@ -146,10 +160,13 @@ def command(
     nperseg: int | None,
     noverlap: int | None,
     nfft: int | None,
+    method: str,
+    irf_lags: int | None,
     out_dir: str,
 ) -> None:
     """Frequency response (H1, coherence, confidence bounds), spring-damper fit and VAF of
-    RECORDING.csv: writes frf.csv, fit.json and bode.png to --out."""
+    RECORDING.csv: writes frf.csv, fit.json and bode.png to --out (--method irf: irf.csv,
+    fit.json and irf.png)."""
     import numpy as np
     import pandas as pd
 
@@ -216,6 +233,13 @@ def command(
             for k, v in (("nperseg", nperseg), ("noverlap", noverlap), ("nfft", nfft))
             if v is not None
         }
+        if irf_lags is not None and method != "irf":
+            _fail(ctx, "--irf-lags: only with --method irf")
+        if method == "irf":
+            irf = sysid.impulse_response(
+                x, y, fs, lags=irf_lags, lo_hz=lo_hz, model=model,
+                band_hz=None if hi_hz is None else (lo_hz, hi_hz),
+            )  # fmt: skip
         result = sysid.analyse(
             x,
             y,
@@ -239,6 +263,11 @@ def command(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         _fail(ctx, f"--out: cannot create directory {out_dir!r} ({exc.strerror})")
+
+    if method == "irf":
+        _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_unit,
+                   output_unit, hi_hz, result.band.input_bandwidth_hz)  # fmt: skip
+        return
 
     table = result.to_dataframe()
     first = [
@@ -303,3 +332,62 @@ def command(
         )
     else:
         click.echo(f"Warning: no fit ({result.reason}); wrote {out}", err=True)
+
+
+def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_unit,
+               output_unit, hi_hz, input_bandwidth_hz) -> None:  # fmt: skip
+    """irf.csv, fit.json and irf.png of `sysid --method irf`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vexatlab._io import atomic_write_bytes, atomic_write_text, json_text
+
+    atomic_write_text(out / "irf.csv", irf.to_dataframe().to_csv(index=False, float_format="%.10g"))
+    fit = irf.fit
+    summary = {
+        "ok": fit is not None,
+        "reason": "" if fit is not None else "too few bins in the band for the fit",
+        "method": "irf",
+        "stiffness_N_per_m": fit.stiffness_N_per_m if fit else None,
+        "damping_Ns_per_m": fit.damping_Ns_per_m if fit else None,
+    }
+    if fit is not None and fit.mass_kg is not None:
+        summary["mass_kg"] = fit.mass_kg
+    summary.update(
+        vaf=irf.vaf,
+        band_hz=list(irf.band_hz),
+        band_upper_limit_source="given" if hi_hz is not None else "input-power",
+        input_bandwidth_hz=input_bandwidth_hz,
+        irf_order=irf.order,
+        irf_n_lags=int(irf.irf.size),
+        settings=dict(
+            irf.settings,
+            recording=str(path),
+            input=input_col,
+            output=output_col,
+            input_unit=input_unit,
+            output_unit=output_unit,
+            fs_hz=fs,
+            fs_source=fs_source,
+            irf_unit="N/(m s) (output / input / s, SI)",
+            python=platform.python_version(),
+            argv=sys.argv[1:],
+        ),
+    )
+    atomic_write_text(out / "fit.json", json_text(summary))
+    fig = irf.plot()
+    fig.axes[0].set_title(f"{path.name}: {output_col} / {input_col}", fontsize=9)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=150)
+    plt.close(fig)
+    atomic_write_bytes(out / "irf.png", buf.getvalue())
+    if fit is not None:
+        click.echo(
+            f"IRF: K = {fit.stiffness_N_per_m:.6g} N/m, B = {fit.damping_Ns_per_m:.6g} N s/m, "
+            f"VAF = {irf.vaf:.4f}, order {irf.order} of {irf.irf.size} lags, fit band "
+            f"{irf.band_hz[0]:.3f}-{irf.band_hz[1]:.3f} Hz; wrote {out}"
+        )
+    else:
+        click.echo(f"Warning: IRF written, no fit ({summary['reason']}); wrote {out}", err=True)

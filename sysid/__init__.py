@@ -12,6 +12,8 @@ input/output recording:
   for the overlap of Welch segments;
 - :func:`impulse_response` -- two-sided correlation IRF with pseudo-inverse (MDL) order
   selection and bounds (Westwick & Kearney 2003), its FRF and K/B/M fit;
+- :func:`ensemble_impedance` -- time-varying K(t), B(t), VAF(t) by least squares across
+  aligned realisations;
 - :func:`vaf`, :func:`vaf_time`, :func:`vaf_gain`, :func:`vaf_phase` -- variance accounted for;
 - :func:`analyse` -- the whole per-trial pipeline of Millard, Franklin & Herzog (2023);
 - :func:`fs_from_time` -- sample rate of a uniform, increasing time vector.
@@ -28,6 +30,7 @@ Welch PD (1967). IEEE Trans Audio Electroacoust 15(2):70-73.
 from sysid._validate import fs_from_time
 from sysid.band import Band, input_bandwidth, select_band
 from sysid.confidence import ConfidenceBounds, frf_confidence
+from sysid.ensemble import EnsembleImpedance, ensemble_impedance
 from sysid.errors import SysIdInputError
 from sysid.fit import ImpedanceFit, fit_spring_damper, model_response
 from sysid.frf import FrequencyResponse, frequency_response, matlab_welch_defaults
@@ -41,12 +44,14 @@ __all__ = [
     "Analysis",
     "Band",
     "ConfidenceBounds",
+    "EnsembleImpedance",
     "FrequencyResponse",
     "ImpedanceFit",
     "ImpulseResponse",
     "ParameterIntervals",
     "SysIdInputError",
     "analyse",
+    "ensemble_impedance",
     "fit_intervals",
     "fit_spring_damper",
     "frequency_response",

@@ -353,3 +353,40 @@ def test_sysid_method_irf(recording, tmp_path):
     res = run(["sysid", recording, "--input", "length_m", "--output", "force_N",
                "--irf-lags", 5, "--out", tmp_path / "o3"])  # fmt: skip
     assert res.exit_code == 2 and "--method irf" in res.stderr
+
+
+def test_sysid_ensemble(tmp_path):
+    """Long-format recordings of 60 realisations whose stiffness rises linearly in time."""
+    from tests.test_sysid import _ramp_ensemble
+
+    t, x, y, K = _ramp_ensemble(n_real=60, n=400, noise=0.02)
+    n_real, n = x.shape
+    df = pd.DataFrame({"trial": np.repeat(np.arange(n_real), n), "time_s": np.tile(t, n_real),
+                       "length_mm": x.ravel() * 1000.0, "force_N": y.ravel()})  # fmt: skip
+    rec = _write(tmp_path, "ens.csv", df)
+    res = run(["sysid-ensemble", rec, "--input", "length_mm", "--input-unit", "mm",
+               "--output", "force_N", "--realisation-col", "trial",
+               "--out", tmp_path / "o"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    tv = pd.read_csv(tmp_path / "o" / "time_varying.csv")
+    assert list(tv.columns[:4]) == ["time_s", "stiffness_N_per_m", "damping_Ns_per_m", "vaf"]
+    assert len(tv) == n
+    mid = slice(int(0.1 * n), int(0.9 * n))
+    assert np.max(np.abs(tv["stiffness_N_per_m"].to_numpy()[mid] / K[mid] - 1)) < 0.05
+    assert np.max(np.abs(tv["damping_Ns_per_m"].to_numpy()[mid] / 10.0 - 1)) < 0.05
+    assert (tmp_path / "o" / "time_varying.png").stat().st_size > 10_000
+    summary = json.loads((tmp_path / "o" / "ensemble.json").read_text())
+    assert summary["n_realisations"] == 60 and "least squares" in summary["settings"]["method"]
+    # bad input: one line, exit 2
+    ragged = _write(tmp_path, "ragged.csv", df.iloc[:-1])
+    for args, text in [
+        ([ragged, "--input", "length_mm", "--output", "force_N", "--realisation-col", "trial"],
+         "differ in length"),
+        ([rec, "--input", "length_mm", "--output", "force_N", "--realisation-col", "run"],
+         "unknown column"),
+        ([rec, "--input", "length_mm", "--output", "force_N", "--realisation-col", "trial",
+          "--fs", 500], "disagrees"),
+    ]:  # fmt: skip
+        bad = run(["sysid-ensemble", *args, "--out", tmp_path / "b"])
+        assert bad.exit_code == 2 and text in bad.stderr and "Traceback" not in bad.output
+        assert len([ln for ln in bad.stderr.splitlines() if ln.strip()]) == 1

@@ -621,3 +621,59 @@ def test_impulse_response_bad_input():
         sysid.impulse_response(x, x[:-1], FS, lags=3)
     r = sysid.impulse_response(x, 2 * x, FS, lags=3, order=7)
     assert r.order == 7 and r.settings["order_rule"] == "given"
+
+
+# --- time-varying impedance by ensemble identification (issue 15) ------------------------
+
+
+def _ramp_ensemble(n_real=100, n=1000, fs=1000.0, noise=0.05, seed=4):
+    """Realisations of a 9 mm/s ramp with a small 30 Hz perturbation; K rises linearly from
+    2000 to 6000 N/m along the ramp, B = 10 N s/m; the mean force follows the ramp."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / fs
+    p = signal.lfilter(*pt.butterworth_lowpass(30.0, fs), rng.standard_normal((n_real, n)),
+                       axis=1)  # fmt: skip
+    p *= 0.5e-3 / p.std()
+    pdot = np.gradient(p, 1.0 / fs, axis=1, edge_order=2)
+    ramp = 0.009 * t
+    K = 2000.0 + 4000.0 * t / t[-1]
+    y = 5.0 + 2000.0 * ramp + K * p + 10.0 * pdot
+    y += noise * np.std(K * p + 10.0 * pdot) * rng.standard_normal(y.shape)
+    return t, ramp + p, y, K
+
+
+def test_ensemble_impedance_recovers_rising_stiffness():
+    t, x, y, K = _ramp_ensemble()
+    r = sysid.ensemble_impedance(x, y, 1000.0)
+    mid = slice(100, 900)  # the middle 80 % of the record
+    assert np.max(np.abs(r.stiffness[mid] / K[mid] - 1.0)) < 0.05
+    assert np.max(np.abs(r.damping[mid] / 10.0 - 1.0)) < 0.05
+    assert np.all(r.vaf[mid] > 0.99) and np.all(r.stiffness_se[mid] > 0)
+    # the spread is honest: the errors are of the size of the standard errors
+    z = (r.stiffness[mid] - K[mid]) / r.stiffness_se[mid]
+    assert 0.7 < np.std(z) < 1.5
+    np.testing.assert_allclose(r.time_s, t)
+    pooled = sysid.ensemble_impedance(x, y, 1000.0, window_samples=5)
+    assert np.median(pooled.stiffness_se[mid]) < 0.5 * np.median(r.stiffness_se[mid])
+    assert np.max(np.abs(pooled.stiffness[mid] / K[mid] - 1.0)) < 0.02
+    df = r.to_dataframe()
+    assert list(df.columns[:4]) == ["time_s", "stiffness", "damping", "vaf"]
+    assert r.units == {"stiffness": "N/m", "damping": "N s/m"}
+    fig = r.plot()
+    assert len(fig.axes) == 3 and "N/m" in fig.axes[0].get_ylabel()
+
+
+def test_ensemble_impedance_bad_input():
+    x = np.ones((5, 50))
+    with pytest.raises(SysIdInputError, match="shape"):
+        sysid.ensemble_impedance(x, np.ones((4, 50)), 1000.0)
+    with pytest.raises(SysIdInputError, match="realisations, samples"):
+        sysid.ensemble_impedance(np.ones(50), np.ones(50), 1000.0)
+    with pytest.raises(SysIdInputError, match="realisation"):
+        sysid.ensemble_impedance(np.ones((1, 50)), np.ones((1, 50)), 1000.0)
+    with pytest.raises(SysIdInputError, match="window_samples"):
+        sysid.ensemble_impedance(x, x, 1000.0, window_samples=60)
+    bad = x.copy()
+    bad[0, 3] = np.nan
+    with pytest.raises(SysIdInputError, match="NaN"):
+        sysid.ensemble_impedance(bad, x, 1000.0)

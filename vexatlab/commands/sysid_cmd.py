@@ -391,3 +391,198 @@ def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_
         )
     else:
         click.echo(f"Warning: IRF written, no fit ({summary['reason']}); wrote {out}", err=True)
+
+
+@click.command(name="sysid-ensemble")
+@click.argument("recordings", type=click.Path(dir_okay=False))
+@click.option("--input", "input_col", required=True, help="Column of the input x(t) (length).")
+@click.option("--output", "output_col", required=True, help="Column of the output y(t) (force).")
+@click.option(
+    "--realisation-col",
+    required=True,
+    help="Column naming the realisation of each row (rows of one realisation in time order).",
+)
+@click.option(
+    "--time-col",
+    default=None,
+    help="Column of sample times in s (default: time_s); every realisation must share it.",
+)
+@click.option(
+    "--fs",
+    "fs_hz",
+    type=float,
+    default=None,
+    help="Sample rate in Hz (for a file without a time column; with one, it must agree).",
+)
+@click.option(
+    "--input-unit",
+    type=click.Choice(sorted(INPUT_SCALE_TO_M)),
+    default="m",
+    show_default=True,
+    help="Unit of the input column.",
+)
+@click.option(
+    "--output-unit",
+    type=click.Choice(sorted(OUTPUT_SCALE_TO_N)),
+    default="N",
+    show_default=True,
+    help="Unit of the output column.",
+)
+@click.option(
+    "--velocity-col",
+    default=None,
+    help="Column of dx/dt in input-unit/s (default: central differences per realisation).",
+)
+@click.option(
+    "--window-s",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="Pool the samples within +-WINDOW_S of each time (0: each time on its own).",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False),
+    help="Output directory (created if missing).",
+)
+@click.pass_context
+def ensemble_command(
+    ctx: click.Context,
+    recordings: str,
+    input_col: str,
+    output_col: str,
+    realisation_col: str,
+    time_col: str | None,
+    fs_hz: float | None,
+    input_unit: str,
+    output_unit: str,
+    velocity_col: str | None,
+    window_s: float,
+    out_dir: str,
+) -> None:
+    """Time-varying stiffness K(t), damping B(t) and VAF(t) by ensemble identification of
+    RECORDINGS.csv (long format: one row per sample, a column naming the realisation): writes
+    time_varying.csv, time_varying.png and ensemble.json to --out."""
+    import numpy as np
+    import pandas as pd
+
+    import sysid
+    from vexatlab._io import atomic_write_bytes, atomic_write_text, json_text
+
+    path = Path(recordings)
+    if not path.is_file():
+        _fail(ctx, f"RECORDINGS: file {recordings!r} does not exist")
+    try:
+        df = pd.read_csv(path)
+    except (pd.errors.EmptyDataError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        _fail(ctx, f"RECORDINGS: {recordings!r} is not a readable CSV ({str(exc).splitlines()[0]})")
+    except OSError as exc:
+        _fail(ctx, f"RECORDINGS: cannot read {recordings!r} ({exc.strerror})")
+    for name, option in ((input_col, "--input"), (output_col, "--output"),
+                         (realisation_col, "--realisation-col"),
+                         (velocity_col, "--velocity-col")):  # fmt: skip
+        if name is not None and name not in df.columns:
+            cols = ", ".join(str(c) for c in list(df.columns)[:12])
+            _fail(ctx, f"{option}: unknown column {name!r}; available columns: {cols}")
+    groups = [g for _, g in df.groupby(realisation_col, sort=False)]
+    sizes = {len(g) for g in groups}
+    if len(sizes) != 1:
+        _fail(ctx, f"RECORDINGS: realisations differ in length ({min(sizes)}-{max(sizes)} rows)")
+    if len(groups) < 3:
+        _fail(ctx, f"--realisation-col: {len(groups)} realisation(s), at least 3 needed")
+
+    def stack(name: str) -> np.ndarray:
+        a = np.vstack([pd.to_numeric(g[name], errors="coerce").to_numpy(float) for g in groups])
+        if not np.all(np.isfinite(a)):
+            _fail(ctx, f"column {name!r}: NaN/inf or non-numeric cells; all must be finite")
+        return a
+
+    tcol = time_col or ("time_s" if "time_s" in df.columns else None)
+    if time_col is not None and time_col not in df.columns:
+        _fail(ctx, f"--time-col: unknown column {time_col!r}")
+    try:
+        if tcol is not None:
+            t = stack(tcol)
+            if not np.allclose(t, t[0], rtol=0.0, atol=1e-9 * max(1.0, float(np.abs(t).max()))):
+                _fail(
+                    ctx, f"time column {tcol!r}: the realisations are not sampled at the same times"
+                )
+            fs = sysid.fs_from_time(t[0])
+            if fs_hz is not None and abs(fs_hz - fs) > FS_RTOL * fs:
+                _fail(
+                    ctx, f"--fs {fs_hz:.10g} Hz disagrees with time column {tcol!r} ({fs:.10g} Hz)"
+                )
+            t0 = float(t[0, 0])
+        elif fs_hz is None:
+            _fail(ctx, "no time column 'time_s' in RECORDINGS; give --time-col COL or --fs HZ")
+        else:
+            if not (math.isfinite(fs_hz) and fs_hz > 0):
+                _fail(ctx, f"--fs: got {fs_hz!r}, must be a finite number > 0 Hz")
+            fs, t0 = float(fs_hz), 0.0
+        if not (math.isfinite(window_s) and window_s >= 0):
+            _fail(ctx, f"--window-s: got {window_s!r}, must be >= 0 s")
+        x = stack(input_col) * INPUT_SCALE_TO_M[input_unit]
+        y = stack(output_col) * OUTPUT_SCALE_TO_N[output_unit]
+        v = None if velocity_col is None else stack(velocity_col) * INPUT_SCALE_TO_M[input_unit]
+        result = sysid.ensemble_impedance(
+            x, y, fs, xdot=v, window_samples=int(round(window_s * fs)), t0_s=t0
+        )
+    except sysid.SysIdInputError as exc:
+        _fail(ctx, str(exc))
+
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _fail(ctx, f"--out: cannot create directory {out_dir!r} ({exc.strerror})")
+    table = pd.DataFrame(
+        {
+            "time_s": result.time_s,
+            "stiffness_N_per_m": result.stiffness,
+            "damping_Ns_per_m": result.damping,
+            "vaf": result.vaf,
+            "stiffness_se_N_per_m": result.stiffness_se,
+            "damping_se_Ns_per_m": result.damping_se,
+        }
+    )
+    atomic_write_text(out / "time_varying.csv", table.to_csv(index=False, float_format="%.10g"))
+    summary = {
+        "n_realisations": result.n_realisations,
+        "n_samples": int(result.time_s.size),
+        "window_samples": result.window_samples,
+        "stiffness_N_per_m_median": float(np.nanmedian(result.stiffness)),
+        "damping_Ns_per_m_median": float(np.nanmedian(result.damping)),
+        "vaf_median": float(np.nanmedian(result.vaf)),
+        "settings": dict(
+            result.settings,
+            recordings=str(path),
+            input=input_col,
+            output=output_col,
+            realisation_col=realisation_col,
+            input_unit=input_unit,
+            output_unit=output_unit,
+            time_col=tcol,
+            python=platform.python_version(),
+            argv=sys.argv[1:],
+        ),
+    }
+    atomic_write_text(out / "ensemble.json", json_text(summary))
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = result.plot(label=f"{result.n_realisations} realisations")
+    fig.suptitle(f"{path.name}: {output_col} / {input_col}", fontsize=9)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=150)
+    plt.close(fig)
+    atomic_write_bytes(out / "time_varying.png", buf.getvalue())
+    click.echo(
+        f"K(t) {np.nanmin(result.stiffness):.6g}..{np.nanmax(result.stiffness):.6g} N/m, "
+        f"B(t) median {summary['damping_Ns_per_m_median']:.6g} N s/m, median VAF "
+        f"{summary['vaf_median']:.4f} over {result.n_realisations} realisations; wrote {out}"
+    )

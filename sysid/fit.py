@@ -138,6 +138,32 @@ class ImpedanceFit:
             f = f + self.mass_kg * np.asarray(xddot, float)
         return f
 
+    def to_transfer_function(self) -> Any:
+        """The fitted model as a :class:`control.TransferFunction` of ``s`` (rad/s).
+
+        ``K + B s`` (spring-damper) or ``K + B s + M s^2`` (with mass): an improper transfer
+        function (numerator order above the denominator's), which python-control evaluates
+        and combines but cannot simulate on its own; in the unit of y per unit of x (N/m).
+
+        Returns
+        -------
+        control.TransferFunction
+
+        Examples
+        --------
+        >>> import numpy as np, sysid
+        >>> f = sysid.ImpedanceFit(3712.0, 13.7, None, 0.0, 0.0, None, "spring-damper",
+        ...                        "reference", 2, (4.0, 15.0), True, "", 1, 0.0)
+        >>> bool(np.isclose(f.to_transfer_function()(2j * np.pi * 10.0), f.response(10.0)))
+        True
+        """
+        import control
+
+        num = [self.damping_Ns_per_m, self.stiffness_N_per_m]
+        if self.mass_kg is not None:
+            num = [self.mass_kg, *num]
+        return control.TransferFunction(num, [1.0])
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (SI units)."""
         d: dict[str, Any] = {

@@ -677,3 +677,21 @@ def test_ensemble_impedance_bad_input():
     bad[0, 3] = np.nan
     with pytest.raises(SysIdInputError, match="NaN"):
         sysid.ensemble_impedance(bad, x, 1000.0)
+
+
+def test_fit_to_transfer_function(ws):
+    import control
+
+    x, y, v = spring_damper(ws, 90)
+    fit = sysid.analyse(x, y, v, FS, 90).fit
+    tf = fit.to_transfer_function()
+    assert isinstance(tf, control.TransferFunction)
+    np.testing.assert_allclose(np.ravel(tf.num[0][0]), [fit.damping_Ns_per_m,
+                                                        fit.stiffness_N_per_m])  # fmt: skip
+    f = np.array([1.0, 10.0, 50.0])
+    np.testing.assert_allclose(tf(2j * np.pi * f), fit.response(f), rtol=1e-12)
+    acc = pt.spectral_derivative(v, FS)
+    mass = sysid.analyse(x, y + 0.01 * acc, v, FS, 90, model="spring-damper-mass").fit
+    tfm = mass.to_transfer_function()
+    assert np.ravel(tfm.num[0][0]).size == 3
+    np.testing.assert_allclose(tfm(2j * np.pi * f), mass.response(f), rtol=1e-12)

@@ -160,36 +160,48 @@ def segment_periodograms(
     win = signal.get_window(s["window"], L, fftbins=not s["symmetric_window"])
     step = L - ov
     n_seg = int(s["n_segments"])
-    idx = np.arange(n_seg)[:, None] * step + np.arange(L)[None, :]
-    segs_x, segs_y = xa[idx], ya[idx]
-    if s["detrend"]:
-        segs_x = signal.detrend(segs_x, axis=-1, type=s["detrend"])
-        segs_y = signal.detrend(segs_y, axis=-1, type=s["detrend"])
-    X = np.fft.rfft(segs_x * win, n=nfft, axis=-1)
-    Y = np.fft.rfft(segs_y * win, n=nfft, axis=-1)
-    scale = np.full(X.shape[1], 2.0 / (fs * np.sum(win**2)))
+    scale = np.full(nfft // 2 + 1, 2.0 / (fs * np.sum(win**2)))
     scale[0] /= 2.0
     if nfft % 2 == 0:
         scale[-1] /= 2.0
-    sel = slice(None) if bins is None else np.asarray(bins, dtype=np.intp)
-    S_yx = (np.conj(X) * Y * scale)[:, sel]
-    S_xx = (np.abs(X) ** 2 * scale)[:, sel]
+    sel = np.arange(scale.size) if bins is None else np.asarray(bins, dtype=np.intp)
+    S_yx = np.empty((n_seg, sel.size), dtype=complex)
+    S_xx = np.empty((n_seg, sel.size))
+    chunk = max(1, 2**22 // max(L, nfft))  # about 4 M samples per block of segments
+    for first in range(0, n_seg, chunk):
+        rows = np.arange(first, min(first + chunk, n_seg))
+        idx = rows[:, None] * step + np.arange(L)[None, :]
+        segs_x, segs_y = xa[idx], ya[idx]
+        if s["detrend"]:
+            segs_x = signal.detrend(segs_x, axis=-1, type=s["detrend"])
+            segs_y = signal.detrend(segs_y, axis=-1, type=s["detrend"])
+        X = np.fft.rfft(segs_x * win, n=nfft, axis=-1)[:, sel]
+        Y = np.fft.rfft(segs_y * win, n=nfft, axis=-1)[:, sel]
+        S_yx[rows] = np.conj(X) * Y * scale[sel]
+        S_xx[rows] = np.abs(X) ** 2 * scale[sel]
     return S_yx, S_xx
 
 
-def _segment_correlation(win: NDArray[np.float64], step: int, n_seg: int) -> NDArray[np.float64]:
-    """Correlation matrix of the periodograms of overlapping segments (Welch 1967)."""
+def _group_correlation(
+    win: NDArray[np.float64], step: int, group_of: NDArray[np.intp], n_groups: int
+) -> NDArray[np.float64]:
+    """Correlation matrix ``C`` of the group sums of overlapping segments' periodograms:
+    ``C[g, h] = sum_{i in g, j in h} rho_|i - j|`` with ``rho_l`` the periodogram
+    correlation of segments ``l`` apart (Welch 1967), zero once they no longer overlap."""
     L = win.size
     e = float(np.sum(win**2))
-    rho = np.zeros(n_seg)
-    rho[0] = 1.0
-    for lag in range(1, n_seg):
+    n_seg = group_of.size
+    C = np.zeros((n_groups, n_groups))
+    np.add.at(C, (group_of, group_of), 1.0)
+    lag = 1
+    while lag < n_seg and lag * step < L:
         shift = lag * step
-        if shift >= L:
-            break
-        rho[lag] = (float(np.sum(win[: L - shift] * win[shift:])) / e) ** 2
-    i = np.arange(n_seg)
-    return rho[np.abs(i[:, None] - i[None, :])]
+        rho = (float(np.sum(win[: L - shift] * win[shift:])) / e) ** 2
+        a, b = group_of[:-lag], group_of[lag:]
+        np.add.at(C, (a, b), rho)
+        np.add.at(C, (b, a), rho)
+        lag += 1
+    return C
 
 
 def refit(
@@ -329,11 +341,14 @@ def fit_intervals(
         raise SysIdInputError("x: does not reproduce frf.G_xx; pass the signals frf came from")
     G = min(n_seg, int(max_groups))
     groups = np.array_split(np.arange(n_seg), G)
-    A = np.zeros((G, n_seg))
+    group_of = np.empty(n_seg, dtype=np.intp)
     for g, members in enumerate(groups):
-        A[g, members] = 1.0
+        group_of[members] = g
     Tyx, Txx = S_yx.sum(axis=0), S_xx.sum(axis=0)
-    gyx, gxx = A @ S_yx, A @ S_xx
+    gyx = np.zeros((G, idx.size), dtype=complex)
+    gxx = np.zeros((G, idx.size))
+    np.add.at(gyx, group_of, S_yx)
+    np.add.at(gxx, group_of, S_xx)
     f = np.asarray(frf.freq_hz, dtype=float)[idx]
     H_reps = (Tyx[None, :] - gyx) / (Txx[None, :] - gxx)
     R = refit(f, H_reps, fit)
@@ -341,7 +356,7 @@ def fit_intervals(
     v_plain = (G - 1) / G * np.sum((R - R.mean(axis=0)) ** 2, axis=0)
     s = frf.settings
     win = signal.get_window(s["window"], int(s["nperseg"]), fftbins=not s["symmetric_window"])
-    C = A @ _segment_correlation(win, int(s["nperseg"]) - int(s["noverlap"]), n_seg) @ A.T
+    C = _group_correlation(win, int(s["nperseg"]) - int(s["noverlap"]), group_of, G)
     M = np.eye(G) - 1.0 / G
     MC = M @ C
     tr_mc = float(np.trace(MC))

@@ -21,10 +21,10 @@ from its description:
 
 The frequency response of the estimate is ``H(f) = dt sum_tau h(tau) exp(-j 2 pi f tau dt)``
 (the H1 convention of :func:`sysid.frequency_response`: positive phase = y leads x); the
-spring-damper(-mass) fit is an ordinary least-squares fit of ``K + j omega B (- omega^2 M)``
-to it over the band, which by default runs from ``lo_hz`` to the input's power bandwidth
-(:func:`sysid.input_bandwidth`): outside the input's band the pseudo-inverse has discarded the
-response and H is not identified.
+spring-damper(-mass) fit is (by default) an ordinary least-squares fit of
+``K + j omega B (- omega^2 M)`` to it over the band, which by default runs from ``lo_hz`` to
+the input's power bandwidth (:func:`sysid.input_bandwidth`): outside the input's band the
+pseudo-inverse has discarded the response and H is not identified.
 
 References
 ----------
@@ -185,6 +185,7 @@ def impulse_response(
     band_hz: tuple[float, float] | None = None,
     lo_hz: float = 4.0,
     model: str = "spring-damper",
+    objective: str = "least-squares",
 ) -> ImpulseResponse:
     """Two-sided impulse response of y to x with pseudo-inverse (MDL) order selection.
 
@@ -209,6 +210,12 @@ def impulse_response(
     lo_hz : float, default 4.0
         Lower band limit used by the default band.
     model : {"spring-damper", "spring-damper-mass"}, default "spring-damper"
+    objective : {"least-squares", "reference"}, default "least-squares"
+        Objective of the fit to the IRF's frequency response (see :mod:`sysid.fit`).
+        Least squares on the complex response weights every bin alike; the reference
+        objective normalises by the top band bin, to which it is very sensitive (on the Kirsch
+        trials of the muscle models it moved K by up to 37 % between the Welch and IRF
+        responses, where least squares moved it by at most 2 %).
 
     Returns
     -------
@@ -230,12 +237,13 @@ def impulse_response(
     [2.0, 0.5]
     """
     from sysid.band import input_bandwidth
-    from sysid.fit import MODELS, fit_spring_damper
+    from sysid.fit import MODELS, OBJECTIVES, fit_spring_damper
     from sysid.frf import frequency_response
     from sysid.vaf import vaf
 
     fs = positive("fs_hz", fs_hz)
     choice("model", model, MODELS)
+    choice("objective", objective, OBJECTIVES)
     if not (0.0 < level < 1.0):
         raise SysIdInputError(f"level: got {level!r}, must be in (0, 1)")
     xa, ya = as_signal("x", x), as_signal("y", y)
@@ -299,7 +307,7 @@ def impulse_response(
     fit = None
     if idx.size >= n_par:
         fit = fit_spring_damper(
-            SimpleNamespace(freq_hz=freq, H=H), idx, objective="least-squares", model=model
+            SimpleNamespace(freq_hz=freq, H=H), idx, objective=objective, model=model
         )
     full = np.convolve(xd, h_dt)[neg : neg + n]
     settings = {
@@ -313,7 +321,7 @@ def impulse_response(
         "bounds": "z * sd, cov(h dt) = V_k / N sum_kept v v' / lambda (white output noise)",
         "level": float(level),
         "band_rule": band_rule,
-        "fit_objective": "least-squares on the IRF's frequency response",
+        "fit_objective": f"{objective} on the IRF's frequency response",
         "model": model,
         "fs_hz": fs,
         "n_samples": n,

@@ -344,6 +344,7 @@ def test_sysid_method_irf(recording, tmp_path):
     assert fit["stiffness_N_per_m"] == pytest.approx(4460.0, rel=1e-3)
     assert fit["damping_Ns_per_m"] == pytest.approx(8.9, rel=1e-3)
     assert 1 <= fit["irf_order"] <= 35 and "description length" in fit["settings"]["method"]
+    assert fit["settings"]["fit_objective"].startswith("least-squares")
     assert (tmp_path / "o" / "irf.png").stat().st_size > 10_000
     assert not (tmp_path / "o" / "frf.csv").exists()
     assert "IRF: K = " in res.stdout

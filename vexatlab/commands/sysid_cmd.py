@@ -97,9 +97,8 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
 @click.option(
     "--objective",
     type=click.Choice(["reference", "least-squares"]),
-    default="reference",
-    show_default=True,
-    help="Fit objective.",
+    default=None,
+    help="Fit objective (default: reference for --method welch, least-squares for irf).",
 )
 @click.option(
     "--offset-index",
@@ -155,7 +154,7 @@ def command(
     hi_hz: float | None,
     threshold: float,
     model: str,
-    objective: str,
+    objective: str | None,
     offset_index: int,
     nperseg: int | None,
     noverlap: int | None,
@@ -239,6 +238,7 @@ def command(
             irf = sysid.impulse_response(
                 x, y, fs, lags=irf_lags, lo_hz=lo_hz, model=model,
                 band_hz=None if hi_hz is None else (lo_hz, hi_hz),
+                objective=objective or "least-squares",
             )  # fmt: skip
         result = sysid.analyse(
             x,
@@ -249,7 +249,7 @@ def command(
             lo_hz=lo_hz,
             band_rule=band_rule,
             threshold=threshold,
-            objective=objective,
+            objective=objective or "reference",
             model=model,
             reference_index=None if offset_index < 0 else offset_index,
             intervals=True,

@@ -52,6 +52,12 @@ def matlab_welch_defaults(n_samples: int) -> dict[str, int]:
     return {"nperseg": nperseg, "noverlap": noverlap, "nfft": nfft}
 
 
+def unit_slug(unit: str) -> str:
+    """A unit as a column-name suffix: ``"N/m"`` -> ``"N_per_m"``, ``"N m/rad"`` ->
+    ``"N_m_per_rad"`` (``/`` becomes ``_per_``, spaces ``_``)."""
+    return "_per_".join(p.strip().replace(" ", "_") for p in str(unit).split("/"))
+
+
 def n_welch_segments(n_samples: int, nperseg: int, noverlap: int) -> int:
     """Number of Welch segments ``fix((N - noverlap) / (nperseg - noverlap))``."""
     return (n_samples - noverlap) // (nperseg - noverlap)
@@ -141,19 +147,28 @@ class FrequencyResponse:
         sl = slice(1, None) if drop_dc else slice(None)
         return control.FrequencyResponseData(self.H[sl], self.omega_rad_per_s[sl])
 
+    @property
+    def units(self) -> dict[str, str]:
+        """Units (metadata): ``{"x": ..., "y": ..., "gain": "y/x"}`` as given to
+        :func:`frequency_response` (default x in m, y in N: gain in N/m)."""
+        x, y = self.settings.get("x_unit", "m"), self.settings.get("y_unit", "N")
+        return {"x": x, "y": y, "gain": f"{y}/{x}"}
+
     def to_dataframe(self) -> pd.DataFrame:
-        """One row per bin: ``freq_hz, gain_N_per_m, phase_deg, coherence_sq,
-        gain_lo_N_per_m, gain_hi_N_per_m, phase_lo_deg, phase_hi_deg, coherence_sq_lo,
-        coherence_sq_hi`` (gain units assume x in m and y in N)."""
+        """One row per bin: ``freq_hz, gain_<unit>, phase_deg, coherence_sq, gain_lo_<unit>,
+        gain_hi_<unit>, phase_lo_deg, phase_hi_deg, coherence_sq_lo, coherence_sq_hi``, the
+        unit from :attr:`units` (``N_per_m`` for x in m, y in N; ``N_m_per_rad`` for x in
+        rad, y in "N m")."""
         b = self.bounds
+        u = unit_slug(self.units["gain"])
         return pd.DataFrame(
             {
                 "freq_hz": self.freq_hz,
-                "gain_N_per_m": self.gain,
+                f"gain_{u}": self.gain,
                 "phase_deg": self.phase_deg,
                 "coherence_sq": self.coherence_sq,
-                "gain_lo_N_per_m": b.gain_lo,
-                "gain_hi_N_per_m": b.gain_hi,
+                f"gain_lo_{u}": b.gain_lo,
+                f"gain_hi_{u}": b.gain_hi,
                 "phase_lo_deg": np.degrees(b.phase_lo_rad),
                 "phase_hi_deg": np.degrees(b.phase_hi_rad),
                 "coherence_sq_lo": b.coherence_sq_lo,
@@ -197,6 +212,8 @@ def frequency_response(
     symmetric_window: bool = True,
     confidence_level: float = 0.95,
     max_nperseg: int | None = DEFAULT_MAX_NPERSEG,
+    x_unit: str = "m",
+    y_unit: str = "N",
 ) -> FrequencyResponse:
     """H1 frequency response, coherence and confidence bounds from input x(t), output y(t).
 
@@ -229,6 +246,9 @@ def frequency_response(
     max_nperseg : int or None, default 4096
         Cap of the default segment length (ignored when ``nperseg`` or a window array is
         given; None: no cap, MATLAB's default for any length). See ``DEFAULT_MAX_NPERSEG``.
+    x_unit, y_unit : str, default "m", "N"
+        Units of x and y: metadata only (:attr:`FrequencyResponse.units`, column names of
+        :meth:`FrequencyResponse.to_dataframe`); nothing is scaled.
 
     Returns
     -------
@@ -343,6 +363,8 @@ def frequency_response(
         "samples_used": (n_seg - 1) * (L - ov) + L,
         "confidence_level": float(confidence_level),
         "confidence_method": "Bendat & Piersol (F-distribution circle; Fisher z for coherence)",
+        "x_unit": str(x_unit),
+        "y_unit": str(y_unit),
     }
     return FrequencyResponse(
         freq_hz=freq,

@@ -20,7 +20,7 @@ from sysid.band import (
 )
 from sysid.errors import SysIdInputError
 from sysid.fit import MODELS, OBJECTIVES, ImpedanceFit, fit_spring_damper
-from sysid.frf import FrequencyResponse, frequency_response
+from sysid.frf import FrequencyResponse, frequency_response, unit_slug
 from sysid.intervals import INTERVAL_METHOD, ParameterIntervals, fit_intervals
 from sysid.vaf import vaf, vaf_gain, vaf_phase
 
@@ -96,11 +96,14 @@ class Analysis:
 
     def to_dataframe(self) -> pd.DataFrame:
         """The FRF table (``frf.csv``) with an ``in_band`` column and, with a fit, the model
-        gain and phase (``gain_model_N_per_m``, ``phase_model_deg``)."""
+        gain and phase (``gain_model_<unit>``, ``phase_model_deg``; unit as in
+        :meth:`FrequencyResponse.to_dataframe`)."""
         df = self.frf.to_dataframe()
         df["in_band"] = self.band.mask(df.shape[0])
         if self.fit is not None:
-            df["gain_model_N_per_m"] = self.fit.gain_N_per_m(self.frf.freq_hz)
+            df[f"gain_model_{unit_slug(self.frf.units['gain'])}"] = self.fit.gain_N_per_m(
+                self.frf.freq_hz
+            )
             df["phase_model_deg"] = np.degrees(self.fit.phase_rad(self.frf.freq_hz))
         return df
 

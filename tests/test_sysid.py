@@ -695,3 +695,16 @@ def test_fit_to_transfer_function(ws):
     tfm = mass.to_transfer_function()
     assert np.ravel(tfm.num[0][0]).size == 3
     np.testing.assert_allclose(tfm(2j * np.pi * f), mass.response(f), rtol=1e-12)
+
+
+def test_units_are_metadata(ws):
+    """Generic use: a joint (x in rad, y in N m); nothing is scaled, names follow the units."""
+    x, y, _ = spring_damper(ws, 35)
+    frf = sysid.frequency_response(x, y, FS, x_unit="rad", y_unit="N m")
+    ref = sysid.frequency_response(x, y, FS)
+    assert frf.units == {"x": "rad", "y": "N m", "gain": "N m/rad"}
+    assert ref.units["gain"] == "N/m"
+    np.testing.assert_array_equal(frf.H, ref.H)
+    df = frf.to_dataframe()
+    assert "gain_N_m_per_rad" in df.columns and "gain_hi_N_m_per_rad" in df.columns
+    assert "gain_N_per_m" in ref.to_dataframe().columns

@@ -20,13 +20,14 @@ Rule: a **delete-a-group jackknife over the Welch segments, corrected for their 
    quadratic form, ``nu = tr(M C)^2 / tr((M C)^2)`` (``G - 1`` for independent groups; 5.98
    for the 7 segments of the Kirsch protocol, t = 2.45).
 
-Measured (200 draws of a new input and 20 dB output noise each, spring-damper K 3712 N/m,
-B 13.7 N s/m, 2048 samples, band 4 Hz to the bandwidth): coverage of the true K and B
-97-99 % with the reference objective (its jackknife standard errors are 1.3-1.5 times the
-realised scatter: the quartic, top-bin-normalised objective is strongly nonlinear, and the
-jackknife overstates the variance of nonlinear estimators, Efron & Stein 1981), 93-98 % with
-the least-squares objective (1.0-1.2 times); the analytic standard errors of the fit covered
-62-95 % (K) and 64-74 % (B) with +-1.96 se.
+Measured (``python benchmarks/sysid_accuracy.py coverage``: 200 draws of a new input and
+20 dB output noise each, spring-damper K 3712 N/m, B 13.7 N s/m, 2048 samples, band 4 Hz to
+the bandwidth, 15 / 35 / 90 Hz): coverage of the true K and B 97-99 % with the reference
+objective, whose jackknife standard errors are 1.3-1.5 times the realised scatter (the quartic,
+top-bin-normalised objective is strongly nonlinear, and the jackknife overstates the variance
+of nonlinear estimators, Efron & Stein 1981), so these intervals are conservative; 94.5-98 %
+with the least-squares objective (1.02-1.15 times). The analytic standard errors of the fit,
+as +-1.96 se, covered 62-95 % (K) and 64-72 % (B) with the reference objective.
 
 Why not a bootstrap over segments: with the 7 segments of a 2048-sample record a bootstrap has
 few distinct resamples, under-covers by ``(n - 1) / n`` and, resampling overlapping segments

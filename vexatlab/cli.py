@@ -17,12 +17,12 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "curves": (f"{_PKG}.curves", "command", "Tabulate and plot a parameter set's curves."),
     "perturb": (f"{_PKG}.perturb", "command", "Generate the stochastic length waveforms."),
     "simulate": (f"{_PKG}.simulate", "command", "Simulate one trial and write its CSV."),
-    "sysid": (f"{_PKG}.sysid_cmd", "command", "Frequency response and K, B fit of a recording."),
     "sysid-ensemble": (
         f"{_PKG}.sysid_cmd",
         "ensemble_command",
         "Time-varying K(t), B(t) of an ensemble of realisations.",
     ),
+    "sysid": (f"{_PKG}.sysid_cmd", "command", "Frequency response and K, B fit of a recording."),
     "study": (f"{_PKG}.study", "command", "Run a batch study (kirsch1994)."),
     "experiment": (f"{_PKG}.experiment", "command", "Run a benchmark experiment."),
     "report": (f"{_PKG}.report", "command", "(Re)build report.html from results on disk."),

@@ -223,7 +223,6 @@ def fit_spring_damper(
     xtol: float = 1e-8,
     gtol: float = 1e-8,
     max_nfev: int | None = None,
-    start: ArrayLike | None = None,
 ) -> ImpedanceFit:
     """Fit ``K + j omega B`` (optionally ``- omega^2 M``) to a frequency response on a band.
 
@@ -240,10 +239,6 @@ def fit_spring_damper(
         :func:`scipy.optimize.least_squares` tolerances.
     max_nfev : int, optional
         Evaluation limit (scipy default ``100 (p + 1)`` for LM).
-    start : array_like, optional
-        Starting point ``[K, B(, M)]`` in SI units instead of the default initial guess (the
-        parameter scaling is unchanged); used by :func:`sysid.fit_intervals` to start each
-        replicate at the whole-record solution.
 
     Returns
     -------
@@ -294,12 +289,6 @@ def fit_spring_damper(
             ]
         )
         x0 = start / scale
-
-    if start is not None:
-        st = np.asarray(start, dtype=float)
-        if st.shape != (n_par,) or not np.all(np.isfinite(st)):
-            raise SysIdInputError(f"start: got {start!r}, expected {n_par} finite numbers")
-        x0 = st / scale
 
     g_n = G[-1] if G[-1] > 1e-300 else 1.0
     p_n = phi[-1] if abs(phi[-1]) > 1e-12 else 1.0

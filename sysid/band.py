@@ -83,7 +83,8 @@ def input_bandwidth(
     -------
     float
         The lowest bin frequency (Hz) with ``sum(G_xx[lo_hz <= f_k <= f]) >= power_fraction *
-        sum(G_xx[f_k >= lo_hz])``; the highest bin if the input has no power above ``lo_hz``.
+        sum(G_xx[f_k >= lo_hz])``; the first bin at or above ``lo_hz`` if the input has no
+        power there.
 
     Raises
     ------
@@ -115,7 +116,7 @@ def input_bandwidth(
     cum = np.cumsum(power)
     total = cum[-1]
     if not total > 0:
-        return float(f[-1])
+        return float(f[np.argmax(sel)])
     k = int(np.argmax(cum >= p * total * (1.0 - 1e-12)))
     return float(f[k])
 
@@ -250,6 +251,8 @@ def select_band(
     lo, hi = float(lo_hz), float(hi_hz)
     if not (np.isfinite(lo) and lo >= 0):
         raise SysIdInputError(f"lo_hz: got {lo_hz!r}, must be >= 0 Hz")
+    if hi_source == "input-power" and not hi > lo and np.any(f > lo):
+        hi = float(f[f > lo][0])  # input power ends at lo_hz: the band still needs a bin above
     if not (np.isfinite(hi) and hi > lo):
         raise SysIdInputError(f"hi_hz: got {hi_hz!r}, must be > lo_hz = {lo:g} Hz")
     if not (0.0 <= threshold <= 1.0):

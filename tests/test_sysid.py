@@ -428,6 +428,13 @@ def test_input_bandwidth_rule():
         sysid.input_bandwidth(frf, power_fraction=0.0)
     with pytest.raises(SysIdInputError, match="G_xx"):
         sysid.input_bandwidth(_fake_frf(np.ones(257)))
+    # all input power at lo_hz itself: the default band still reaches the next bin
+    low = SimpleNamespace(freq_hz=f, G_xx=np.where(f <= 4.0, 1.0, 0.0), coherence_sq=np.ones(257),
+                          H=np.ones(257))  # fmt: skip
+    band = sysid.select_band(low, lo_hz=f[6])  # 3.9 Hz: the last bin with input power
+    assert sysid.input_bandwidth(low, lo_hz=f[6]) == f[6]
+    assert band.hi_limit_hz == f[7] and band.ok
+    assert sysid.input_bandwidth(low, lo_hz=f[8]) == f[8]  # no input power above lo_hz
 
 
 @pytest.mark.parametrize("bw, lo, hi", [(15, 1.3, 1.6), (35, 1.2, 1.35), (90, 1.0, 1.05)])

@@ -34,9 +34,12 @@ B -61 % with the band running to Nyquist). Why a cumulative rule and why 90 %:
   times the cut-off (``G_xx`` about 7 dB down: 21.5 / 44.2 / 91.1 Hz for the 15 / 35 / 90 Hz
   waveforms at 333 Hz); the bins beyond hold 10 % of the input power, and under an objective
   that weights every bin equally they add mostly noise (the error of H1 grows as
-  ``G_xx^-1/2``) and leakage bias. With 5 % output noise over 40 noise draws the fraction of
-  spring-damper fits with K and B both within 1 % was 0.88 / 0.97 / 0.97 (15 / 35 / 90 Hz)
-  with 90 %, 0.60 / 0.88 / 0.97 with 95 %, and 0.80 / 0.975 / 0.975 with the true bandwidth.
+  ``G_xx^-1/2``) and leakage bias. With 5 % output noise (rms), 40 noise draws
+  (``python benchmarks/sysid_accuracy.py band``) the fraction of spring-damper fits with K and
+  B both within 1 % was 0.93 / 1.00 / 1.00 (15 / 35 / 90 Hz) with this default and 0.80 /
+  1.00 / 1.00 with the true bandwidth as the limit; in an exploratory run (noise seeds 0-39)
+  95 % and 98 % gave 0.60 / 0.88 / 0.97 and 0.60 / 0.82 / 0.95 against 0.88 / 0.97 / 0.97 for
+  90 %.
 
 A band that a caller's ``hi_hz`` lets extend past the input bandwidth (by more than the
 reference rule's margin) is returned with a ``warning``.

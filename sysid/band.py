@@ -30,9 +30,10 @@ B -61 % with the band running to Nyquist). Why a cumulative rule and why 90 %:
 - a cumulative sum is insensitive to the +-2 dB scatter of a few-segment ``G_xx`` estimate, which
   a "G_xx within X dB of its in-band level" rule would trip on, and needs no in-band reference
   level; it is scale-free and knows nothing of the perturbation's filter;
-- for the 2nd-order Butterworth perturbations of the Kirsch protocol 90 % falls at about 1.4
-  times the cut-off (``G_xx`` about 7 dB down: 21.5 / 44.2 / 91.1 Hz for the 15 / 35 / 90 Hz
-  waveforms at 333 Hz); the bins beyond hold 10 % of the input power, and under an objective
+- for the 2nd-order Butterworth perturbations of the Kirsch protocol 90 % falls at 1.5 / 1.26 /
+  1.01 times the cut-off (22.1 / 44.2 / 91.1 Hz for the 15 / 35 / 90 Hz waveforms at 333 Hz,
+  ``G_xx`` 3-6 dB below its median in the nominal band; the 90 Hz waveform is limited by the
+  Nyquist frequency); the bins beyond hold 10 % of the input power, and under an objective
   that weights every bin equally they add mostly noise (the error of H1 grows as
   ``G_xx^-1/2``) and leakage bias. With 5 % output noise (rms), 40 noise draws
   (``python benchmarks/sysid_accuracy.py band``) the fraction of spring-damper fits with K and

@@ -148,6 +148,7 @@ def test_sysid_no_coherent_band_is_a_flagged_result(recording_no_time, tmp_path)
     assert res.exit_code == 0
     fit = json.loads((tmp_path / "o" / "fit.json").read_text())
     assert fit["ok"] is False and "coherence" in fit["reason"]
+    assert "upper limit --hi-hz 35 Hz" in res.stderr
     assert fit["stiffness_N_per_m"] is None
     assert (tmp_path / "o" / "frf.csv").exists()
 
@@ -378,6 +379,18 @@ def test_sysid_ensemble(tmp_path):
     assert (tmp_path / "o" / "time_varying.png").stat().st_size > 10_000
     summary = json.loads((tmp_path / "o" / "ensemble.json").read_text())
     assert summary["n_realisations"] == 60 and "least squares" in summary["settings"]["method"]
+    # a velocity column and a pooling window
+    v = np.gradient(x, t, axis=1)
+    df["velocity_mm_per_s"] = v.ravel() * 1000.0
+    rec_v = _write(tmp_path, "ens_v.csv", df)
+    res = run(["sysid-ensemble", rec_v, "--input", "length_mm", "--input-unit", "mm",
+               "--output", "force_N", "--realisation-col", "trial", "--velocity-col",
+               "velocity_mm_per_s", "--window-s", 0.005, "--out", tmp_path / "ov"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    s = json.loads((tmp_path / "ov" / "ensemble.json").read_text())
+    assert s["window_samples"] == 5 and s["settings"]["velocity"] == "given"
+    tv = pd.read_csv(tmp_path / "ov" / "time_varying.csv")
+    assert np.max(np.abs(tv["stiffness_N_per_m"].to_numpy()[mid] / K[mid] - 1)) < 0.05
     # bad input: one line, exit 2
     ragged = _write(tmp_path, "ragged.csv", df.iloc[:-1])
     for args, text in [

@@ -331,7 +331,7 @@ def command(
             f"; wrote {out}"
         )
     else:
-        click.echo(f"Warning: no fit ({result.reason}); wrote {out}", err=True)
+        click.echo(f"Warning: no fit ({result.reason}; {limit}); wrote {out}", err=True)
 
 
 def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_unit,

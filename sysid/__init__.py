@@ -5,8 +5,15 @@ input/output recording:
 
 - :func:`frequency_response` -- H1 = G_yx / G_xx, coherence^2, confidence bounds
   (MATLAB ``cpsd``/``tfestimate`` parity defaults; scipy ``csd``/``welch`` underneath);
-- :func:`select_band` -- coherence-based analysis band (reference or paper-text rule);
+- :func:`select_band` -- coherence-based analysis band (reference or paper-text rule), by
+  default ending at the input's power bandwidth (:func:`input_bandwidth`);
 - :func:`fit_spring_damper` -- K + j omega B (optionally - omega^2 M) by Levenberg-Marquardt;
+- :func:`fit_intervals` -- confidence intervals of K, B (M): segment jackknife corrected
+  for the overlap of Welch segments;
+- :func:`impulse_response` -- two-sided correlation IRF with pseudo-inverse (MDL) order
+  selection and bounds (Westwick & Kearney 2003), its FRF and K/B/M fit;
+- :func:`ensemble_impedance` -- time-varying K(t), B(t), VAF(t) by least squares across
+  aligned realisations;
 - :func:`vaf`, :func:`vaf_time`, :func:`vaf_gain`, :func:`vaf_phase` -- variance accounted for;
 - :func:`analyse` -- the whole per-trial pipeline of Millard, Franklin & Herzog (2023);
 - :func:`fs_from_time` -- sample rate of a uniform, increasing time vector.
@@ -21,11 +28,14 @@ Welch PD (1967). IEEE Trans Audio Electroacoust 15(2):70-73.
 """
 
 from sysid._validate import fs_from_time
-from sysid.band import Band, select_band
+from sysid.band import Band, input_bandwidth, select_band
 from sysid.confidence import ConfidenceBounds, frf_confidence
+from sysid.ensemble import EnsembleImpedance, ensemble_impedance
 from sysid.errors import SysIdInputError
 from sysid.fit import ImpedanceFit, fit_spring_damper, model_response
 from sysid.frf import FrequencyResponse, frequency_response, matlab_welch_defaults
+from sysid.intervals import ParameterIntervals, fit_intervals
+from sysid.irf import ImpulseResponse, impulse_response
 from sysid.plot import plot_frf
 from sysid.result import Analysis, analyse
 from sysid.vaf import vaf, vaf_gain, vaf_phase, vaf_time
@@ -34,12 +44,19 @@ __all__ = [
     "Analysis",
     "Band",
     "ConfidenceBounds",
+    "EnsembleImpedance",
     "FrequencyResponse",
     "ImpedanceFit",
+    "ImpulseResponse",
+    "ParameterIntervals",
     "SysIdInputError",
     "analyse",
+    "ensemble_impedance",
+    "fit_intervals",
     "fit_spring_damper",
     "frequency_response",
+    "impulse_response",
+    "input_bandwidth",
     "frf_confidence",
     "fs_from_time",
     "matlab_welch_defaults",

@@ -30,6 +30,12 @@ from sysid.errors import SysIdInputError
 
 DETRENDS = (False, "constant", "linear")
 
+#: cap of the default segment length: MATLAB's ``fix(N / 4.5)`` grows with the record, and with
+#: it the number of bins (10 M samples: 2.2 M segment samples, a 328 MB frf.csv); capped, a long
+#: record averages more segments instead (4096 samples: 2049 bins, ``df = fs / 4096``; records
+#: up to 18436 samples, the Kirsch protocol's 2048 among them, are unaffected)
+DEFAULT_MAX_NPERSEG = 4096
+
 
 def matlab_welch_defaults(n_samples: int) -> dict[str, int]:
     """MATLAB's default Welch segmentation for a record of ``n_samples``.
@@ -44,6 +50,12 @@ def matlab_welch_defaults(n_samples: int) -> dict[str, int]:
     noverlap = nperseg // 2
     nfft = max(256, 1 << max(0, int(np.ceil(np.log2(max(nperseg, 1))))))
     return {"nperseg": nperseg, "noverlap": noverlap, "nfft": nfft}
+
+
+def unit_slug(unit: str) -> str:
+    """A unit as a column-name suffix: ``"N/m"`` -> ``"N_per_m"``, ``"N m/rad"`` ->
+    ``"N_m_per_rad"`` (``/`` becomes ``_per_``, spaces ``_``)."""
+    return "_per_".join(p.strip().replace(" ", "_") for p in str(unit).split("/"))
 
 
 def n_welch_segments(n_samples: int, nperseg: int, noverlap: int) -> int:
@@ -135,19 +147,28 @@ class FrequencyResponse:
         sl = slice(1, None) if drop_dc else slice(None)
         return control.FrequencyResponseData(self.H[sl], self.omega_rad_per_s[sl])
 
+    @property
+    def units(self) -> dict[str, str]:
+        """Units (metadata): ``{"x": ..., "y": ..., "gain": "y/x"}`` as given to
+        :func:`frequency_response` (default x in m, y in N: gain in N/m)."""
+        x, y = self.settings.get("x_unit", "m"), self.settings.get("y_unit", "N")
+        return {"x": x, "y": y, "gain": f"{y}/{x}"}
+
     def to_dataframe(self) -> pd.DataFrame:
-        """One row per bin: ``freq_hz, gain_N_per_m, phase_deg, coherence_sq,
-        gain_lo_N_per_m, gain_hi_N_per_m, phase_lo_deg, phase_hi_deg, coherence_sq_lo,
-        coherence_sq_hi`` (gain units assume x in m and y in N)."""
+        """One row per bin: ``freq_hz, gain_<unit>, phase_deg, coherence_sq, gain_lo_<unit>,
+        gain_hi_<unit>, phase_lo_deg, phase_hi_deg, coherence_sq_lo, coherence_sq_hi``, the
+        unit from :attr:`units` (``N_per_m`` for x in m, y in N; ``N_m_per_rad`` for x in
+        rad, y in "N m")."""
         b = self.bounds
+        u = unit_slug(self.units["gain"])
         return pd.DataFrame(
             {
                 "freq_hz": self.freq_hz,
-                "gain_N_per_m": self.gain,
+                f"gain_{u}": self.gain,
                 "phase_deg": self.phase_deg,
                 "coherence_sq": self.coherence_sq,
-                "gain_lo_N_per_m": b.gain_lo,
-                "gain_hi_N_per_m": b.gain_hi,
+                f"gain_lo_{u}": b.gain_lo,
+                f"gain_hi_{u}": b.gain_hi,
                 "phase_lo_deg": np.degrees(b.phase_lo_rad),
                 "phase_hi_deg": np.degrees(b.phase_hi_rad),
                 "coherence_sq_lo": b.coherence_sq_lo,
@@ -190,6 +211,9 @@ def frequency_response(
     detrend: bool | str = False,
     symmetric_window: bool = True,
     confidence_level: float = 0.95,
+    max_nperseg: int | None = DEFAULT_MAX_NPERSEG,
+    x_unit: str = "m",
+    y_unit: str = "N",
 ) -> FrequencyResponse:
     """H1 frequency response, coherence and confidence bounds from input x(t), output y(t).
 
@@ -205,7 +229,8 @@ def frequency_response(
         Window name for :func:`scipy.signal.get_window` or the window samples themselves
         (then ``nperseg`` is its length).
     nperseg : int, optional
-        Segment length; default MATLAB's ``fix(N / 4.5)`` (455 for N = 2048).
+        Segment length; default MATLAB's ``fix(N / 4.5)`` (455 for N = 2048), capped at
+        ``max_nperseg``.
     noverlap : int, optional
         Overlap in samples; default ``fix(nperseg / 2)`` (227), must be < nperseg.
     nfft : int, optional
@@ -218,6 +243,12 @@ def frequency_response(
         periodic form).
     confidence_level : float, default 0.95
         Level of the stored confidence bounds, in (0, 1).
+    max_nperseg : int or None, default 4096
+        Cap of the default segment length (ignored when ``nperseg`` or a window array is
+        given; None: no cap, MATLAB's default for any length). See ``DEFAULT_MAX_NPERSEG``.
+    x_unit, y_unit : str, default "m", "N"
+        Units of x and y: metadata only (:attr:`FrequencyResponse.units`, column names of
+        :meth:`FrequencyResponse.to_dataframe`); nothing is scaled.
 
     Returns
     -------
@@ -254,7 +285,16 @@ def frequency_response(
         )
     if isinstance(window, str):
         defaults = matlab_welch_defaults(n)
-        L = defaults["nperseg"] if nperseg is None else int(nperseg)
+        if nperseg is None:
+            L = defaults["nperseg"]
+            if max_nperseg is not None:
+                if int(max_nperseg) < 2:
+                    raise SysIdInputError(f"max_nperseg: got {max_nperseg!r}, must be >= 2")
+                L = min(L, int(max_nperseg))
+            nperseg_rule = f"fix(N / 4.5) (MATLAB), capped at {max_nperseg}"
+        else:
+            L = int(nperseg)
+            nperseg_rule = "given"
         window_name: str = window
         win_arr = None
     else:
@@ -268,6 +308,7 @@ def frequency_response(
             raise SysIdInputError(f"nperseg: got {nperseg}, must equal len(window) = {L}")
         window_name = "custom"
         defaults = {"nperseg": L}
+        nperseg_rule = "len(window)"
     if L < 2:
         raise SysIdInputError(
             f"nperseg: got {L} (record of {n} samples); a segment needs >= 2 samples"
@@ -310,6 +351,7 @@ def frequency_response(
         "window": window_name,
         "symmetric_window": bool(symmetric_window) if window_name != "custom" else None,
         "nperseg": L,
+        "nperseg_rule": nperseg_rule,
         "noverlap": ov,
         "nfft": nf,
         "detrend": detrend,
@@ -321,6 +363,8 @@ def frequency_response(
         "samples_used": (n_seg - 1) * (L - ov) + L,
         "confidence_level": float(confidence_level),
         "confidence_method": "Bendat & Piersol (F-distribution circle; Fisher z for coherence)",
+        "x_unit": str(x_unit),
+        "y_unit": str(y_unit),
     }
     return FrequencyResponse(
         freq_hz=freq,

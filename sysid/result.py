@@ -11,10 +11,17 @@ import pandas as pd
 from numpy.typing import ArrayLike
 
 from sysid._validate import as_signal, check_not_constant, choice, positive
-from sysid.band import BAND_RULES, Band, select_band
+from sysid.band import (
+    BAND_RULES,
+    DEFAULT_POWER_FRACTION,
+    INPUT_BANDWIDTH_RULE,
+    Band,
+    select_band,
+)
 from sysid.errors import SysIdInputError
 from sysid.fit import MODELS, OBJECTIVES, ImpedanceFit, fit_spring_damper
-from sysid.frf import FrequencyResponse, frequency_response
+from sysid.frf import FrequencyResponse, frequency_response, unit_slug
+from sysid.intervals import INTERVAL_METHOD, ParameterIntervals, fit_intervals
 from sysid.vaf import vaf, vaf_gain, vaf_phase
 
 
@@ -60,6 +67,9 @@ class Analysis:
         The value subtracted from y (``y[reference_index]``, or 0).
     settings : dict
         Every option (band rule, objective, model, Welch settings, versions, ...).
+    intervals : ParameterIntervals or None
+        Confidence intervals of K, B (and M) (:func:`sysid.fit_intervals`), when requested
+        with ``intervals=True`` and a fit exists.
     """
 
     frf: FrequencyResponse
@@ -72,6 +82,7 @@ class Analysis:
     reason: str
     y_offset_N: float
     settings: dict[str, Any] = field(repr=False)
+    intervals: ParameterIntervals | None = field(default=None, repr=False)
 
     @property
     def stiffness_N_per_m(self) -> float:
@@ -85,11 +96,14 @@ class Analysis:
 
     def to_dataframe(self) -> pd.DataFrame:
         """The FRF table (``frf.csv``) with an ``in_band`` column and, with a fit, the model
-        gain and phase (``gain_model_N_per_m``, ``phase_model_deg``)."""
+        gain and phase (``gain_model_<unit>``, ``phase_model_deg``; unit as in
+        :meth:`FrequencyResponse.to_dataframe`)."""
         df = self.frf.to_dataframe()
         df["in_band"] = self.band.mask(df.shape[0])
         if self.fit is not None:
-            df["gain_model_N_per_m"] = self.fit.gain_N_per_m(self.frf.freq_hz)
+            df[f"gain_model_{unit_slug(self.frf.units['gain'])}"] = self.fit.gain_N_per_m(
+                self.frf.freq_hz
+            )
             df["phase_model_deg"] = np.degrees(self.fit.phase_rad(self.frf.freq_hz))
         return df
 
@@ -114,11 +128,19 @@ class Analysis:
         d["damping_Ns_per_m_stderr"] = clean(fit.damping_stderr_Ns_per_m) if fit else None
         if self.settings["model"] == "spring-damper-mass":
             d["mass_kg_stderr"] = clean(fit.mass_stderr_kg) if fit else None
+        if self.settings.get("intervals"):
+            if self.intervals is not None:
+                d.update(self.intervals.to_dict())
+            else:
+                d.update(stiffness_ci95_N_per_m=None, damping_ci95_Ns_per_m=None)
         d.update(
             vaf=clean(self.vaf_time),
             vaf_gain=clean(self.vaf_gain),
             vaf_phase=clean(self.vaf_phase),
             band_hz=[clean(self.band.lo_hz), clean(self.band.hi_hz)],
+            band_upper_limit_source=self.band.hi_source,
+            input_bandwidth_hz=clean(self.band.input_bandwidth_hz),
+            band_warning=self.band.warning,
             band_indices=[self.band.lo_index, self.band.hi_index],
             n_band_bins=self.band.n_bins,
             n_segments=self.frf.n_segments,
@@ -149,7 +171,7 @@ def analyse(
     y: ArrayLike,
     xdot: ArrayLike,
     fs_hz: float,
-    bandwidth_hz: float | None,
+    bandwidth_hz: float | str | None,
     *,
     lo_hz: float = 4.0,
     band_rule: str = "reference",
@@ -159,6 +181,8 @@ def analyse(
     reference_index: int | None = 99,
     xddot: ArrayLike | None = None,
     margin_hz: float = 1.0,
+    power_fraction: float = DEFAULT_POWER_FRACTION,
+    intervals: bool = False,
     **welch_settings: Any,
 ) -> Analysis:
     """The reference's per-trial analysis: FRF, band, spring-damper fit and VAF.
@@ -178,8 +202,12 @@ def analyse(
         derivative that drove the simulation).
     fs_hz : float
         Sample rate in Hz (the reference uses the nominal 333 Hz).
-    bandwidth_hz : float or None
-        Upper band limit in Hz (the perturbation bandwidth); None = Nyquist.
+    bandwidth_hz : float, "nyquist" or None
+        Upper band limit in Hz (the perturbation bandwidth); "nyquist": the highest bin;
+        None: the input's power bandwidth, :func:`sysid.input_bandwidth` (the lowest
+        frequency below which ``power_fraction`` of the input power at ``f >= lo_hz`` lies;
+        see :mod:`sysid.band`). Without it the band would end only where the coherence
+        drops, which on a low-noise recording is far above the input's bandwidth.
     lo_hz : float, default 4.0
         Lower band limit in Hz.
     band_rule : {"reference", "paper"}, default "reference"
@@ -195,6 +223,12 @@ def analyse(
         ``xdot``.
     margin_hz : float, default 1.0
         Widening of the band limits by the reference rule.
+    power_fraction : float, default 0.9
+        Input-power fraction of the default upper band limit.
+    intervals : bool, default False
+        Also compute 95 % confidence intervals of the fitted parameters by the
+        overlap-corrected segment jackknife of :func:`sysid.fit_intervals` (a few ms; None
+        with fewer than 3 Welch segments).
     **welch_settings
         Passed to :func:`sysid.frequency_response` (window, nperseg, noverlap, nfft, detrend,
         symmetric_window, confidence_level).
@@ -233,18 +267,33 @@ def analyse(
     frf = frequency_response(xa, ya, fs, **welch_settings)
     n_par = 3 if model == "spring-damper-mass" else 2
     band = select_band(
-        frf, lo_hz, bandwidth_hz, band_rule, threshold, margin_hz=margin_hz, min_bins=n_par
+        frf,
+        lo_hz,
+        bandwidth_hz,
+        band_rule,
+        threshold,
+        margin_hz=margin_hz,
+        min_bins=n_par,
+        power_fraction=power_fraction,
     )
     settings: dict[str, Any] = {
         "band_rule": band_rule,
         "threshold": float(threshold),
         "lo_hz": float(lo_hz),
-        "hi_hz": None if bandwidth_hz is None else float(bandwidth_hz),
+        "hi_hz": bandwidth_hz
+        if bandwidth_hz is None or isinstance(bandwidth_hz, str)
+        else float(bandwidth_hz),
+        "hi_hz_source": band.hi_source,
+        "hi_hz_used": band.hi_limit_hz,
+        "input_bandwidth_hz": band.settings["input_bandwidth_hz"],
+        "input_bandwidth_rule": INPUT_BANDWIDTH_RULE,
+        "power_fraction": float(power_fraction),
         "margin_hz": float(margin_hz),
         "objective": objective,
         "model": model,
         "reference_index": reference_index,
         "vaf": "time domain, all samples, y vs K x + B xdot (+ M xddot)",
+        "intervals": INTERVAL_METHOD if intervals else None,
         "welch": frf.settings,
         "versions": _versions(),
     }
@@ -270,4 +319,5 @@ def analyse(
         v_g = vaf_gain(frf, band, fit)
     except SysIdInputError:
         v_g = nan
-    return Analysis(frf, band, fit, v_t, v_g, v_p, True, "", y_off, settings)
+    ci = fit_intervals(xa, ya, frf, band, fit, 0.95) if intervals and frf.n_segments >= 3 else None
+    return Analysis(frf, band, fit, v_t, v_g, v_p, True, "", y_off, settings, ci)

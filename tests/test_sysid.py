@@ -409,3 +409,309 @@ def test_fs_from_time():
     rev = t[::-1]
     with pytest.raises(SysIdInputError, match="increasing"):
         sysid.fs_from_time(rev)
+
+
+# --- issue 15: default upper band limit from the input auto-spectrum -------------------
+
+
+def test_input_bandwidth_rule():
+    f = np.arange(257) * 0.650390625
+    gxx = np.where(f <= 20.0, 1.0, 0.0)  # flat input power up to 20 Hz, none above
+    frf = SimpleNamespace(freq_hz=f, G_xx=gxx, coherence_sq=np.ones(257), H=np.ones(257))
+    inside = (f >= 4.0) & (f <= 20.0)
+    k = np.nonzero(inside)[0]
+    expected = f[k[int(np.ceil(0.9 * k.size)) - 1]]  # the bin where 90 % of the power is reached
+    assert sysid.input_bandwidth(frf) == expected
+    assert sysid.input_bandwidth(frf, power_fraction=1.0) == f[k[-1]]
+    assert sysid.input_bandwidth(frf, lo_hz=10.0) > expected  # power below lo_hz is not counted
+    with pytest.raises(SysIdInputError, match="power_fraction"):
+        sysid.input_bandwidth(frf, power_fraction=0.0)
+    with pytest.raises(SysIdInputError, match="G_xx"):
+        sysid.input_bandwidth(_fake_frf(np.ones(257)))
+    # all input power at lo_hz itself: the default band still reaches the next bin
+    low = SimpleNamespace(freq_hz=f, G_xx=np.where(f <= 4.0, 1.0, 0.0), coherence_sq=np.ones(257),
+                          H=np.ones(257))  # fmt: skip
+    band = sysid.select_band(low, lo_hz=f[6])  # 3.9 Hz: the last bin with input power
+    assert sysid.input_bandwidth(low, lo_hz=f[6]) == f[6]
+    assert band.hi_limit_hz == f[7] and band.ok
+    assert sysid.input_bandwidth(low, lo_hz=f[8]) == f[8]  # no input power above lo_hz
+
+
+@pytest.mark.parametrize("bw, lo, hi", [(15, 1.3, 1.6), (35, 1.2, 1.35), (90, 1.0, 1.05)])
+def test_default_band_ends_at_input_power_bandwidth(ws, bw, lo, hi):
+    x, y, v = spring_damper(ws, bw)
+    frf = sysid.frequency_response(x, y, FS)
+    bw_in = sysid.input_bandwidth(frf)
+    assert lo * bw < bw_in < hi * bw  # 2nd-order Butterworth: ~1.4 f_c, Nyquist-limited at 90 Hz
+    band = sysid.select_band(frf)
+    assert band.hi_source == "input-power" and band.hi_limit_hz == bw_in
+    assert band.input_bandwidth_hz == bw_in and band.warning == ""
+    assert band.hi_hz <= bw_in + 1.0  # the reference rule's 1 Hz margin
+    assert band.settings["hi_hz_source"] == "input-power"
+    nyq = sysid.select_band(frf, hi_hz="nyquist")
+    assert nyq.hi_source == "nyquist" and nyq.hi_limit_hz == frf.freq_hz[-1]
+    assert nyq.hi_hz > 150.0 and "extends past" in nyq.warning  # coherence ~1 up to Nyquist
+    a = sysid.analyse(x, y, v, FS, None)
+    assert a.fit.stiffness_N_per_m == pytest.approx(K_FIG4, rel=1e-3)
+    assert a.fit.damping_Ns_per_m == pytest.approx(B_FIG4, rel=3e-3)
+    assert a.to_dict()["band_upper_limit_source"] == "input-power"
+    with pytest.raises(SysIdInputError, match="hi_hz"):
+        sysid.select_band(frf, hi_hz="half")
+
+
+def test_given_band_limit_is_unchanged_by_the_default_rule(ws):
+    """The study passes its band explicitly: the band of a given hi_hz is what it always was."""
+    x, y, _ = spring_damper(ws, 35)
+    frf = sysid.frequency_response(x, y, FS)
+    band = sysid.select_band(frf, 4.0, 35.0)
+    assert band.hi_source == "given" and band.hi_index == 55 and band.warning == ""
+    wide = sysid.select_band(frf, 4.0, 80.0)
+    assert "extends past the input's bandwidth" in wide.warning
+
+
+# --- confidence intervals of K and B (issue 15) ------------------------------------------
+
+
+def _noisy_spring_dampers(n_draws, bw, seed, n=1024, pad=100, snr_db=20.0, K=3712.0, B=13.7):
+    """n_draws records: a new Kirsch-style input each (2nd-order Butterworth-filtered normal
+    noise, zero padding, 1.6 mm signed max), y = K x + B xdot (spectral derivative) plus white
+    output noise at snr_db."""
+    rng = np.random.default_rng(seed)
+    base = rng.standard_normal((n_draws, n))
+    base[:, :pad] = 0.0
+    base[:, n - pad - 1 :] = 0.0
+    x = signal.lfilter(*pt.butterworth_lowpass(bw, FS), base, axis=1)
+    x *= 1.6e-3 / x.max(axis=1, keepdims=True)
+    s = 2j * np.pi * np.fft.rfftfreq(n, 1.0 / FS)
+    s[-1] = 0.0
+    v = np.fft.irfft(np.fft.rfft(x, axis=1) * s, n=n, axis=1)
+    y = K * x + B * v
+    y += rng.standard_normal(y.shape) * y.std(axis=1, keepdims=True) / 10 ** (snr_db / 20)
+    return x, y
+
+
+def test_fit_intervals_cover_true_k_and_b():
+    """95 % intervals of the reference (default) objective cover the true K and B of a known
+    noisy spring-damper in 88-99 % of 200 draws (new input and noise per draw)."""
+    K, B, bw = 3712.0, 13.7, 35.0
+    x, y = _noisy_spring_dampers(200, bw, seed=2024)
+    hits = np.zeros((200, 2), dtype=bool)
+    for i in range(200):
+        frf = sysid.frequency_response(x[i], y[i], FS)
+        band = sysid.select_band(frf, 4.0, bw)
+        fit = sysid.fit_spring_damper(frf, band)
+        ci = sysid.fit_intervals(x[i], y[i], frf, band, fit)
+        (k_lo, k_hi), (b_lo, b_hi) = ci.stiffness_ci_N_per_m, ci.damping_ci_Ns_per_m
+        assert k_lo < fit.stiffness_N_per_m < k_hi and b_lo < fit.damping_Ns_per_m < b_hi
+        hits[i] = (k_lo <= K <= k_hi, b_lo <= B <= b_hi)
+    coverage = hits.mean(axis=0)
+    assert np.all((0.88 <= coverage) & (coverage <= 0.99)), coverage
+
+
+def test_fit_intervals_mechanics(ws):
+    x, y, v = spring_damper(ws, 35)
+    y = add_noise(y, 20.0, 11)
+    frf = sysid.frequency_response(x, y, FS)
+    band = sysid.select_band(frf, 4.0, 35.0)
+    # the per-segment periodograms reproduce the Welch estimate
+    from sysid.intervals import refit, segment_periodograms
+
+    S_yx, S_xx = segment_periodograms(x, y, frf)
+    np.testing.assert_allclose(S_yx.mean(axis=0), frf.G_yx, rtol=1e-10)
+    np.testing.assert_allclose(S_xx.mean(axis=0), frf.G_xx, rtol=1e-10)
+    # the vectorised refit finds the optimiser's solution for every objective and model
+    f = frf.freq_hz[band.indices]
+    S_yx, S_xx = S_yx[:, band.indices], S_xx[:, band.indices]
+    H = (S_yx.sum(0) - S_yx) / (S_xx.sum(0) - S_xx)
+    for objective in ("reference", "least-squares"):
+        for model in ("spring-damper", "spring-damper-mass"):
+            fit = sysid.fit_spring_damper(frf, band, objective=objective, model=model)
+            fast = refit(f, H, fit)
+            slow = [
+                sysid.fit_spring_damper(
+                    SimpleNamespace(freq_hz=f, H=h), np.arange(f.size), objective, model
+                ).params
+                for h in H
+            ]
+            # (MINPACK stops at ftol = 1e-8: on the quartic objective ~1e-5 in K, B)
+            np.testing.assert_allclose(fast[:, :2], np.asarray(slow)[:, :2], rtol=1e-4)
+    fit = sysid.fit_spring_damper(frf, band)
+    ci = sysid.fit_intervals(x, y, frf, band, fit)
+    assert ci.n_segments == ci.n_groups == 7 and ci.replicates.shape == (7, 2)
+    assert ci.overlap_inflation == pytest.approx(1.108, abs=2e-3)  # Hamming, 50 % overlap
+    assert 5.5 < ci.dof < 6.0
+    assert set(ci.to_dict()) == {"stiffness_ci95_N_per_m", "damping_ci95_Ns_per_m", "intervals"}
+    # no overlap: no correction, G - 1 degrees of freedom
+    frf0 = sysid.frequency_response(x, y, FS, noverlap=0)
+    band0 = sysid.select_band(frf0, 4.0, 35.0)
+    ci0 = sysid.fit_intervals(x, y, frf0, band0, sysid.fit_spring_damper(frf0, band0))
+    assert ci0.overlap_inflation == pytest.approx(1.0) and ci0.dof == pytest.approx(3.0)
+    # long records: at most max_groups refits
+    long_x = np.tile(x, 8)
+    long_y = np.tile(y, 8)
+    frfl = sysid.frequency_response(long_x, long_y, FS, nperseg=455)
+    bandl = sysid.select_band(frfl, 4.0, 35.0)
+    cil = sysid.fit_intervals(long_x, long_y, frfl, bandl, sysid.fit_spring_damper(frfl, bandl))
+    assert cil.n_segments > 20 and cil.n_groups == 20
+    a = sysid.analyse(x, y, v, FS, 35.0, intervals=True)
+    d = a.to_dict()
+    assert d["stiffness_ci95_N_per_m"] == list(a.intervals.stiffness_ci_N_per_m)
+    assert "jackknife" in d["settings"]["intervals"]
+    with pytest.raises(SysIdInputError, match="reproduce"):
+        sysid.fit_intervals(x[::-1], y, frf, band, fit)
+    with pytest.raises(SysIdInputError, match="level"):
+        sysid.fit_intervals(x, y, frf, band, fit, level=1.5)
+    assert sysid.analyse(x, y, v, FS, 35.0).intervals is None  # off by default (the study)
+
+
+# --- impulse response (issue 15) ---------------------------------------------------------
+
+
+def test_impulse_response_of_a_known_filter():
+    """White input through a known 2nd-order low-pass (and a 2-sample advance): the estimate
+    matches the true IRF, its bounds cover it, the acausal part is ~0, H matches the filter."""
+    fs, n = 1000.0, 20_000
+    rng = np.random.default_rng(8)
+    x = rng.standard_normal(n)
+    b, a = signal.butter(2, 100.0 / (fs / 2))
+    y_clean = signal.lfilter(b, a, x)
+    y = y_clean + 0.1 * y_clean.std() * rng.standard_normal(n)
+    r = sysid.impulse_response(x, y, fs, lags=(10, 30))
+    true = np.zeros(41)
+    true[10:] = signal.lfilter(b, a, np.r_[1.0, np.zeros(30)]) * fs  # h = impulse response / dt
+    assert r.lags_s[0] == pytest.approx(-0.010) and r.lags_s[-1] == pytest.approx(0.030)
+    assert np.max(np.abs(r.irf - true)) < 0.02 * np.max(np.abs(true))
+    inside = (r.lower <= true) & (true <= r.upper)
+    assert inside.mean() >= 0.85
+    assert np.all(r.lower < r.irf) and np.all(r.irf < r.upper)
+    assert r.vaf > 0.98 and 1 <= r.order <= 41 and np.argmin(r.mdl) + 1 == r.order
+    _, h_true = signal.freqz(b, a, worN=r.freq_hz, fs=fs)
+    sel = r.freq_hz < 200.0
+    assert np.max(np.abs(r.H[sel] - h_true[sel])) < 0.02
+    np.testing.assert_allclose(r.frequency_response(r.freq_hz), r.H)
+    np.testing.assert_allclose(r.predict(x)[100:-100], y_clean[100:-100], atol=0.05 * y.std())
+    df = r.to_dataframe()
+    assert list(df.columns) == ["lag_s", "irf", "lower", "upper"] and len(df) == 41
+
+
+@pytest.mark.parametrize("bw", [15, 35, 90])
+def test_impulse_response_spring_damper_k_b(ws, bw):
+    """A spring-damper driven by the Kirsch waveform: K and B from the IRF within 0.1 %
+    without noise; with 20 dB output noise within 3 % and within 2 % of the Welch path (over
+    20 noise seeds the IRF's rms errors were 0.2-0.6 % (K), 0.5-1.1 % (B), max 2.5 %; IRF vs
+    Welch max 1.7 %). A band-limited input makes the Toeplitz matrix ill-conditioned, which the
+    pseudo-inverse handles."""
+    x, y, v = spring_damper(ws, bw, K=3712.0, B=13.7)
+    clean = sysid.impulse_response(x, y, FS)
+    assert clean.fit.stiffness_N_per_m == pytest.approx(3712.0, rel=1e-3)
+    assert clean.fit.damping_Ns_per_m == pytest.approx(13.7, rel=1e-3)
+    y = add_noise(y, 20.0, 21)
+    r = sysid.impulse_response(x, y, FS)
+    assert r.fit.stiffness_N_per_m == pytest.approx(3712.0, rel=0.03)
+    assert r.fit.damping_Ns_per_m == pytest.approx(13.7, rel=0.03)
+    a = sysid.analyse(x, y, v, FS, None)
+    assert r.fit.stiffness_N_per_m == pytest.approx(a.stiffness_N_per_m, rel=0.02)
+    assert r.fit.damping_Ns_per_m == pytest.approx(a.damping_Ns_per_m, rel=0.02)
+    assert r.order < r.irf.size or bw == 90  # MDL drops the directions the input lacks
+    assert r.settings["lags_negative"] == r.settings["lags_positive"] == 17  # 50 ms
+
+
+def test_impulse_response_bad_input():
+    x = np.random.default_rng(0).standard_normal(200)
+    with pytest.raises(SysIdInputError, match="lags"):
+        sysid.impulse_response(x, x, FS, lags=100)
+    with pytest.raises(SysIdInputError, match="lags"):
+        sysid.impulse_response(x, x, FS, lags=(-1, 3))
+    with pytest.raises(SysIdInputError, match="order"):
+        sysid.impulse_response(x, x, FS, lags=3, order=8)
+    with pytest.raises(SysIdInputError, match="equal"):
+        sysid.impulse_response(x, x[:-1], FS, lags=3)
+    r = sysid.impulse_response(x, 2 * x, FS, lags=3, order=7)
+    assert r.order == 7 and r.settings["order_rule"] == "given"
+
+
+# --- time-varying impedance by ensemble identification (issue 15) ------------------------
+
+
+def _ramp_ensemble(n_real=100, n=1000, fs=1000.0, noise=0.05, seed=4):
+    """Realisations of a 9 mm/s ramp with a small 30 Hz perturbation; K rises linearly from
+    2000 to 6000 N/m along the ramp, B = 10 N s/m; the mean force follows the ramp."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / fs
+    p = signal.lfilter(*pt.butterworth_lowpass(30.0, fs), rng.standard_normal((n_real, n)),
+                       axis=1)  # fmt: skip
+    p *= 0.5e-3 / p.std()
+    pdot = np.gradient(p, 1.0 / fs, axis=1, edge_order=2)
+    ramp = 0.009 * t
+    K = 2000.0 + 4000.0 * t / t[-1]
+    y = 5.0 + 2000.0 * ramp + K * p + 10.0 * pdot
+    y += noise * np.std(K * p + 10.0 * pdot) * rng.standard_normal(y.shape)
+    return t, ramp + p, y, K
+
+
+def test_ensemble_impedance_recovers_rising_stiffness():
+    t, x, y, K = _ramp_ensemble()
+    r = sysid.ensemble_impedance(x, y, 1000.0)
+    mid = slice(100, 900)  # the middle 80 % of the record
+    assert np.max(np.abs(r.stiffness[mid] / K[mid] - 1.0)) < 0.05
+    assert np.max(np.abs(r.damping[mid] / 10.0 - 1.0)) < 0.05
+    assert np.all(r.vaf[mid] > 0.99) and np.all(r.stiffness_se[mid] > 0)
+    # the spread is honest: the errors are of the size of the standard errors
+    z = (r.stiffness[mid] - K[mid]) / r.stiffness_se[mid]
+    assert 0.7 < np.std(z) < 1.5
+    np.testing.assert_allclose(r.time_s, t)
+    pooled = sysid.ensemble_impedance(x, y, 1000.0, window_samples=5)
+    assert np.median(pooled.stiffness_se[mid]) < 0.5 * np.median(r.stiffness_se[mid])
+    assert np.max(np.abs(pooled.stiffness[mid] / K[mid] - 1.0)) < 0.02
+    df = r.to_dataframe()
+    assert list(df.columns[:4]) == ["time_s", "stiffness", "damping", "vaf"]
+    assert r.units == {"stiffness": "N/m", "damping": "N s/m"}
+    fig = r.plot()
+    assert len(fig.axes) == 3 and "N/m" in fig.axes[0].get_ylabel()
+
+
+def test_ensemble_impedance_bad_input():
+    x = np.ones((5, 50))
+    with pytest.raises(SysIdInputError, match="shape"):
+        sysid.ensemble_impedance(x, np.ones((4, 50)), 1000.0)
+    with pytest.raises(SysIdInputError, match="realisations, samples"):
+        sysid.ensemble_impedance(np.ones(50), np.ones(50), 1000.0)
+    with pytest.raises(SysIdInputError, match="realisation"):
+        sysid.ensemble_impedance(np.ones((1, 50)), np.ones((1, 50)), 1000.0)
+    with pytest.raises(SysIdInputError, match="window_samples"):
+        sysid.ensemble_impedance(x, x, 1000.0, window_samples=60)
+    bad = x.copy()
+    bad[0, 3] = np.nan
+    with pytest.raises(SysIdInputError, match="NaN"):
+        sysid.ensemble_impedance(bad, x, 1000.0)
+
+
+def test_fit_to_transfer_function(ws):
+    import control
+
+    x, y, v = spring_damper(ws, 90)
+    fit = sysid.analyse(x, y, v, FS, 90).fit
+    tf = fit.to_transfer_function()
+    assert isinstance(tf, control.TransferFunction)
+    np.testing.assert_allclose(np.ravel(tf.num[0][0]), [fit.damping_Ns_per_m,
+                                                        fit.stiffness_N_per_m])  # fmt: skip
+    f = np.array([1.0, 10.0, 50.0])
+    np.testing.assert_allclose(tf(2j * np.pi * f), fit.response(f), rtol=1e-12)
+    acc = pt.spectral_derivative(v, FS)
+    mass = sysid.analyse(x, y + 0.01 * acc, v, FS, 90, model="spring-damper-mass").fit
+    tfm = mass.to_transfer_function()
+    assert np.ravel(tfm.num[0][0]).size == 3
+    np.testing.assert_allclose(tfm(2j * np.pi * f), mass.response(f), rtol=1e-12)
+
+
+def test_units_are_metadata(ws):
+    """Generic use: a joint (x in rad, y in N m); nothing is scaled, names follow the units."""
+    x, y, _ = spring_damper(ws, 35)
+    frf = sysid.frequency_response(x, y, FS, x_unit="rad", y_unit="N m")
+    ref = sysid.frequency_response(x, y, FS)
+    assert frf.units == {"x": "rad", "y": "N m", "gain": "N m/rad"}
+    assert ref.units["gain"] == "N/m"
+    np.testing.assert_array_equal(frf.H, ref.H)
+    df = frf.to_dataframe()
+    assert "gain_N_m_per_rad" in df.columns and "gain_hi_N_m_per_rad" in df.columns
+    assert "gain_N_per_m" in ref.to_dataframe().columns

@@ -25,6 +25,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "curves": (f"{_PKG}.curves", "command", "Tabulate and plot a parameter set's curves."),
     "perturb": (f"{_PKG}.perturb", "command", "Generate the stochastic length waveforms."),
     "simulate": (f"{_PKG}.simulate", "command", "Simulate one trial and write its CSV."),
+    "sysid-ensemble": (
+        f"{_PKG}.sysid_cmd",
+        "ensemble_command",
+        "Time-varying K(t), B(t) of an ensemble of realisations.",
+    ),
     "sysid": (f"{_PKG}.sysid_cmd", "command", "Frequency response and K, B fit of a recording."),
     "paper": (f"{_PKG}.paper", "command", "Everything the paper reports, in one folder."),
     "study": (f"{_PKG}.study", "command", "Run a batch study (kirsch1994)."),

@@ -14,6 +14,9 @@ import click
 INPUT_SCALE_TO_M = {"m": 1.0, "mm": 1e-3}
 OUTPUT_SCALE_TO_N = {"N": 1.0, "mN": 1e-3}
 
+#: largest relative difference allowed between --fs and the rate of the time column
+FS_RTOL = 1e-6
+
 
 def _fail(ctx: click.Context, message: str) -> NoReturn:
     click.echo(f"Error: {message}", err=True)
@@ -28,10 +31,15 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
 @click.option(
     "--time-col",
     default=None,
-    help="Column of sample times in s (default: time_s, unless --fs is given).",
+    help="Column of sample times in s (default: time_s). With --fs too, the two rates must "
+    "agree to 1e-6 relative.",
 )
 @click.option(
-    "--fs", "fs_hz", type=float, default=None, help="Sample rate in Hz (instead of a time column)."
+    "--fs",
+    "fs_hz",
+    type=float,
+    default=None,
+    help="Sample rate in Hz (for a file without a time column; with one, it must agree).",
 )
 @click.option(
     "--input-unit",
@@ -71,7 +79,9 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
     "--hi-hz",
     type=float,
     default=None,
-    help="Upper band limit in Hz, e.g. the perturbation bandwidth (default: Nyquist).",
+    help="Upper band limit in Hz, e.g. the perturbation bandwidth (default: the input's "
+    "power bandwidth, the lowest frequency below which 90 % of the input power at f >= "
+    "--lo-hz lies; the band used is printed and written to fit.json).",
 )
 @click.option(
     "--threshold", type=float, default=0.67, show_default=True, help="Coherence-squared threshold."
@@ -87,9 +97,8 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
 @click.option(
     "--objective",
     type=click.Choice(["reference", "least-squares"]),
-    default="reference",
-    show_default=True,
-    help="Fit objective.",
+    default=None,
+    help="Fit objective (default: reference for --method welch, least-squares for irf).",
 )
 @click.option(
     "--offset-index",
@@ -98,9 +107,29 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
     show_default=True,
     help="0-based sample subtracted from y (99 = MATLAB sample 100); -1: none.",
 )
-@click.option("--nperseg", type=int, default=None, help="Welch segment length (MATLAB default).")
+@click.option(
+    "--nperseg",
+    type=int,
+    default=None,
+    help="Welch segment length (default MATLAB's fix(N/4.5), capped at 4096 samples so that "
+    "frf.csv stays at most 2049 rows however long the record).",
+)
 @click.option("--noverlap", type=int, default=None, help="Welch overlap (default nperseg // 2).")
 @click.option("--nfft", type=int, default=None, help="FFT length (MATLAB default).")
+@click.option(
+    "--method",
+    type=click.Choice(["welch", "irf"]),
+    default="welch",
+    show_default=True,
+    help="welch: H1 frequency response + fit (frf.csv, bode.png); irf: two-sided impulse "
+    "response with pseudo-inverse (MDL) order selection and its K/B fit (irf.csv, irf.png).",
+)
+@click.option(
+    "--irf-lags",
+    type=int,
+    default=None,
+    help="IRF lags each side in samples (default 50 ms); only with --method irf.",
+)
 @click.option(
     "--out",
     "out_dir",
@@ -125,15 +154,18 @@ def command(
     hi_hz: float | None,
     threshold: float,
     model: str,
-    objective: str,
+    objective: str | None,
     offset_index: int,
     nperseg: int | None,
     noverlap: int | None,
     nfft: int | None,
+    method: str,
+    irf_lags: int | None,
     out_dir: str,
 ) -> None:
     """Frequency response (H1, coherence, confidence bounds), spring-damper fit and VAF of
-    RECORDING.csv: writes frf.csv, fit.json and bode.png to --out."""
+    RECORDING.csv: writes frf.csv, fit.json and bode.png to --out (--method irf: irf.csv,
+    fit.json and irf.png)."""
     import numpy as np
     import pandas as pd
 
@@ -144,8 +176,6 @@ def command(
     from vexatlab._io import atomic_write_text as _atomic_write_text
     from vexatlab._io import json_text
 
-    if fs_hz is not None and time_col is not None:
-        _fail(ctx, "give either --time-col or --fs, not both")
     path = Path(recording)
     if not path.is_file():
         _fail(ctx, f"RECORDING: file {recording!r} does not exist")
@@ -180,6 +210,17 @@ def command(
             if not (math.isfinite(fs_hz) and fs_hz > 0):
                 _fail(ctx, f"--fs: got {fs_hz!r}, must be a finite number > 0 Hz")
             fs, fs_source = float(fs_hz), "--fs"
+            tcol = time_col or ("time_s" if "time_s" in df.columns else None)
+            if tcol is not None:  # both given: they must agree
+                fs_t = sysid.fs_from_time(column(tcol, "--time-col"))
+                if abs(fs - fs_t) > FS_RTOL * fs_t:
+                    _fail(
+                        ctx,
+                        f"--fs {fs:.10g} Hz disagrees with time column {tcol!r} "
+                        f"({fs_t:.10g} Hz; relative difference {abs(fs - fs_t) / fs_t:.2g}, "
+                        f"allowed {FS_RTOL:g}); drop --fs or give a file without a time column",
+                    )
+                fs_source = f"--fs (agrees with time column {tcol!r}, {fs_t!r} Hz)"
         x = column(input_col, "--input") * INPUT_SCALE_TO_M[input_unit]
         y = column(output_col, "--output") * OUTPUT_SCALE_TO_N[output_unit]
         if velocity_col is not None:
@@ -191,6 +232,14 @@ def command(
             for k, v in (("nperseg", nperseg), ("noverlap", noverlap), ("nfft", nfft))
             if v is not None
         }
+        if irf_lags is not None and method != "irf":
+            _fail(ctx, "--irf-lags: only with --method irf")
+        if method == "irf":
+            irf = sysid.impulse_response(
+                x, y, fs, lags=irf_lags, lo_hz=lo_hz, model=model,
+                band_hz=None if hi_hz is None else (lo_hz, hi_hz),
+                objective=objective or "least-squares",
+            )  # fmt: skip
         result = sysid.analyse(
             x,
             y,
@@ -200,9 +249,10 @@ def command(
             lo_hz=lo_hz,
             band_rule=band_rule,
             threshold=threshold,
-            objective=objective,
+            objective=objective or "reference",
             model=model,
             reference_index=None if offset_index < 0 else offset_index,
+            intervals=True,
             **welch,
         )
     except (sysid.SysIdInputError, perturbations.PerturbationInputError) as exc:
@@ -213,6 +263,11 @@ def command(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         _fail(ctx, f"--out: cannot create directory {out_dir!r} ({exc.strerror})")
+
+    if method == "irf":
+        _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_unit,
+                   output_unit, hi_hz, result.band.input_bandwidth_hz)  # fmt: skip
+        return
 
     table = result.to_dataframe()
     first = [
@@ -255,11 +310,279 @@ def command(
     plt.close(fig)
     _atomic_write_bytes(out / "bode.png", buf.getvalue())
 
+    band = result.band
+    if hi_hz is None:
+        limit = (
+            f"upper limit {band.hi_limit_hz:.4g} Hz = the input's power bandwidth (90 % of the "
+            f"input power at f >= {lo_hz:g} Hz lies below it; --hi-hz not given)"
+        )
+    else:
+        limit = f"upper limit --hi-hz {hi_hz:g} Hz"
+    if band.warning:
+        click.echo(
+            f"Warning: {band.warning}; --hi-hz {band.input_bandwidth_hz:.4g} or no --hi-hz "
+            "keeps the band where the input has power",
+            err=True,
+        )
     if result.ok:
         click.echo(
             f"K = {result.stiffness_N_per_m:.6g} N/m, B = {result.damping_Ns_per_m:.6g} N s/m, "
-            f"VAF = {result.vaf_time:.4f}, band {result.band.lo_hz:.3f}-{result.band.hi_hz:.3f} Hz"
+            f"VAF = {result.vaf_time:.4f}, band {band.lo_hz:.3f}-{band.hi_hz:.3f} Hz ({limit})"
             f"; wrote {out}"
         )
     else:
-        click.echo(f"Warning: no fit ({result.reason}); wrote {out}", err=True)
+        click.echo(f"Warning: no fit ({result.reason}; {limit}); wrote {out}", err=True)
+
+
+def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_unit,
+               output_unit, hi_hz, input_bandwidth_hz) -> None:  # fmt: skip
+    """irf.csv, fit.json and irf.png of `sysid --method irf`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vexatlab._io import atomic_write_bytes, atomic_write_text, json_text
+
+    atomic_write_text(out / "irf.csv", irf.to_dataframe().to_csv(index=False, float_format="%.10g"))
+    fit = irf.fit
+    summary = {
+        "ok": fit is not None,
+        "reason": "" if fit is not None else "too few bins in the band for the fit",
+        "method": "irf",
+        "stiffness_N_per_m": fit.stiffness_N_per_m if fit else None,
+        "damping_Ns_per_m": fit.damping_Ns_per_m if fit else None,
+    }
+    if fit is not None and fit.mass_kg is not None:
+        summary["mass_kg"] = fit.mass_kg
+    summary.update(
+        vaf=irf.vaf,
+        band_hz=list(irf.band_hz),
+        band_upper_limit_source="given" if hi_hz is not None else "input-power",
+        input_bandwidth_hz=input_bandwidth_hz,
+        irf_order=irf.order,
+        irf_n_lags=int(irf.irf.size),
+        settings=dict(
+            irf.settings,
+            recording=str(path),
+            input=input_col,
+            output=output_col,
+            input_unit=input_unit,
+            output_unit=output_unit,
+            fs_hz=fs,
+            fs_source=fs_source,
+            irf_unit="N/(m s) (output / input / s, SI)",
+            python=platform.python_version(),
+            argv=sys.argv[1:],
+        ),
+    )
+    atomic_write_text(out / "fit.json", json_text(summary))
+    fig = irf.plot()
+    fig.axes[0].set_title(f"{path.name}: {output_col} / {input_col}", fontsize=9)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=150)
+    plt.close(fig)
+    atomic_write_bytes(out / "irf.png", buf.getvalue())
+    if fit is not None:
+        click.echo(
+            f"IRF: K = {fit.stiffness_N_per_m:.6g} N/m, B = {fit.damping_Ns_per_m:.6g} N s/m, "
+            f"VAF = {irf.vaf:.4f}, order {irf.order} of {irf.irf.size} lags, fit band "
+            f"{irf.band_hz[0]:.3f}-{irf.band_hz[1]:.3f} Hz; wrote {out}"
+        )
+    else:
+        click.echo(f"Warning: IRF written, no fit ({summary['reason']}); wrote {out}", err=True)
+
+
+@click.command(name="sysid-ensemble")
+@click.argument("recordings", type=click.Path(dir_okay=False))
+@click.option("--input", "input_col", required=True, help="Column of the input x(t) (length).")
+@click.option("--output", "output_col", required=True, help="Column of the output y(t) (force).")
+@click.option(
+    "--realisation-col",
+    required=True,
+    help="Column naming the realisation of each row (rows of one realisation in time order).",
+)
+@click.option(
+    "--time-col",
+    default=None,
+    help="Column of sample times in s (default: time_s); every realisation must share it.",
+)
+@click.option(
+    "--fs",
+    "fs_hz",
+    type=float,
+    default=None,
+    help="Sample rate in Hz (for a file without a time column; with one, it must agree).",
+)
+@click.option(
+    "--input-unit",
+    type=click.Choice(sorted(INPUT_SCALE_TO_M)),
+    default="m",
+    show_default=True,
+    help="Unit of the input column.",
+)
+@click.option(
+    "--output-unit",
+    type=click.Choice(sorted(OUTPUT_SCALE_TO_N)),
+    default="N",
+    show_default=True,
+    help="Unit of the output column.",
+)
+@click.option(
+    "--velocity-col",
+    default=None,
+    help="Column of dx/dt in input-unit/s (default: central differences per realisation).",
+)
+@click.option(
+    "--window-s",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="Pool the samples within +-WINDOW_S of each time (0: each time on its own).",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False),
+    help="Output directory (created if missing).",
+)
+@click.pass_context
+def ensemble_command(
+    ctx: click.Context,
+    recordings: str,
+    input_col: str,
+    output_col: str,
+    realisation_col: str,
+    time_col: str | None,
+    fs_hz: float | None,
+    input_unit: str,
+    output_unit: str,
+    velocity_col: str | None,
+    window_s: float,
+    out_dir: str,
+) -> None:
+    """Time-varying stiffness K(t), damping B(t) and VAF(t) by ensemble identification of
+    RECORDINGS.csv (long format: one row per sample, a column naming the realisation): writes
+    time_varying.csv, time_varying.png and ensemble.json to --out."""
+    import numpy as np
+    import pandas as pd
+
+    import sysid
+    from vexatlab._io import atomic_write_bytes, atomic_write_text, json_text
+
+    path = Path(recordings)
+    if not path.is_file():
+        _fail(ctx, f"RECORDINGS: file {recordings!r} does not exist")
+    try:
+        df = pd.read_csv(path)
+    except (pd.errors.EmptyDataError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        _fail(ctx, f"RECORDINGS: {recordings!r} is not a readable CSV ({str(exc).splitlines()[0]})")
+    except OSError as exc:
+        _fail(ctx, f"RECORDINGS: cannot read {recordings!r} ({exc.strerror})")
+    for name, option in ((input_col, "--input"), (output_col, "--output"),
+                         (realisation_col, "--realisation-col"),
+                         (velocity_col, "--velocity-col")):  # fmt: skip
+        if name is not None and name not in df.columns:
+            cols = ", ".join(str(c) for c in list(df.columns)[:12])
+            _fail(ctx, f"{option}: unknown column {name!r}; available columns: {cols}")
+    groups = [g for _, g in df.groupby(realisation_col, sort=False)]
+    sizes = {len(g) for g in groups}
+    if len(sizes) != 1:
+        _fail(ctx, f"RECORDINGS: realisations differ in length ({min(sizes)}-{max(sizes)} rows)")
+    if len(groups) < 3:
+        _fail(ctx, f"--realisation-col: {len(groups)} realisation(s), at least 3 needed")
+
+    def stack(name: str) -> np.ndarray:
+        a = np.vstack([pd.to_numeric(g[name], errors="coerce").to_numpy(float) for g in groups])
+        if not np.all(np.isfinite(a)):
+            _fail(ctx, f"column {name!r}: NaN/inf or non-numeric cells; all must be finite")
+        return a
+
+    tcol = time_col or ("time_s" if "time_s" in df.columns else None)
+    if time_col is not None and time_col not in df.columns:
+        _fail(ctx, f"--time-col: unknown column {time_col!r}")
+    try:
+        if tcol is not None:
+            t = stack(tcol)
+            if not np.allclose(t, t[0], rtol=0.0, atol=1e-9 * max(1.0, float(np.abs(t).max()))):
+                _fail(
+                    ctx, f"time column {tcol!r}: the realisations are not sampled at the same times"
+                )
+            fs = sysid.fs_from_time(t[0])
+            if fs_hz is not None and abs(fs_hz - fs) > FS_RTOL * fs:
+                _fail(
+                    ctx, f"--fs {fs_hz:.10g} Hz disagrees with time column {tcol!r} ({fs:.10g} Hz)"
+                )
+            t0 = float(t[0, 0])
+        elif fs_hz is None:
+            _fail(ctx, "no time column 'time_s' in RECORDINGS; give --time-col COL or --fs HZ")
+        else:
+            if not (math.isfinite(fs_hz) and fs_hz > 0):
+                _fail(ctx, f"--fs: got {fs_hz!r}, must be a finite number > 0 Hz")
+            fs, t0 = float(fs_hz), 0.0
+        if not (math.isfinite(window_s) and window_s >= 0):
+            _fail(ctx, f"--window-s: got {window_s!r}, must be >= 0 s")
+        x = stack(input_col) * INPUT_SCALE_TO_M[input_unit]
+        y = stack(output_col) * OUTPUT_SCALE_TO_N[output_unit]
+        v = None if velocity_col is None else stack(velocity_col) * INPUT_SCALE_TO_M[input_unit]
+        result = sysid.ensemble_impedance(
+            x, y, fs, xdot=v, window_samples=int(round(window_s * fs)), t0_s=t0
+        )
+    except sysid.SysIdInputError as exc:
+        _fail(ctx, str(exc))
+
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _fail(ctx, f"--out: cannot create directory {out_dir!r} ({exc.strerror})")
+    table = pd.DataFrame(
+        {
+            "time_s": result.time_s,
+            "stiffness_N_per_m": result.stiffness,
+            "damping_Ns_per_m": result.damping,
+            "vaf": result.vaf,
+            "stiffness_se_N_per_m": result.stiffness_se,
+            "damping_se_Ns_per_m": result.damping_se,
+        }
+    )
+    atomic_write_text(out / "time_varying.csv", table.to_csv(index=False, float_format="%.10g"))
+    summary = {
+        "n_realisations": result.n_realisations,
+        "n_samples": int(result.time_s.size),
+        "window_samples": result.window_samples,
+        "stiffness_N_per_m_median": float(np.nanmedian(result.stiffness)),
+        "damping_Ns_per_m_median": float(np.nanmedian(result.damping)),
+        "vaf_median": float(np.nanmedian(result.vaf)),
+        "settings": dict(
+            result.settings,
+            recordings=str(path),
+            input=input_col,
+            output=output_col,
+            realisation_col=realisation_col,
+            input_unit=input_unit,
+            output_unit=output_unit,
+            time_col=tcol,
+            python=platform.python_version(),
+            argv=sys.argv[1:],
+        ),
+    }
+    atomic_write_text(out / "ensemble.json", json_text(summary))
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = result.plot(label=f"{result.n_realisations} realisations")
+    fig.suptitle(f"{path.name}: {output_col} / {input_col}", fontsize=9)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=150)
+    plt.close(fig)
+    atomic_write_bytes(out / "time_varying.png", buf.getvalue())
+    click.echo(
+        f"K(t) {np.nanmin(result.stiffness):.6g}..{np.nanmax(result.stiffness):.6g} N/m, "
+        f"B(t) median {summary['damping_Ns_per_m_median']:.6g} N s/m, median VAF "
+        f"{summary['vaf_median']:.4f} over {result.n_realisations} realisations; wrote {out}"
+    )

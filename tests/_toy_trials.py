@@ -23,3 +23,16 @@ def flaky_trial(spec):
 def passive_force_at(params, length_norm):
     """f^PE of a parameter set at one length (module-level, so a worker process can run it)."""
     return float(params.curves["fiber_force_length"](length_norm))
+
+
+def suicidal_trial(spec):
+    """Kills its own worker process the first time it meets ``spec["die"]`` (a marker file
+    records that it did), to test that a lost worker's trials are run again, once."""
+    import os
+    from pathlib import Path
+
+    marker = Path(spec["marker"])
+    if spec.get("die") and not marker.exists():
+        marker.write_text("died once")
+        os._exit(1)
+    return TrialResult(row={"y": spec["x"] ** 2})

@@ -32,6 +32,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     ),
     "sysid": (f"{_PKG}.sysid_cmd", "command", "Frequency response and K, B fit of a recording."),
     "paper": (f"{_PKG}.paper", "command", "Everything the paper reports, in one folder."),
+    "sweep": (f"{_PKG}.sweep", "command", "K/F, beta/F, VAF over a grid of model parameters."),
     "study": (f"{_PKG}.study", "command", "Run a batch study (kirsch1994)."),
     "compare": (f"{_PKG}.compare", "command", "Run one protocol on several models; rank them."),
     "experiment": (f"{_PKG}.experiment", "command", "Run a benchmark experiment."),

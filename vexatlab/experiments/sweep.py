@@ -164,7 +164,8 @@ def load_spec(path: str | Path) -> SweepSpec:
     for name in ("protocol", "sample", "sensitivity", "parameters"):
         table = data.get(name, {})
         if not isinstance(table, dict):
-            raise SweepError(f"{src}: {name} = {table!r} is a plain value; allowed a table [{name}]")
+            raise SweepError(f"{src}: {name} = {table!r} is a plain value; allowed a table "
+                             f"[{name}]")  # fmt: skip
         tables[name] = table
     proto, sample, sens = tables["protocol"], tables["sample"], tables["sensitivity"]
     for name, table, allowed in (
@@ -186,7 +187,8 @@ def load_spec(path: str | Path) -> SweepSpec:
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise SweepError(f"{src}: protocol.seed = {seed!r}; allowed an integer >= 0")
     if variant not in k94.VARIANTS:
-        raise SweepError(f"{src}: protocol.variant = {variant!r}; allowed {', '.join(k94.VARIANTS)}")
+        raise SweepError(f"{src}: protocol.variant = {variant!r}; allowed "
+                         f"{', '.join(k94.VARIANTS)}")  # fmt: skip
     method = sample.get("method", "grid")
     if method not in SAMPLE_METHODS:
         raise SweepError(f"{src}: sample.method = {method!r}; allowed {', '.join(SAMPLE_METHODS)}")
@@ -295,8 +297,9 @@ def trial_specs(spec: SweepSpec) -> list[dict[str, Any]]:
         for name in spec.ranges:
             value = get_value(base, name)
             for sign, kind in ((-1, "minus"), (1, "plus")):
+                moved = {name: value * (1 + sign * spec.relative_step)}
                 specs.append(common | {"kind": kind, "point": -1, "parameter": name,
-                                       "overrides": {name: value * (1 + sign * spec.relative_step)}})  # fmt: skip
+                                       "overrides": moved})  # fmt: skip
     return specs
 
 
@@ -331,3 +334,214 @@ def sensitivities(rows: Sequence[Mapping[str, Any]], step: float) -> dict[str, d
             out[name][y] = (math.log(a) - math.log(b)) / (math.log1p(step) - math.log1p(-step)) \
                 if ok else math.nan
     return out
+
+
+# ---- running a sweep -----------------------------------------------------------------------------
+
+EXECUTORS = ("local", "dask", "dask-local")
+#: Trials per Dask task: ~1-2 s of work at 0.05-0.1 s a trial, so the scheduler's per-task
+#: cost (~1 ms) is < 0.1 % and a killed worker loses at most that much work per task.
+DASK_BATCH = 20
+
+
+def _warm_worker() -> bool:
+    from vexatlab.simulate import warm_up
+
+    warm_up()
+    return True
+
+
+def run_sweep(
+    spec_path: str | Path,
+    out_dir: str | Path,
+    *,
+    executor: str = "local",
+    jobs: int = 1,
+    scheduler: str | None = None,
+    workers: int = 2,
+    batch_size: int = DASK_BATCH,
+    keep_traces: bool = False,
+    progress: bool = True,
+    command: str = "",
+    echo=print,
+) -> dict[str, Any]:
+    """Run (or resume) a sweep into ``out_dir``: ``results.csv`` (and ``results.parquet``
+    where pyarrow is installed), ``manifest.json`` and the figures.
+
+    Parameters
+    ----------
+    spec_path : path-like
+        The sweep file (:func:`load_spec`).
+    out_dir : path-like
+        Output folder; its ``cache/`` holds the finished trials (a rerun computes only what
+        is missing, whichever executor ran them).
+    executor : {"local", "dask", "dask-local"}
+        A local process pool of ``jobs`` workers; an existing Dask cluster at ``scheduler``;
+        or a Dask ``LocalCluster`` of ``workers`` single-threaded worker processes.
+    batch_size : int
+        Trials per Dask task (:data:`DASK_BATCH`).
+    keep_traces : bool, default False
+        Keep every trial's time series in the cache (a large sweep would fill the disk).
+    """
+    import datetime as _dt
+    import time
+
+    from vexatlab._io import atomic_write_text, json_text, output_lock
+    from vexatlab.provenance import versions
+    from vexatlab.simulate import warm_up
+    from vexatlab.study import run_trials
+
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor = {executor!r}; allowed {', '.join(EXECUTORS)}")
+    spec = load_spec(spec_path)
+    specs = trial_specs(spec)
+    out = Path(out_dir)
+    started = time.perf_counter()
+    started_utc = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    client = cluster = None
+    try:
+        pool = None
+        if executor != "local":
+            try:
+                from dask.distributed import Client, LocalCluster
+            except ImportError:
+                raise ValueError(
+                    f"--executor {executor} needs Dask: pip install \"vexatlab[dask]\" (or "
+                    "pip install \"dask[distributed]\")"
+                ) from None
+            if executor == "dask":
+                if not scheduler:
+                    raise ValueError("--executor dask needs --scheduler tcp://HOST:PORT")
+                client = Client(scheduler)
+            else:
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                       processes=True, dashboard_address=":0")  # fmt: skip
+                client = Client(cluster)
+            echo(f"sweep: Dask dashboard {client.dashboard_link}")
+            client.run(_warm_worker)  # each worker compiles or loads the kernels once
+            pool = client.get_executor()
+        with output_lock(out):
+            rows, counts = run_trials(
+                specs, sweep_trial, out / "cache", jobs=jobs, progress=progress,
+                label=f"sweep {spec.model}", warm_up=warm_up if pool is None else None,
+                executor=pool, batch_size=batch_size, keep_arrays=keep_traces,
+            )  # fmt: skip
+            results = results_table(rows, spec)
+            files = write_results(results, out, echo)
+            files += write_figures(results, spec, out)
+            sens = sensitivities(rows, spec.relative_step) if spec.relative_step > 0 else {}
+            manifest = {
+                "command": command, "sweep_file": spec.source,
+                "sweep_file_sha256": k94.file_sha256(spec.source),
+                "spec": dataclasses.asdict(spec), "executor": executor,
+                "jobs": jobs if executor == "local" else None,
+                "workers": workers if executor == "dask-local" else None,
+                "scheduler": scheduler, "batch_size": batch_size if pool else None,
+                "keep_traces": keep_traces, "counts": counts,
+                "sensitivity": sens, "protocol": k94.protocol_settings(spec.variant),
+                "versions": versions(), "started_utc": started_utc,
+                "finished_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+                "wall_s": time.perf_counter() - started,
+                "files": sorted(p.name for p in files) + ["manifest.json"],
+            }  # fmt: skip
+            atomic_write_text(out / "manifest.json", json_text(manifest))
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    return manifest
+
+
+#: results.csv column of a swept parameter's value (its name may equal an output's, e.g. the
+#: spring-damper's stiffness_N_per_m: the set's value versus the identified one)
+PARAM_PREFIX = "param."
+
+
+def results_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec):
+    """One row per trial: the swept parameters' values (``param.<name>``), then
+    :data:`RESULT_COLUMNS`."""
+    import pandas as pd
+
+    base = k94.parameters(spec.model, spec.tendon, "fig12", spec.base_file)
+    records = []
+    for r in rows:
+        values = {PARAM_PREFIX + name: r["overrides"].get(name, get_value(base, name))
+                  for name in spec.ranges}  # fmt: skip
+        records.append(values | {c: r.get(c, math.nan) for c in RESULT_COLUMNS})
+    df = pd.DataFrame(records)
+    df["error"] = df["error"].fillna("").astype(str)
+    df["parameter"] = df["parameter"].fillna("").astype(str)
+    return df
+
+
+def write_results(results, out: Path, echo=print) -> list[Path]:
+    """``results.csv`` and, where pyarrow is installed, ``results.parquet`` (else a note)."""
+    import io
+
+    from vexatlab._io import atomic_write_bytes, atomic_write_text
+
+    files = [atomic_write_text(out / "results.csv", results.to_csv(
+        index=False, float_format="%.10g", lineterminator="\n"))]  # fmt: skip
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        echo("note: results.parquet not written: pyarrow is not installed (pip install "
+             "\"vexatlab[dask]\" or pyarrow); results.csv holds the same table")
+        return files
+    buf = io.BytesIO()
+    results.to_parquet(buf, index=False)
+    files.append(atomic_write_bytes(out / "results.parquet", buf.getvalue()))
+    return files
+
+
+def write_figures(results, spec: SweepSpec, out: Path) -> list[Path]:
+    """Each output against each swept parameter (sweep points), and the one-at-a-time
+    sensitivity bars (when the sweep has them)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vexatlab._io import save_png
+
+    outputs = (("norm_stiffness_per_mm", "K/F (1/mm)"), ("norm_damping_s_per_mm", "β/F (s/mm)"),
+               ("vaf_percent", "VAF (%)"))  # fmt: skip
+    pts = results[results["kind"] == "point"]
+    names = list(spec.ranges)
+    fig, axes = plt.subplots(len(outputs), len(names), figsize=(3.6 * len(names), 8.0),
+                             squeeze=False, layout="constrained")  # fmt: skip
+    for j, name in enumerate(names):
+        for i, (col, label) in enumerate(outputs):
+            ax = axes[i, j]
+            ok = pts[pts["status"] == "ok"]
+            x = PARAM_PREFIX + name
+            ax.plot(ok[x], ok[col], "o", ms=4, color="tab:blue", label="sweep point")
+            bad = pts[pts["status"] != "ok"]
+            if len(bad):
+                ax.plot(bad[x], np.zeros(len(bad)), "x", color="tab:red", label="failed")
+            ax.set(xlabel=name, ylabel=label)
+            if spec.ranges[name].get("scale") == "log":
+                ax.set_xscale("log")
+            if i == 0 and j == 0:
+                ax.legend(frameon=False, fontsize=7)
+    fig.suptitle(f"Sweep of {registry.title(spec.model)} ({spec.tendon} tendon): "
+                 f"{spec.amplitude_mm:g} mm, {spec.bandwidth_hz:g} Hz, {spec.force_N:g} N",
+                 fontsize=10)  # fmt: skip
+    files = [save_png(fig, out / "sweep_outputs.png")]
+    if spec.relative_step > 0:
+        sens = sensitivities(results.to_dict("records"), spec.relative_step)
+        fig, ax = plt.subplots(figsize=(6.4, 0.6 + 0.5 * len(names)), layout="constrained")
+        y = np.arange(len(names))
+        for k, (key, label, color) in enumerate((
+            ("stiffness_N_per_m", "K", "tab:blue"), ("damping_Ns_per_m", "B", "tab:orange"),
+            ("vaf_percent", "VAF", "tab:green"),
+        )):  # fmt: skip
+            ax.barh(y + (k - 1) * 0.25, [sens.get(n, {}).get(key, np.nan) for n in names],
+                    height=0.25, color=color, label=label)  # fmt: skip
+        ax.set_yticks(y, names)
+        ax.axvline(0.0, color="0.5", lw=0.8)
+        ax.set_xlabel(f"normalised sensitivity d ln(output) / d ln(p) (±{spec.relative_step:g})")
+        ax.legend(frameon=False, fontsize=7)
+        files.append(save_png(fig, out / "sensitivity.png"))
+    return files

@@ -228,3 +228,79 @@ class Model(abc.ABC):
 
 
 __all__ = ["ActivationConstants", "Model", "OperatingPoint", "PackedModel", "unit_of"]
+
+
+class FlatParameterFile:
+    """The TOML layout of a model whose parameter schema is one flat frozen dataclass::
+
+        format_version = 1
+        model = "NAME"
+        [parameters]
+        field = value ...
+
+    Mix into the schema (``class P(FlatParameterFile)`` beside ``@dataclass(frozen=True)``) and
+    set :attr:`MODEL_NAME`; :attr:`REQUIRE_ALL_KEYS` False lets a file leave fields at their
+    defaults. Errors are ``ValueError`` naming the source, the key and what is allowed.
+    """
+
+    MODEL_NAME: ClassVar[str] = ""
+    FORMAT_VERSION: ClassVar[int] = 1
+    REQUIRE_ALL_KEYS: ClassVar[bool] = True
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"format_version", "model", "parameters": {...}}`` (the TOML layout)."""
+        return {
+            "format_version": self.FORMAT_VERSION,
+            "model": self.MODEL_NAME,
+            "parameters": dataclasses.asdict(self),  # type: ignore[call-overload]
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "parameters") -> Any:
+        """Inverse of :meth:`to_dict`; unknown (or, if required, missing) keys raise
+        ``ValueError``."""
+        known = {"format_version", "model", "parameters"}
+        if set(data) - known:
+            raise ValueError(f"{source}: unknown key(s) {sorted(set(data) - known)}; allowed "
+                             f"{sorted(known)}")  # fmt: skip
+        if data.get("format_version", cls.FORMAT_VERSION) != cls.FORMAT_VERSION:
+            raise ValueError(f"{source}: format_version = {data.get('format_version')!r}; "
+                             f"allowed {cls.FORMAT_VERSION}")  # fmt: skip
+        if data.get("model") != cls.MODEL_NAME:
+            raise ValueError(f"{source}: model = {data.get('model')!r}; expected "
+                             f"{cls.MODEL_NAME!r}")  # fmt: skip
+        table = data.get("parameters")
+        if not isinstance(table, dict):
+            raise ValueError(f"{source}: missing table [parameters]")
+        names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+        bad = sorted(set(table) - set(names))
+        if bad:
+            raise ValueError(f"{source}: unknown key(s) {bad} in [parameters]; allowed {names}")
+        missing = sorted(set(names) - set(table))
+        if cls.REQUIRE_ALL_KEYS and missing:
+            raise ValueError(f"{source}: missing key(s) {missing} in [parameters]")
+        values = {
+            k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+            for k, v in table.items()
+        }
+        try:
+            return cls(**values)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{source}: {exc}") from None
+
+    def to_toml(self, path: Any) -> None:
+        """Write the set as TOML (atomic; floats round-trip exactly)."""
+        import tomli_w
+
+        from vexatlab._io import atomic_write_text
+
+        atomic_write_text(path, tomli_w.dumps(self.to_dict()))
+
+    @classmethod
+    def from_toml(cls, path: Any) -> Any:
+        """Read a set written by :meth:`to_toml`."""
+        import tomllib
+        from pathlib import Path
+
+        return cls.from_dict(tomllib.loads(Path(path).read_text(encoding="utf-8")), str(path))
+

@@ -75,14 +75,19 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from os import PathLike
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numba import njit
 
 from vexatlab.models import ModelError
-from vexatlab.models.contract import ActivationConstants, Model, OperatingPoint, PackedModel
+from vexatlab.models.contract import (
+    ActivationConstants,
+    FlatParameterFile,
+    Model,
+    OperatingPoint,
+    PackedModel,
+)
 
 # ---- packed constants ----------------------------------------------------------------------
 C_FMAX = 0  # F_max [N]
@@ -129,7 +134,6 @@ OUTPUT_NAMES = (
 )
 N_OUTPUTS = len(OUTPUT_NAMES)
 
-FORMAT_VERSION = 1
 MODEL_NAME = "ehtm"
 
 #: Force-balance tolerance of the initial state [F_max] (the muscle models' 1e-8).
@@ -174,7 +178,7 @@ _RANGES: tuple[tuple[str, float, bool, float, bool], ...] = (
 
 
 @dataclass(frozen=True)
-class EhtmParameters:
+class EhtmParameters(FlatParameterFile):
     """Parameters of the EHTM (SI units; symbols of Haeufle et al. 2014 in brackets).
 
     The defaults are the ``haeufle2014-mus01`` preset (:func:`haeufle2014_mus01`).
@@ -223,6 +227,9 @@ class EhtmParameters:
     minimum_activation : float
         In (0, 1), the floor of the activation (activity q) [1].
     """
+
+    MODEL_NAME: ClassVar[str] = MODEL_NAME
+
 
     name: str = "haeufle2014-mus01"
     max_isometric_force_N: float = 1420.0
@@ -307,61 +314,6 @@ class EhtmParameters:
     def replace(self, **changes: Any) -> EhtmParameters:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
-
-    def to_dict(self) -> dict[str, Any]:
-        """``{"format_version", "model", "parameters": {...}}`` (the TOML layout)."""
-        return {
-            "format_version": FORMAT_VERSION,
-            "model": MODEL_NAME,
-            "parameters": dataclasses.asdict(self),
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any], source: str = "parameters") -> EhtmParameters:
-        """Inverse of :meth:`to_dict`; unknown or missing keys raise ``ValueError``."""
-        known = {"format_version", "model", "parameters"}
-        if set(data) - known:
-            raise ValueError(f"{source}: unknown key(s) {sorted(set(data) - known)}; allowed "
-                             f"{sorted(known)}")  # fmt: skip
-        if data.get("format_version", FORMAT_VERSION) != FORMAT_VERSION:
-            raise ValueError(f"{source}: format_version = {data.get('format_version')!r}; "
-                             f"allowed {FORMAT_VERSION}")  # fmt: skip
-        if data.get("model") != MODEL_NAME:
-            raise ValueError(f"{source}: model = {data.get('model')!r}; expected {MODEL_NAME!r}")
-        table = data.get("parameters")
-        if not isinstance(table, dict):
-            raise ValueError(f"{source}: missing table [parameters]")
-        names = [f.name for f in dataclasses.fields(cls)]
-        bad = sorted(set(table) - set(names))
-        if bad:
-            raise ValueError(f"{source}: unknown key(s) {bad} in [parameters]; allowed {names}")
-        missing = sorted(set(names) - set(table))
-        if missing:
-            raise ValueError(f"{source}: missing key(s) {missing} in [parameters]")
-        values = {
-            k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
-            for k, v in table.items()
-        }
-        try:
-            return cls(**values)
-        except ValueError as exc:
-            raise ValueError(f"{source}: {exc}") from None
-
-    def to_toml(self, path: str | PathLike[str]) -> None:
-        """Write the set as TOML (atomic; floats round-trip exactly)."""
-        import tomli_w
-
-        from vexatlab._io import atomic_write_text
-
-        atomic_write_text(path, tomli_w.dumps(self.to_dict()))
-
-    @classmethod
-    def from_toml(cls, path: str | PathLike[str]) -> EhtmParameters:
-        """Read a set written by :meth:`to_toml`."""
-        import tomllib
-        from pathlib import Path
-
-        return cls.from_dict(tomllib.loads(Path(path).read_text(encoding="utf-8")), str(path))
 
 
 # ---- presets -------------------------------------------------------------------------------

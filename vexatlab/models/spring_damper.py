@@ -12,16 +12,14 @@ contract does not carry.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
-from os import PathLike
-from typing import Any
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
 
-from vexatlab.models.contract import Model, OperatingPoint, PackedModel
+from vexatlab.models.contract import FlatParameterFile, Model, OperatingPoint, PackedModel
 
 C_K = 0  # stiffness [N/m]
 C_B = 1  # damping [N s/m]
@@ -37,11 +35,10 @@ OUTPUT_NAMES = (
     "damper_force_N",
 )
 
-FORMAT_VERSION = 1
 
 
 @dataclass(frozen=True)
-class SpringDamperParameters:
+class SpringDamperParameters(FlatParameterFile):
     """Parameters of the spring-damper model (SI units).
 
     Attributes
@@ -57,6 +54,10 @@ class SpringDamperParameters:
     rest_length_m : float
         ℓ0 > 0, the path length at which the spring force is F0 [m].
     """
+
+    MODEL_NAME: ClassVar[str] = "spring-damper"
+    REQUIRE_ALL_KEYS: ClassVar[bool] = False  # a file may leave fields at defaults
+
 
     name: str = "spring-damper"
     stiffness_N_per_m: float = 3712.0
@@ -81,56 +82,6 @@ class SpringDamperParameters:
                     f"SpringDamperParameters.{key} = {v!r} is outside the allowed range "
                     f"{bracket}{lo}, inf)"
                 )
-
-    def to_dict(self) -> dict[str, Any]:
-        """``{"format_version", "model", "parameters": {...}}`` (the TOML layout)."""
-        return {
-            "format_version": FORMAT_VERSION,
-            "model": SpringDamper.name,
-            "parameters": dataclasses.asdict(self),
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any], source: str = "parameters") -> SpringDamperParameters:
-        """Inverse of :meth:`to_dict`; unknown or missing keys raise ``ValueError``."""
-        known = {"format_version", "model", "parameters"}
-        if set(data) - known:
-            raise ValueError(f"{source}: unknown key(s) {sorted(set(data) - known)}; allowed "
-                             f"{sorted(known)}")  # fmt: skip
-        if data.get("model") != SpringDamper.name:
-            raise ValueError(f"{source}: model = {data.get('model')!r}; expected "
-                             f"{SpringDamper.name!r}")  # fmt: skip
-        table = data.get("parameters")
-        if not isinstance(table, dict):
-            raise ValueError(f"{source}: missing table [parameters]")
-        names = [f.name for f in dataclasses.fields(cls)]
-        bad = sorted(set(table) - set(names))
-        if bad:
-            raise ValueError(f"{source}: unknown key(s) {bad} in [parameters]; allowed {names}")
-        values = {
-            k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
-            for k, v in table.items()
-        }
-        try:
-            return cls(**values)
-        except ValueError as exc:
-            raise ValueError(f"{source}: {exc}") from None
-
-    def to_toml(self, path: str | PathLike[str]) -> None:
-        """Write the set as TOML (atomic; floats round-trip exactly)."""
-        import tomli_w
-
-        from vexatlab._io import atomic_write_text
-
-        atomic_write_text(path, tomli_w.dumps(self.to_dict()))
-
-    @classmethod
-    def from_toml(cls, path: str | PathLike[str]) -> SpringDamperParameters:
-        """Read a set written by :meth:`to_toml`."""
-        import tomllib
-        from pathlib import Path
-
-        return cls.from_dict(tomllib.loads(Path(path).read_text(encoding="utf-8")), str(path))
 
 
 @njit(cache=True, _nrt=False)

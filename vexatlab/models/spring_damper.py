@@ -36,7 +36,6 @@ OUTPUT_NAMES = (
 )
 
 
-
 @dataclass(frozen=True)
 class SpringDamperParameters(FlatParameterFile):
     """Parameters of the spring-damper model (SI units).

@@ -24,37 +24,36 @@ def _fail(ctx: click.Context, message: str) -> NoReturn:
     raise AssertionError  # pragma: no cover
 
 
+def _columns(f):
+    """--input and --output, shared by sysid and sysid-ensemble."""
+    f = click.option("--output", "output_col", required=True,
+                     help="Column of the output y(t) (force).")(f)  # fmt: skip
+    return click.option("--input", "input_col", required=True,
+                        help="Column of the input x(t) (length).")(f)  # fmt: skip
+
+
+def _rate_and_units(f):
+    """--fs, --input-unit and --output-unit, shared by sysid and sysid-ensemble."""
+    f = click.option("--output-unit", type=click.Choice(sorted(OUTPUT_SCALE_TO_N)), default="N",
+                     show_default=True, help="Unit of the output column.")(f)  # fmt: skip
+    f = click.option("--input-unit", type=click.Choice(sorted(INPUT_SCALE_TO_M)), default="m",
+                     show_default=True, help="Unit of the input column.")(f)  # fmt: skip
+    return click.option(
+        "--fs", "fs_hz", type=float, default=None,
+        help="Sample rate in Hz (for a file without a time column; with one, it must agree).",
+    )(f)  # fmt: skip
+
+
 @click.command(name="sysid")
 @click.argument("recording", type=click.Path(dir_okay=False))
-@click.option("--input", "input_col", required=True, help="Column of the input x(t) (length).")
-@click.option("--output", "output_col", required=True, help="Column of the output y(t) (force).")
+@_columns
 @click.option(
     "--time-col",
     default=None,
     help="Column of sample times in s (default: time_s). With --fs too, the two rates must "
     "agree to 1e-6 relative.",
 )
-@click.option(
-    "--fs",
-    "fs_hz",
-    type=float,
-    default=None,
-    help="Sample rate in Hz (for a file without a time column; with one, it must agree).",
-)
-@click.option(
-    "--input-unit",
-    type=click.Choice(sorted(INPUT_SCALE_TO_M)),
-    default="m",
-    show_default=True,
-    help="Unit of the input column.",
-)
-@click.option(
-    "--output-unit",
-    type=click.Choice(sorted(OUTPUT_SCALE_TO_N)),
-    default="N",
-    show_default=True,
-    help="Unit of the output column.",
-)
+@_rate_and_units
 @click.option(
     "--velocity-col",
     default=None,
@@ -395,8 +394,7 @@ def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_
 
 @click.command(name="sysid-ensemble")
 @click.argument("recordings", type=click.Path(dir_okay=False))
-@click.option("--input", "input_col", required=True, help="Column of the input x(t) (length).")
-@click.option("--output", "output_col", required=True, help="Column of the output y(t) (force).")
+@_columns
 @click.option(
     "--realisation-col",
     required=True,
@@ -407,27 +405,7 @@ def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_
     default=None,
     help="Column of sample times in s (default: time_s); every realisation must share it.",
 )
-@click.option(
-    "--fs",
-    "fs_hz",
-    type=float,
-    default=None,
-    help="Sample rate in Hz (for a file without a time column; with one, it must agree).",
-)
-@click.option(
-    "--input-unit",
-    type=click.Choice(sorted(INPUT_SCALE_TO_M)),
-    default="m",
-    show_default=True,
-    help="Unit of the input column.",
-)
-@click.option(
-    "--output-unit",
-    type=click.Choice(sorted(OUTPUT_SCALE_TO_N)),
-    default="N",
-    show_default=True,
-    help="Unit of the output column.",
-)
+@_rate_and_units
 @click.option(
     "--velocity-col",
     default=None,

@@ -25,6 +25,7 @@ EXPERIMENTS: dict[str, str] = {
     "leonard-2010": "vexatlab.experiments.leonard_2010",
     "force-length": "vexatlab.experiments.force_length",
     "force-velocity": "vexatlab.experiments.force_velocity",
+    "ramp-impedance": "vexatlab.experiments.ramp_impedance",
 }
 MODELS = common.MODELS
 TENDONS = ("elastic", "rigid")
@@ -118,7 +119,8 @@ def command(
     """Run the benchmark experiment NAME into --out DIR.
 
     NAME is one of herzog-leonard-2002 (paper Figs 9, 17, 18), leonard-2010 (Fig. 10),
-    force-length (Fig. 12) or force-velocity (Fig. 11).
+    force-length (Fig. 12), force-velocity (Fig. 11) or ramp-impedance (K(t) and B(t) along
+    the Herzog & Leonard 9 mm/s active stretch by ensemble identification).
     """
     from vexatlab.experiments import common
 

@@ -40,8 +40,10 @@ PERTURBATION_BANDWIDTH_HZ = 35.0
 N_REALISATIONS, QUICK_REALISATIONS = 32, 12
 #: K, B pooled over +-WINDOW_S (a 40 ms window: smooth, still short against the 1 s ramp)
 WINDOW_S = 0.02
-#: where the identification is read: after the activation rise, to the record's end
+#: where the identification is read: after the activation rise, to the end taper
 IDENTIFY_FROM_S = 1.9
+#: cosine tapers of the perturbation at the record's start and end [s]
+TAPER_S = 0.2
 
 
 def trial_specs(
@@ -78,9 +80,9 @@ def perturbation(seed: int, n: int, rate_hz: float, rms_mm: float, bandwidth_hz:
     sos = butter(4, bandwidth_hz, fs=rate_hz, output="sos")
     x = sosfiltfilt(sos, rng.standard_normal(n))
     x *= rms_mm * 1e-3 / np.sqrt(np.mean(x**2))
-    # taper the first and last 0.2 s so the record starts and ends at rest
+    # taper the first and last TAPER_S so the record starts and ends at rest
     taper = np.ones(n)
-    k = int(0.2 * rate_hz)
+    k = int(TAPER_S * rate_hz)
     taper[:k] = taper[-k:][::-1] = 0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, k))
     x *= taper
     t = np.arange(n) / rate_hz
@@ -193,7 +195,8 @@ def _plot(ctx, courses, kp):
     for i, ((model, tendon), df) in enumerate(courses.items()):
         color = f"C{i}"
         label = f"{registry.title(model)} ({tendon})"
-        m = df["time_s"] >= IDENTIFY_FROM_S
+        # from the settled activation to the start of the perturbation's end taper
+        m = (df["time_s"] >= IDENTIFY_FROM_S) & (df["time_s"] <= df["time_s"].iloc[-1] - TAPER_S)
         t = df["time_s"][m]
         axes[0].plot(t, df["mean_force_N"][m], color=color, label=label)
         for ax, col, se in ((axes[1], "stiffness_N_per_m", "stiffness_se_N_per_m"),

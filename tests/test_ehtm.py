@@ -47,7 +47,7 @@ def _static_force(params, q, lp):
 
 def test_registered_with_its_contract():
     m = registry.get("ehtm")
-    assert registry.names()[-1] == "ehtm"  # appended: the other models keep their kind numbers
+    assert registry.kind("ehtm") == 3  # appended after the first three: they keep their numbers
     assert m.tendons == ("elastic",)
     assert m.state_names("elastic") == ("ce_length_m",)
     assert m.has_activation_dynamics and not m.has_analytic_jacobian

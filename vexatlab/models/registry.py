@@ -17,6 +17,7 @@ from typing import Any
 from numba import njit
 
 from vexatlab.models import ModelError
+from vexatlab.models import degroote2016 as _degroote2016
 from vexatlab.models import ehtm as _ehtm
 from vexatlab.models import hill as _hill
 from vexatlab.models import spring_damper as _spring_damper
@@ -31,6 +32,7 @@ MODELS: tuple[Model, ...] = (
     HILL,
     _spring_damper.MODEL,
     _ehtm.MODEL,
+    _degroote2016.MODEL,
 )
 
 #: Curve-cache slots that serve every registered model (one scratch array per trial).
@@ -49,6 +51,8 @@ def model_evaluate(kind, y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, o
         _spring_damper.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     elif kind == 3:
         _ehtm.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
+    elif kind == 4:
+        _degroote2016.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     else:
         return False
     return True
@@ -65,6 +69,9 @@ def model_jacobian(kind, y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfd
         return _spring_damper.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
     if kind == 3:
         return _ehtm.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
+    if kind == 4:
+        return _degroote2016.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp,
+                                      dfddlp)  # fmt: skip
     return False
 
 

@@ -18,6 +18,12 @@ same static equilibrium (``Model.initial_state``) and prints the differences.
 path (five cosines, 4-67 Hz, 1.6 mm peak-to-peak at most, zero velocity at t = 0), prescribed
 in OpenSim as a natural cubic spline through 4 kHz samples and given to vexatlab at 20 kHz:
 the RMS tendon-force difference as a fraction of the response RMS, and both wall times.
+
+Measured (OpenSim 4.6-2026-06-22-85aaf64, 2026-12-18, 2 cores shared with a CI run): static
+tendon force within 1.07e-9 relative (elastic; fibre length within 2.1e-13 m) and 3.3e-16
+(rigid) over the 25 points; trial RMS difference 0.0032 % (elastic) and 0.0019 % (rigid) of
+the response RMS (1.44 N, 1.82 N), wall time 0.29 s / 0.06 s here against 12.7 s / 14.6 s in
+OpenSim.
 """
 
 from __future__ import annotations

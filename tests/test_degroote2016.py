@@ -387,3 +387,21 @@ def test_impedance_outputs_are_the_linearised_tendon_force(tendon, damping):
             # the tendon alone: with the state held, ∂F_T/∂ℓ^P = 0 (F_T is the state)
         else:
             assert z_f == z_out and o["tendon_stiffness_N_per_m"] == math.inf
+
+
+def test_simulate_command_takes_the_preset_and_the_tendon(tmp_path):
+    """``vexatlab simulate --model degroote2016 --preset cat-soleus-kbr1994 --tendon rigid``:
+    a hold at the static force of that state."""
+    import pandas as pd
+
+    p = D.cat_soleus_kbr1994()
+    for tendon in ("elastic", "rigid"):
+        out = str(tmp_path / tendon)
+        args = ["simulate", "--model", "degroote2016", "--preset", "cat-soleus-kbr1994",
+                "--tendon", tendon, "--activation", "0.3", "--path-length-m", "0.073",
+                "--t-end", "0.05", "--out", out]  # fmt: skip
+        r = CliRunner().invoke(main, args)
+        assert r.exit_code == 0, r.output
+        f = pd.read_csv(f"{out}/trial.csv")["tendon_force_N"].to_numpy()
+        _, _, o = _static(p, tendon, 0.3, 0.073)
+        assert np.max(np.abs(f - o["tendon_force_N"])) <= 1e-6 * p.max_isometric_force_N

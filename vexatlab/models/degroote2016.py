@@ -8,21 +8,21 @@ Equations, with their source in ``opensim-org/opensim-core`` (commit 0435b08, fi
 ``OpenSim/Actuators/DeGrooteFregly2016Muscle.h`` / ``.cpp``, cited as ``.h``/``.cpp`` l. N);
 read there, written here from the equations:
 
-* active force-length (``.h`` l. 414-423, Gaussian-like term l. 901-908, constants b11..b43
+* active force-length (``.h`` l. 414-423, Gaussian-like term l. 901-907, constants b11..b43
   l. 950-961): f^L(ℓ̃) = Σ_i b1i exp(−½ (x − b2i)²/(b3i + b4i x)²) with
-  x = (ℓ̃ − 1)/s + 1 and s = ``active_force_width_scale`` (slope l. 430-441, 910-918, × 1/s);
+  x = (ℓ̃ − 1)/s + 1 and s = ``active_force_width_scale`` (slope l. 430-440, 910-918, × 1/s);
 * force-velocity (``.h`` l. 449-455, constants d1..d4 l. 989-992):
   f^V(ṽ) = d1 ln(d2 ṽ + d3 + √((d2 ṽ + d3)² + 1)) + d4, ṽ = ℓ̇^M/(v_max ℓo); its inverse
   (l. 460-466) ṽ = (sinh((f^V − d4)/d1) − d3)/d2;
-* passive force-length with OpenSim's offset (``.h`` l. 479-502, kPE = 4 l. 966,
+* passive force-length with OpenSim's offset (``.h`` l. 479-504, kPE = 4 l. 966,
   ℓ̃_min = 0.2 l. 994): f^PE(ℓ̃) = (exp(kPE (ℓ̃ − 1)/e0) − O)/(exp(kPE) − O),
   O = exp(kPE (ℓ̃_min − 1)/e0), e0 = ``passive_fiber_strain_at_one_norm_force`` (default 0.6,
   ``.cpp`` l. 78): zero at ℓ̃ = 0.2 (negative below) and 1 at ℓ̃ = 1 + e0;
-* tendon force-length (``.h`` l. 529-540, inverse l. 561-565, c1 = 0.2, c2 = 1, c3 = 0.2
+* tendon force-length (``.h`` l. 529-539, inverse l. 561-565, c1 = 0.2, c2 = 1, c3 = 0.2
   l. 970-979, kT l. 891-894): f^T(ℓ̃^T) = c1 exp(kT (ℓ̃^T − c2)) − c3 with
   kT = ln((1 + c3)/c1)/(1 + e^T_0 − c2), e^T_0 = ``tendon_strain_at_one_norm_force``
   (default 0.049, ``.cpp`` l. 79), so f^T(1) = 0 and f^T(1 + e^T_0) = 1;
-* fibre force (``.h`` l. 583-606): F^M = f_o (a f^L f^V + f^PE + β ṽ), β = ``fiber_damping``;
+* fibre force (``.h`` l. 583-605): F^M = f_o (a f^L f^V + f^PE + β ṽ), β = ``fiber_damping``;
 * constant-height pennation (``.cpp`` l. 286-297): h = ℓo sin α_o, ℓ^M = √(ℓ^M_AT² + h²),
   cos α = ℓ^M_AT/ℓ^M;
 * elastic tendon, explicit form (``.cpp`` l. 240-262 and 314-327): the state is the normalised

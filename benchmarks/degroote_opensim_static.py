@@ -246,8 +246,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "spec.json"
         path.write_text(json.dumps(spec))
-        proc = subprocess.run([args.opensim_python, __file__, "--worker", str(path)],
-                              capture_output=True, text=True, check=True)  # fmt: skip
+        # run in the temporary folder: OpenSim writes opensim.log into its working directory
+        proc = subprocess.run([args.opensim_python, str(Path(__file__).resolve()), "--worker",
+                               str(path)], capture_output=True, text=True, check=True,
+                              cwd=tmp)  # fmt: skip
     osim = json.loads(proc.stdout.strip().splitlines()[-1])
     print(f"OpenSim {osim['version']}; vexatlab degroote2016, preset cat-soleus-kbr1994")
     for tendon in ("elastic", "rigid"):

@@ -127,6 +127,26 @@ def _lookup(summary: pd.DataFrame, tendon: str, model: str, amp: float, bw: floa
     return sel.iloc[0]
 
 
+def _by_model(summary: pd.DataFrame, tendon: str) -> dict[str, pd.DataFrame]:
+    """The rows of one tendon grouped by model (file order kept), for repeated lookups."""
+    sub = summary[summary["tendon"] == tendon]
+    return {str(m): g for m, g in sub.groupby("model", sort=False)}
+
+
+def _lookup_grouped(
+    groups: dict[str, pd.DataFrame], model: str, amp: float, bw: float
+) -> pd.Series:
+    """:func:`_lookup` on :func:`_by_model`'s groups (the same first match, ~50x faster)."""
+    g = groups.get(model)
+    if g is None:
+        return pd.Series(dtype=float)
+    sel = g[np.isclose(g["amplitude_mm"].astype(float), amp)
+            & np.isclose(g["bandwidth_hz"].astype(float), bw)]  # fmt: skip
+    if sel.empty:
+        return pd.Series(dtype=float)
+    return sel.iloc[0]
+
+
 def _get(row: pd.Series, column: str) -> float:
     value = row.get(column, math.nan)
     return float(value) if value is not None and pd.notna(value) else math.nan
@@ -150,11 +170,13 @@ def table_cells(summary: pd.DataFrame, tendon: str) -> pd.DataFrame:
     if tendon not in pv.TENDONS:
         raise ValueError(f"tendon: got {tendon!r}, allowed values are {', '.join(pv.TENDONS)}")
     rows = []
+    groups = _by_model(summary, tendon)
+    columns = table_columns(summary)
     for block in pv.BLOCKS:
         for amp in pv.AMPLITUDES_MM:
-            for column in table_columns(summary):
+            for column in columns:
                 for bw in pv.BANDWIDTHS_HZ:
-                    row = _lookup(summary, tendon, column, amp, bw)
+                    row = _lookup_grouped(groups, column, amp, bw)
                     value = lo = hi = math.nan
                     if block == "D":
                         lo, hi = _get(row, "band_lo_hz"), _get(row, "band_hi_hz")

@@ -178,3 +178,30 @@ def test_write_paper_tables(tmp_path: Path) -> None:
 def test_table_cells_rejects_unknown_tendon() -> None:
     with pytest.raises(ValueError, match="tendon"):
         tb.table_cells(paper_summary(), "stiff")
+
+
+def test_grouped_lookup_equals_the_plain_lookup():
+    """The fast lookup of table_cells against the obviously-correct one, on a summary with
+    repeated and near-equal keys."""
+    import numpy as np
+    import pandas as pd
+
+    from reports import tables as tb
+
+    rng = np.random.default_rng(0)
+    rows = []
+    for tendon in ("elastic", "rigid"):
+        for model in ("vexat", "hill", "kirsch", "other"):
+            for amp in (0.4, 0.8, 1.6, 0.4 + 1e-12):
+                for bw in (15.0, 35.0, 90.0):
+                    rows.append({"tendon": tendon, "model": model, "amplitude_mm": amp,
+                                 "bandwidth_hz": bw, "norm_stiffness_per_mm": rng.random()})
+    summary = pd.DataFrame(rows).sample(frac=1.0, random_state=1).reset_index(drop=True)
+    for tendon in ("elastic", "rigid"):
+        groups = tb._by_model(summary, tendon)
+        for model in ("vexat", "hill", "kirsch", "other", "missing"):
+            for amp in (0.4, 0.8, 1.6):
+                for bw in (15.0, 35.0, 90.0, 60.0):
+                    fast = tb._lookup_grouped(groups, model, amp, bw)
+                    slow = tb._lookup(summary, tendon, model, amp, bw)
+                    assert fast.equals(slow), (tendon, model, amp, bw)

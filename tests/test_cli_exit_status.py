@@ -38,6 +38,13 @@ def recording(tmp_path_factory) -> Path:
     y = 3000.0 * x
     path.write_text("time_s,length_m,force_N\n" + "\n".join(
         f"{a:.6f},{b:.9e},{c:.9e}" for a, b, c in zip(t, x, y, strict=True)))  # fmt: skip
+    (path.parent / "ensemble.csv").write_text("r,time_s,length_m,force_N\n" + "\n".join(
+        f"{r},{a:.6f},{b:.9e},{3000 * b:.9e}" for r in range(4)
+        for a, b in zip(t[:200], x[200 * r : 200 * r + 200], strict=True)))  # fmt: skip
+    (path.parent / "sweep.toml").write_text(
+        'model = "spring-damper"\n[parameters]\n'
+        "stiffness_N_per_m = {min = 1000.0, max = 2000.0, n = 2}\n"
+    )
     return path
 
 
@@ -60,6 +67,13 @@ def _commands(out: Path, recording: Path) -> dict[str, list]:
         "muscle from-opensim": ["muscle", "from-opensim", FIXTURE_OSIM, "--muscle", "cat_soleus",
                                 "--out", toml],  # fmt: skip
         "models template": ["models", "template", "vexat", "--out", toml],
+        "compare": ["compare", "--models", "spring-damper", "--quick", "--no-progress",
+                    "--out", out],  # fmt: skip
+        "paper": ["paper", "--only", "leonard-2010", "--quick", "--no-progress", "--out", out],
+        "sweep": ["sweep", recording.parent / "sweep.toml", "--no-progress", "--out", out],
+        "sysid-ensemble": ["sysid-ensemble", recording.parent / "ensemble.csv", "--input",
+                           "length_m", "--output", "force_N", "--realisation-col", "r",
+                           "--out", out],  # fmt: skip
     }
 
 

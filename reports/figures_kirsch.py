@@ -501,6 +501,7 @@ def write_kirsch_figures(
     trials: pd.DataFrame,
     kirsch: KirschData | None = None,
     out_dir: str | os.PathLike[str] | None = None,
+    workers: int | None = None,
 ) -> list[Path]:
     """Write Figs. 5, 6, 16, 7 and 8 for a study directory.
 
@@ -515,6 +516,9 @@ def write_kirsch_figures(
         and 12 and the Fig. 9/10 whiskers. None: the figures have no Kirsch overlay.
     out_dir : path-like, optional
         Where the PNGs go (default ``study_dir``).
+    workers : int, optional
+        Processes that draw the figures in parallel (default: the CPU count; 1: in this
+        process).
 
     Returns
     -------
@@ -530,10 +534,45 @@ def write_kirsch_figures(
     wave_path = study / "waveforms.csv"
     waveforms = pd.read_csv(wave_path) if wave_path.is_file() else None
     traces = study / "traces"
-    return [
-        fig5_waveforms(waveforms, out / FIG_FILES["fig5"]),
-        fig_frequency_response(trials, traces, "elastic", out / FIG_FILES["fig6"], fig3),
-        fig_frequency_response(trials, traces, "rigid", out / FIG_FILES["fig16"], fig3),
-        fig7_stiffness_damping(trials, out / FIG_FILES["fig7"], fig12),
-        fig8_vaf_bars(summary, out / FIG_FILES["fig8"], points),
+    jobs = [
+        (fig5_waveforms, (waveforms, out / FIG_FILES["fig5"])),
+        (fig_frequency_response, (trials, traces, "elastic", out / FIG_FILES["fig6"], fig3)),
+        (fig_frequency_response, (trials, traces, "rigid", out / FIG_FILES["fig16"], fig3)),
+        (fig7_stiffness_damping, (trials, out / FIG_FILES["fig7"], fig12)),
+        (fig8_vaf_bars, (summary, out / FIG_FILES["fig8"], points)),
     ]
+    return _draw_all(jobs, workers)
+
+
+def _draw_all(jobs, workers: int | None) -> list[Path]:
+    """Run the figure functions, on ``workers`` processes when more than one (each figure
+    is independent, and drawing is most of a report's time); results in ``jobs`` order.
+
+    The figures are the same bytes either way: each is drawn by the same code from the same
+    data, and Agg's PNG output carries no time stamp.
+    """
+    import multiprocessing
+
+    if workers is None:
+        workers = DEFAULT_WORKERS if DEFAULT_WORKERS is not None else (os.cpu_count() or 1)
+    n = min(len(jobs), workers)
+    if n <= 1 or multiprocessing.get_start_method(allow_none=True) not in (None, "fork"):
+        return [f(*args) for f, args in jobs]
+    from concurrent.futures import ProcessPoolExecutor
+
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(max_workers=n, mp_context=context) as pool:
+        # the slowest first (Fig. 8's many panels, then Figs 6/16), so the workers finish
+        # together
+        order = sorted(range(len(jobs)), key=lambda i: _COST.get(jobs[i][0].__name__, 0),
+                       reverse=True)  # fmt: skip
+        futures = {i: pool.submit(jobs[i][0], *jobs[i][1]) for i in order}
+        return [futures[i].result() for i in range(len(jobs))]
+
+
+#: processes that draw a study's figures when the caller does not say (None: the CPU count)
+DEFAULT_WORKERS: int | None = None
+
+#: relative drawing time of the figure functions (measured on a full study)
+_COST = {"fig8_vaf_bars": 5, "fig_frequency_response": 4, "fig7_stiffness_damping": 2,
+         "fig5_waveforms": 1}  # fmt: skip

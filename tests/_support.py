@@ -20,4 +20,6 @@ def spy_legends(monkeypatch: pytest.MonkeyPatch) -> dict[str, set[str]]:
         return real(path, fig, **kwargs)
 
     monkeypatch.setattr(fk, "atomic_savefig", spy)
+    # the spy sees this process only: draw the figures here, not in worker processes
+    monkeypatch.setattr(fk, "DEFAULT_WORKERS", 1)
     return seen

@@ -124,3 +124,18 @@ def test_rmse_against_digitised_curve_inside_its_range() -> None:
     y = np.array([100.0, 2.0, 0.0, 100.0])  # bins outside 4..10 Hz are ignored
     assert fk._rmse(x, y, ref) == pytest.approx(1.0)
     assert np.isnan(fk._rmse(np.array([20.0]), np.array([1.0]), ref))
+
+
+def test_figures_drawn_in_parallel_are_the_same_bytes(study: Path, tmp_path: Path) -> None:
+    import hashlib
+
+    trials = read_trials(study / "trials.csv")
+    summary = summarise(trials)
+    kirsch = read_kirsch1994()
+    serial = fk.write_kirsch_figures(study, summary, trials, kirsch, out_dir=tmp_path / "1",
+                                     workers=1)  # fmt: skip
+    parallel = fk.write_kirsch_figures(study, summary, trials, kirsch, out_dir=tmp_path / "2",
+                                       workers=2)  # fmt: skip
+    assert [p.name for p in parallel] == [p.name for p in serial]
+    for a, b in zip(serial, parallel, strict=True):
+        assert hashlib.sha256(a.read_bytes()).digest() == hashlib.sha256(b.read_bytes()).digest()

@@ -86,8 +86,10 @@ class LazyGroup(click.Group):
 def main(debug: bool) -> None:
     """vexatlab: measure and compare the mechanical impedance of muscle models.
 
-    VEXAT and Hill musculotendon models, stochastic length perturbations, Welch
-    frequency responses, spring-damper fits (Millard, Franklin & Herzog, eLife 2023).
+    The VEXAT, Hill, EHTM and De Groote 2016 musculotendon models and any model you
+    register (`vexatlab models list`), stochastic length perturbations, Welch frequency
+    responses, impulse responses and spring-damper fits (Millard, Franklin & Herzog, eLife
+    2023), compared on the experimenters' protocols.
 
     Exit status: 0 all good; 2 bad input or an OS error (one line on stderr); 3 the run
     completed but some trials failed; 130 interrupted; 1 an internal error (a bug).

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -247,6 +247,31 @@ class FlatParameterFile:
     FORMAT_VERSION: ClassVar[int] = 1
     REQUIRE_ALL_KEYS: ClassVar[bool] = True
 
+    def check_ranges(self, ranges: Sequence[tuple[str, float, bool, float, bool]]) -> None:
+        """``ValueError`` naming the field, the value and the allowed range for the first of
+        ``ranges`` — (field, lo, lo_open, hi, hi_open) — whose value is not a finite number in
+        its range (call from ``__post_init__``)."""
+        import math
+
+        cls = type(self).__name__
+        name = getattr(self, "name", "")
+        if not isinstance(name, str):
+            raise ValueError(f"{cls}.name = {name!r}; allowed: a string")
+        for key, lo, lo_open, hi, hi_open in ranges:
+            v = getattr(self, key)
+            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            if ok:
+                ok = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+            if not ok:
+                left = "(" if lo_open else "["
+                right = ")" if hi_open else "]"
+                raise ValueError(f"{cls}.{key} = {v!r} is outside the allowed range "
+                                 f"{left}{lo}, {hi}{right}")  # fmt: skip
+
+    def replace(self, **changes: Any) -> Any:
+        """A copy with some fields changed (validated)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[type-var]
+
     def to_dict(self) -> dict[str, Any]:
         """``{"format_version", "model", "parameters": {...}}`` (the TOML layout)."""
         return {
@@ -303,4 +328,18 @@ class FlatParameterFile:
         from pathlib import Path
 
         return cls.from_dict(tomllib.loads(Path(path).read_text(encoding="utf-8")), str(path))
+
+
+def named_preset(presets: Mapping[str, Callable[[], Any]], name: str) -> Any:
+    """``presets[name]()``; ``ValueError`` naming the allowed presets for another name."""
+    if name not in presets:
+        raise ValueError(f"preset = {name!r}; allowed values: {', '.join(presets)}")
+    return presets[name]()
+
+
+def brent_root(fun: Callable[[float], float], lo: float, hi: float) -> float:
+    """The root of ``fun`` in the bracket [lo, hi] to machine precision (scipy's Brent)."""
+    from scipy.optimize import brentq
+
+    return float(brentq(fun, lo, hi, xtol=1e-15, rtol=4.0 * np.finfo(float).eps, maxiter=200))
 

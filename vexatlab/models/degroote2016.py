@@ -78,10 +78,9 @@ Ann. Biomed. Eng. 44(10):2922-2936.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
@@ -93,6 +92,8 @@ from vexatlab.models.contract import (
     Model,
     OperatingPoint,
     PackedModel,
+    brent_root,
+    named_preset,
 )
 
 MODEL_NAME = "degroote2016"
@@ -231,20 +232,7 @@ class DeGroote2016Parameters(FlatParameterFile):
     minimum_activation: float = 0.01
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str):
-            raise ValueError(f"DeGroote2016Parameters.name = {self.name!r}; allowed: a string")
-        for key, lo, lo_open, hi, hi_open in _RANGES:
-            v = getattr(self, key)
-            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            if ok:
-                ok = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
-            if not ok:
-                left = "(" if lo_open else "["
-                right = ")" if hi_open else "]"
-                raise ValueError(
-                    f"DeGroote2016Parameters.{key} = {v!r} is outside the allowed range "
-                    f"{left}{lo}, {hi}{right}"
-                )
+        self.check_ranges(_RANGES)
 
     @property
     def tendon_stiffness_parameter(self) -> float:
@@ -255,10 +243,6 @@ class DeGroote2016Parameters(FlatParameterFile):
     def fiber_width_m(self) -> float:
         """h = ℓo sin α_o, the constant fibre height [m]."""
         return self.optimal_fiber_length_m * math.sin(self.pennation_angle_at_optimal_rad)
-
-    def replace(self, **changes: Any) -> DeGroote2016Parameters:
-        """A copy with some fields changed (validated)."""
-        return dataclasses.replace(self, **changes)
 
 
 # ---- presets -------------------------------------------------------------------------------
@@ -316,9 +300,7 @@ PRESETS = {
 
 def preset(name: str) -> DeGroote2016Parameters:
     """A De Groote-Fregly preset by name (see :data:`PRESETS`)."""
-    if name not in PRESETS:
-        raise ValueError(f"preset = {name!r}; allowed values: {', '.join(PRESETS)}")
-    return PRESETS[name]()
+    return named_preset(PRESETS, name)
 
 
 # ---- curves (compiled; callable from Python) ------------------------------------------------
@@ -581,12 +563,6 @@ def outputs_at(params: DeGroote2016Parameters, tendon: str, activation: float, s
     return dy[1 : 1 + x.size].copy(), dict(zip(OUTPUT_NAMES, out.tolist(), strict=True))
 
 
-def _brentq(fun, lo: float, hi: float) -> float:
-    from scipy.optimize import brentq
-
-    return float(brentq(fun, lo, hi, xtol=1e-15, rtol=4.0 * np.finfo(float).eps, maxiter=200))
-
-
 class DeGroote2016(Model):
     """De Groote-Fregly 2016 (OpenSim ``DeGrooteFregly2016Muscle``); elastic tendon: one state,
     the normalised tendon force; rigid tendon: none."""
@@ -673,7 +649,7 @@ class DeGroote2016(Model):
                 if values[i] == 0.0:
                     roots.append(float(grid[i]))
                 elif values[i + 1] != 0.0:
-                    roots.append(_brentq(res, float(grid[i]), float(grid[i + 1])))
+                    roots.append(brent_root(res, float(grid[i]), float(grid[i + 1])))
             if not roots:
                 raise ModelError(
                     f"no De Groote 2016 equilibrium for activation {a:.6g}, path length "

@@ -72,10 +72,9 @@ changes great and small. bioRxiv 2024.07.26.605117 (the cat soleus EHTM cards).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
@@ -87,6 +86,8 @@ from vexatlab.models.contract import (
     Model,
     OperatingPoint,
     PackedModel,
+    brent_root,
+    named_preset,
 )
 
 # ---- packed constants ----------------------------------------------------------------------
@@ -256,20 +257,7 @@ class EhtmParameters(FlatParameterFile):
     minimum_activation: float = 1e-4
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str):
-            raise ValueError(f"EhtmParameters.name = {self.name!r}; allowed: a string")
-        for key, lo, lo_open, hi, hi_open in _RANGES:
-            v = getattr(self, key)
-            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            if ok:
-                ok = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
-            if not ok:
-                left = "(" if lo_open else "["
-                right = ")" if hi_open else "]"
-                raise ValueError(
-                    f"EhtmParameters.{key} = {v!r} is outside the allowed range "
-                    f"{left}{lo}, {hi}{right}"
-                )
+        self.check_ranges(_RANGES)
         # K_PEE divides by ℓ_opt (ΔW_des + 1 − L_PEE0): the PEE must be slack at the far end
         # of the descending limb's width, where its force is defined
         top = 1.0 + self.descending_width_norm
@@ -311,10 +299,6 @@ class EhtmParameters(FlatParameterFile):
         return nll, nu, k_nl, k_l
 
     # ---- TOML ----------------------------------------------------------------------------
-    def replace(self, **changes: Any) -> EhtmParameters:
-        """A copy with some fields changed (validated)."""
-        return dataclasses.replace(self, **changes)
-
 
 # ---- presets -------------------------------------------------------------------------------
 
@@ -406,9 +390,7 @@ PRESETS = {
 
 def preset(name: str) -> EhtmParameters:
     """An EHTM preset by name (see :data:`PRESETS`)."""
-    if name not in PRESETS:
-        raise ValueError(f"preset = {name!r}; allowed values: {', '.join(PRESETS)}")
-    return PRESETS[name]()
+    return named_preset(PRESETS, name)
 
 
 # ---- compiled kernels ----------------------------------------------------------------------
@@ -638,12 +620,6 @@ def see_length_m(params: EhtmParameters, force_N: float) -> float:
     return nll + (f - params.see_transition_force_N) / k_l
 
 
-def _brentq(fun, lo: float, hi: float) -> float:
-    from scipy.optimize import brentq
-
-    return float(brentq(fun, lo, hi, xtol=1e-15, rtol=4.0 * np.finfo(float).eps, maxiter=200))
-
-
 class Ehtm(Model):
     """The EHTM of Haeufle et al. (2014): CE, PEE, SEE and SDE; one state, ℓ_CE."""
 
@@ -740,7 +716,7 @@ class Ehtm(Model):
                 if values[i] == 0.0:
                     roots.append(float(grid[i]))
                 elif values[i + 1] != 0.0:
-                    roots.append(_brentq(res, float(grid[i]), float(grid[i + 1])))
+                    roots.append(brent_root(res, float(grid[i]), float(grid[i + 1])))
             if not roots:
                 raise ModelError(
                     f"no EHTM equilibrium for activity {q:.6g}, path length {lp:.9g} m: the "

@@ -72,6 +72,7 @@ def test_sampled_points_lie_in_their_ranges(tmp_path, method):
     (("n = 3}", "n = 1}"), "integer >= 2"),
     (("force_N = 5.0", "force_N = -5.0"), "protocol.force_N"),
     (("[sensitivity]", "[sensitivty]"), "unknown key"),
+    (("damping_Ns_per_m = {values", "force_offset_N = {values"), "is 0 in the base set"),
 ])  # fmt: skip
 def test_bad_sweep_files_name_the_field(tmp_path, edit, message):
     path = _spec(tmp_path, SPRING.replace(*edit))
@@ -151,3 +152,11 @@ def test_a_killed_dask_worker_loses_no_trial(tmp_path):
     assert [r["y"] for r in rows] == [float(i) ** 2 for i in range(12)]
     assert counts["total"] == counts["ok"] == 12 and counts["failed"] == 0
     assert len(list((tmp_path / "cache" / "trials").glob("*.json"))) == 12
+
+
+def test_a_worker_with_other_code_is_refused(tmp_path):
+    from tests._toy_trials import toy_trial
+    from vexatlab import study
+
+    with pytest.raises(RuntimeError, match="other code than the client"):
+        study._execute_batch(toy_trial, [("id", {"x": 1.0})], "not this code", False)

@@ -208,7 +208,19 @@ def _execute_batch(
     keep_arrays: bool,
 ) -> list[tuple[str, dict, dict]]:
     """Run a batch of trials (one task of a distributed executor) and return their rows and
-    arrays; the client stores them, so workers need no access to the cache folder."""
+    arrays; the client stores them, so workers need no access to the cache folder.
+
+    Raises
+    ------
+    RuntimeError
+        If this worker runs other code than the client (another vexatlab or library
+        version on a cluster node): its results would be cached under the client's ids.
+    """
+    if code_fingerprint() != code:
+        raise RuntimeError(
+            "this worker runs other code than the client (vexatlab source or library "
+            "versions differ); install the same versions on every worker"
+        )
     out = []
     for tid, spec in items:
         row, arrays = _run_one(run_trial, spec, tid, code)

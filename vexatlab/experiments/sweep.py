@@ -212,6 +212,10 @@ def load_spec(path: str | Path) -> SweepSpec:
             raise SweepError(f"{src}: [parameters] {name!r} is not a parameter of model "
                              f"{model!r}; allowed: {', '.join(allowed_names)}")  # fmt: skip
         ranges[name] = _range(src, name, rng, method)
+        if step > 0 and get_value(base_params, name) == 0.0:
+            raise SweepError(f"{src}: [parameters] {name!r} is 0 in the base set, so a relative "
+                             "step around it is undefined; set [sensitivity] relative_step = 0 "
+                             "or use a base set where it is not 0")  # fmt: skip
     spec = SweepSpec(src, model, tendon, base_file, amplitude, bandwidth, force, int(seed),
                      variant, method, int(n), int(sample_seed), step, ranges)  # fmt: skip
     total = len(points(spec)) + (1 + 2 * len(ranges) if step > 0 else 0)

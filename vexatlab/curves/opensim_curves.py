@@ -215,8 +215,13 @@ class ForceVelocityCurve:
         _require(self.isometric_slope > 1.0, cls, "isometric_slope", self.isometric_slope,
                  "(1, inf)")  # fmt: skip
         de, dne = self.eccentric_slope_at_vmax, self.eccentric_slope_near_vmax
-        _require(0.0 <= de < fmax - 1.0, cls, "eccentric_slope_at_vmax", de,
-                 f"[0, max_eccentric_velocity_force_multiplier - 1 = {fmax - 1.0!r})")
+        _require(
+            0.0 <= de < fmax - 1.0,
+            cls,
+            "eccentric_slope_at_vmax",
+            de,
+            f"[0, max_eccentric_velocity_force_multiplier - 1 = {fmax - 1.0!r})",
+        )
         _require(de <= dne < fmax - 1.0, cls, "eccentric_slope_near_vmax", dne,
                  f"[eccentric_slope_at_vmax = {de!r}, {fmax - 1.0!r})")  # fmt: skip
         for f in ("concentric_curviness", "eccentric_curviness"):

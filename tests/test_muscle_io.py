@@ -196,26 +196,51 @@ def test_fixture_written_by_opensim():
 def test_read_thelen_muscle_numbers():
     m = read_osim_muscle(FIXTURE, "thelen_muscle")
     assert m.type == "Thelen2003Muscle"
-    assert m.values == {
-        "max_isometric_force_N": 1500.0,
-        "optimal_fiber_length_m": 0.12,
-        "tendon_slack_length_m": 0.25,
-        "pennation_angle_rad": 0.2,
-        "max_contraction_velocity_lo_per_s": 10.0,
-        "activation_time_constant_s": 0.015,
-        "deactivation_time_constant_s": 0.05,
+    stated = {
+        "max_isometric_force": 1500.0,
+        "optimal_fiber_length": 0.12,
+        "tendon_slack_length": 0.25,
+        "pennation_angle_at_optimal": 0.2,
+        "max_contraction_velocity": 10.0,
+        "activation_time_constant": 0.015,
+        "deactivation_time_constant": 0.05,
     }
-    assert "GeometryPath" in m.unmapped and "min_control" in m.unmapped
-    p, _ = muscle_parameters_from_osim(FIXTURE, "thelen_muscle")
+    assert {k: m.values[k] for k in stated} == stated
+    # OpenSim omitted Thelen's curve properties: the class defaults (Thelen2003Muscle.cpp)
+    assert m.defaults_used["FmaxTendonStrain"] == 0.04
+    assert "GeometryPath" in m.ignored
+    assert "KshapeActive" in m.unmapped
+    # Thelen's closed-form curves have no model here: an error naming them, unless allowed
+    with pytest.raises(OsimError, match="KshapeActive = 0.45.*--allow-unmapped"):
+        muscle_parameters_from_osim(FIXTURE, "thelen_muscle")
+    p, rec = muscle_parameters_from_osim(FIXTURE, "thelen_muscle", allow_unmapped=True)
     assert p.architecture.optimal_fiber_length_m == 0.12
-    assert p.tendon == "elastic"
+    assert p.architecture.tendon_strain_at_one_norm_force == 0.04
+    assert p.tendon == "elastic" and "Flen" in rec.unmapped
 
 
-def test_osim_cat_soleus_reproduces_the_preset():
+def test_osim_cat_soleus_onto_vexat_keeps_the_architecture_only():
+    """Onto the VEXAT model a Millard muscle keeps its architecture; its curve properties are
+    unmapped (an error unless allowed) and the omitted tendon strain is OpenSim's default 0.049,
+    not the cat's 0.0458."""
+    with pytest.raises(OsimError, match="onto the vexat model.*ActiveForceLengthCurve"):
+        muscle_parameters_from_osim(FIXTURE, "cat_soleus", model="vexat")
+    p, m = muscle_parameters_from_osim(FIXTURE, "cat_soleus", model="vexat", allow_unmapped=True)
+    assert m.type == "Millard2012EquilibriumMuscle"
+    assert not any(k in m.defaults_used for k in ("max_isometric_force", "optimal_fiber_length"))
+    assert "ForceVelocityCurve/isometric_slope" in m.unmapped and "fiber_damping" in m.unmapped
+    assert p.architecture.tendon_strain_at_one_norm_force == 0.049
+    _same_model(p, cat_soleus().replace(tendon_strain_at_one_norm_force=0.049))
+
+
+def test_osim_cat_soleus_onto_hill_uses_opensim_curves():
     p, m = muscle_parameters_from_osim(FIXTURE, "cat_soleus")
-    assert m.type == "Millard2012EquilibriumMuscle" and not m.defaults_used
-    assert "ForceVelocityCurve/isometric_slope" in m.unmapped
-    _same_model(p, cat_soleus())
+    assert p.model == "hill" and p.opensim is not None and not m.unmapped
+    assert p.opensim.tendon_force_length.strain_at_one_norm_force == 0.049
+    assert p.architecture.tendon_strain_at_one_norm_force == 0.049
+    # OpenSim's force-velocity slope at zero velocity is its isometric_slope, 5 (the cat's 6.94)
+    assert p.curves["force_velocity"](0.0, der=1) == pytest.approx(5.0, rel=1e-12)
+    assert cat_soleus(model="hill").curves["force_velocity"](0.0, der=1) > 6.9
 
 
 def _edit(tmp_path: Path, old: str, new: str) -> Path:
@@ -242,19 +267,23 @@ def test_bad_osim_files(tmp_path):
     f = _edit(tmp_path, "<optimal_fiber_length>0.042857142857142858</optimal_fiber_length>", "")
     with pytest.raises(OsimError, match="has no <optimal_fiber_length>"):
         read_osim_muscle(f, "cat_soleus")
-    assert read_osim_muscle(f, "cat_soleus", use_opensim_defaults=True).defaults_used == {
-        "optimal_fiber_length": 0.1
-    }
+    used = read_osim_muscle(f, "cat_soleus", use_opensim_defaults=True).defaults_used
+    assert used["optimal_fiber_length"] == 0.1 and "max_isometric_force" not in used
     f = _edit(tmp_path, "<tendon_slack_length>0.030451127819548875<", "<tendon_slack_length>-0.03<")
     with pytest.raises(OsimError, match=r"tendon_slack_length = -0.03 m .*\(0, inf\)"):
         read_osim_muscle(f, "cat_soleus")
     f = _edit(tmp_path, "<max_isometric_force>1500<", "<max_isometric_force>lots<")
     with pytest.raises(OsimError, match="'lots' is not a number"):
         read_osim_muscle(f, "thelen_muscle")
-    g = _edit(tmp_path, "Thelen2003Muscle name", "DeGrooteFregly2016Muscle name")
-    g.write_text(g.read_text().replace("</Thelen2003Muscle>", "</DeGrooteFregly2016Muscle>"))
-    with pytest.raises(OsimError, match="is a DeGrooteFregly2016Muscle; supported"):
+    g = _edit(tmp_path, "Thelen2003Muscle name", "RigidTendonMuscle name")
+    g.write_text(g.read_text().replace("</Thelen2003Muscle>", "</RigidTendonMuscle>"))
+    with pytest.raises(OsimError, match="is a RigidTendonMuscle; supported"):
         read_osim_muscle(g, "thelen_muscle")
+    f = _edit(
+        tmp_path, "<max_contraction_velocity>10<", "<Kshape>3</Kshape><max_contraction_velocity>10<"
+    )
+    with pytest.raises(OsimError, match="property <Kshape> this reader does not know"):
+        read_osim_muscle(f, "thelen_muscle")
 
 
 def test_osim_tendon_strain_and_rigid_tendon_are_mapped(tmp_path):
@@ -267,8 +296,9 @@ def test_osim_tendon_strain_and_rigid_tendon_are_mapped(tmp_path):
     )
     p, m = muscle_parameters_from_osim(f, "cat_soleus")
     assert p.architecture.tendon_strain_at_one_norm_force == 0.06
+    assert p.opensim.tendon_force_length.strain_at_one_norm_force == 0.06
     assert p.tendon == "rigid" and m.ignore_tendon_compliance is True
-    assert "TendonForceLengthCurve/strain_at_one_norm_force" not in m.unmapped
+    assert m.values["TendonForceLengthCurve/strain_at_one_norm_force"] == 0.06
 
 
 def test_cli_from_opensim(tmp_path):
@@ -277,11 +307,12 @@ def test_cli_from_opensim(tmp_path):
         main, ["muscle", "from-opensim", str(FIXTURE), "--muscle", "cat_soleus", "--out", str(out)]
     )
     assert res.exit_code == 0, res.output
-    assert "unmapped ForceVelocityCurve/isometric_slope = 5" in res.output
-    _same_model(MuscleParameters.from_toml(out), cat_soleus())
+    assert "(hill model;" in res.output and "ignored  GeometryPath" in res.output
+    p = MuscleParameters.from_toml(out)
+    assert p.opensim is not None and p.opensim.fiber_damping == 0.1
     rec = json.loads(out.with_suffix(".json").read_text())
     assert len(rec["inputs"]["model_file"]["sha256"]) == 64
-    assert rec["mapping"]["mapped"]["max_isometric_force_N"] == CAT["max_isometric_force_N"]
+    assert rec["mapping"]["values"]["max_isometric_force"] == CAT["max_isometric_force_N"]
     res = CliRunner().invoke(
         main,
         [
@@ -295,3 +326,10 @@ def test_cli_from_opensim(tmp_path):
         ],
     )
     assert res.exit_code == 2 and "no muscle named 'x'" in res.output
+    res = CliRunner().invoke(
+        main,
+        ["muscle", "from-opensim", str(FIXTURE), "--muscle", "thelen_muscle", "--out",
+         str(tmp_path / "t.toml")],
+    )  # fmt: skip
+    assert res.exit_code == 2 and "KshapeActive" in res.output
+    assert not (tmp_path / "t.toml").exists()

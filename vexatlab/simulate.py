@@ -183,7 +183,7 @@ def build_problem(
     act = packed.activation
     problem = _sys.Problem(
         kind=registry.kind(model),
-        offset=1 if act is not None else 0,
+        offset=1 if packed.has_activation_state else 0,
         tau_act_s=act.activation_time_constant_s if act is not None else 1.0,
         tau_deact_s=act.deactivation_time_constant_s if act is not None else 1.0,
         min_activation=act.minimum_activation if act is not None else 0.0,
@@ -308,7 +308,7 @@ def simulate(
     lp, dlp = problem.path_length_m, problem.path_velocity_m_per_s
     u0 = float(excitation(float(t[0]))) if callable_exc else float(
         _sys.excitation_at(float(t[0]), problem.excitation))  # fmt: skip
-    has_activation = packed.activation is not None
+    has_activation = packed.has_activation_state
     a0 = min(max(u0, problem.min_activation), 1.0)
     if initial_state is None:
         x0 = spec.initial_state(params, packed, a0, float(lp[0]), float(dlp[0]), tendon)

@@ -1,8 +1,9 @@
 """`vexatlab muscle ...`: build a parameter set for your own muscle (issue 6).
 
 * ``muscle new`` — from the five architectural numbers and the paper's normalised defaults;
-* ``muscle from-opensim`` — from a Millard2012EquilibriumMuscle or Thelen2003Muscle in an
-  OpenSim ``.osim`` file.
+* ``muscle from-opensim`` — from a Millard2012EquilibriumMuscle, DeGrooteFregly2016Muscle (or,
+  with ``--allow-unmapped``, a Thelen2003Muscle) in an OpenSim ``.osim`` file;
+* ``muscle to-opensim`` — a Hill (OpenSim curves) or De Groote set as a one-muscle ``.osim``.
 
 Both write a TOML file that ``MuscleParameters.from_toml`` and every ``--params`` option load,
 plus a JSON record (``<out>.json``) of the inputs, what was mapped and what was not.
@@ -194,47 +195,66 @@ def new_cmd(
 )
 @click.option(
     "--model",
-    type=click.Choice(_MUSCLE_MODELS),
-    default="vexat",
-    show_default=True,
-    help="Normalised defaults of the VEXAT or the Hill set.",
+    type=click.Choice([*_MUSCLE_MODELS, "degroote2016"]),
+    default=None,
+    help="Model to import onto [default: the one that runs the OpenSim class faithfully: hill "
+    "for Millard2012EquilibriumMuscle, degroote2016 for DeGrooteFregly2016Muscle]. Another "
+    "model keeps only the architecture (every curve property is then unmapped).",
 )
 @click.option(
     "--use-opensim-defaults",
     is_flag=True,
     help="Fill architectural properties the file omits with OpenSim's class defaults.",
 )
+@click.option(
+    "--allow-unmapped",
+    is_flag=True,
+    help="Import even if some properties that change the simulation cannot be carried "
+    "(they are listed); without it, they are an error naming them.",
+)
 @_usage_errors
-def from_opensim_cmd(model_file, muscle, out, tendon, model, use_opensim_defaults) -> None:
-    """Read a Millard2012EquilibriumMuscle or Thelen2003Muscle from MODEL_FILE (.osim, plain
-    XML; no OpenSim needed) and map its properties onto a vexatlab parameter set."""
+def from_opensim_cmd(
+    model_file, muscle, out, tendon, model, use_opensim_defaults, allow_unmapped
+) -> None:
+    """Read a Millard2012EquilibriumMuscle, DeGrooteFregly2016Muscle or Thelen2003Muscle from
+    MODEL_FILE (.osim, plain XML; no OpenSim needed) and write the vexatlab parameter set that
+    runs it: every property that changes a simulation is carried, or named as an error."""
     from vexatlab.muscle_io import muscle_parameters_from_osim
     from vexatlab.provenance import file_record
 
     params, m = muscle_parameters_from_osim(
-        model_file, muscle, tendon=tendon, model=model, use_opensim_defaults=use_opensim_defaults
+        model_file,
+        muscle,
+        tendon=tendon,
+        model=model,
+        use_opensim_defaults=use_opensim_defaults,
+        allow_unmapped=allow_unmapped,
     )
+    model_name = registry.model_of(params) or model
     record = {
         "command": "muscle from-opensim",
         "inputs": {
             "model_file": file_record(model_file),
             "muscle": muscle,
-            "tendon": params.tendon,
-            "model": model,
+            "tendon": getattr(params, "tendon", tendon),
+            "model": model_name,
             "use_opensim_defaults": use_opensim_defaults,
+            "allow_unmapped": allow_unmapped,
         },
         "mapping": m.to_dict(),
     }
     json_path = _write(params, out, record)
     click.echo(
         f"muscle from-opensim: {muscle} ({m.type}, OpenSim document {m.opensim_version}) "
-        f"-> {out} ({json_path.name})"
+        f"-> {out} ({model_name} model; {json_path.name})"
     )
     for k, v in m.values.items():
-        click.echo(f"  mapped   {k} = {v!r}")
-    for k, v in m.defaults_used.items():
-        click.echo(f"  default  {k} = {v!r} (not in the file; OpenSim class default)")
+        origin = "default " if k in m.defaults_used else "mapped  "
+        if k not in m.unmapped:
+            click.echo(f"  {origin} {k} = {v!r}")
+    for k, v in m.ignored.items():
+        click.echo(f"  ignored  {k}: {v}")
     for k, v in m.unmapped.items():
-        click.echo(f"  unmapped {k} = {v}")
+        click.echo(f"  UNMAPPED {k} = {v} (not carried: --allow-unmapped)", err=True)
     for note in m.notes:
         click.echo(f"  note: {note}")

@@ -282,6 +282,16 @@ def _run(opts: dict) -> None:
     if opts["hill_fiber_damping"] is not None and "fiber_damping" not in spec.options:
         _fail(f"--hill-fiber-damping does not apply to model {model!r} (it has no fiber damping)")
     damping = _number("--hill-fiber-damping", opts["hill_fiber_damping"], 0.0)
+    own = getattr(params, "opensim", None)
+    if own is not None:
+        # an OpenSim muscle carries its own fibre damping; another value is not silently used
+        if damping is not None and damping != own.effective_fiber_damping:
+            _fail(
+                f"--hill-fiber-damping = {damping!r} differs from the parameter file's "
+                f"[opensim] fiber_damping = {own.fiber_damping!r} (effective "
+                f"{own.effective_fiber_damping!r}); edit the file to change it"
+            )
+        damping = own.effective_fiber_damping
     if damping is None:
         damping = 0.1 if tendon == "elastic" else 0.0
 

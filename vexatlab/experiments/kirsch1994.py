@@ -450,7 +450,11 @@ def run_trial_with(spec: Mapping[str, Any], params: Any) -> TrialResult:
     wave = wave_set.get(amp, bw)
     held = operating_point(model, params, tendon, spec["target_force_N"])
     path0_m, activation = held.path_length_m, held.excitation
-    damping = HILL_FIBER_DAMPING_ELASTIC if tendon == "elastic" else 0.0
+    own = getattr(params, "opensim", None)  # an OpenSim muscle runs with its own damping
+    if own is not None:
+        damping = own.effective_fiber_damping
+    else:
+        damping = HILL_FIBER_DAMPING_ELASTIC if tendon == "elastic" else 0.0
     initialiser = spec.get("vexat_initialiser", vs["vexat_initialiser"])
     if initialiser not in VEXAT_INITIALISERS:
         raise ValueError(

@@ -92,12 +92,21 @@ class PackedModel:
         Number of model states (activation excluded).
     activation : ActivationConstants or None
         The activation dynamics, or None for a model without them.
+    activation_dynamics : bool
+        False: the activation is the excitation clamped to [a_min, 1] (``activation`` then
+        gives only a_min; OpenSim's ``ignore_activation_dynamics``). Default True.
     """
 
     constants: np.ndarray
     curves: np.ndarray
     n_states: int
     activation: ActivationConstants | None
+    activation_dynamics: bool = True
+
+    @property
+    def has_activation_state(self) -> bool:
+        """Whether y[0] is an activation state."""
+        return self.activation is not None and self.activation_dynamics
 
 
 @dataclass(frozen=True)

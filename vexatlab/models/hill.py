@@ -134,9 +134,18 @@ def build_hill_system(params, tendon: str | None = None, fiber_damping: float = 
     c[H_H] = h
     c[H_BETA] = fiber_damping
     amin = float(params.activation.minimum_activation)
-    c[H_AMIN] = UNDAMPED_MINIMUM_ACTIVATION if fiber_damping == 0.0 else amin
-    c[H_LATMIN] = arch.minimum_fiber_length_along_tendon_m
-    c[H_LMIN] = arch.minimum_fiber_length_m
+    opensim = getattr(params, "opensim", None)
+    if opensim is None:
+        c[H_AMIN] = UNDAMPED_MINIMUM_ACTIVATION if fiber_damping == 0.0 else amin
+        c[H_LATMIN] = arch.minimum_fiber_length_along_tendon_m
+        c[H_LMIN] = arch.minimum_fiber_length_m
+    else:
+        # an OpenSim muscle keeps its own minimum activation, and OpenSim's fibre-length clamp
+        # (the kernel clamps the along-tendon length at 1.5 * H_LATMIN)
+        c[H_AMIN] = amin
+        lmin, lat_min = opensim.minimum_fiber_length_m(lo, float(arch.pennation_angle_rad))
+        c[H_LATMIN] = lat_min / 1.5
+        c[H_LMIN] = lmin
     c[H_ELASTIC] = 1.0 if elastic else 0.0
     c[H_TAUA] = params.activation.activation_time_constant_s
     c[H_TAUD] = params.activation.deactivation_time_constant_s
@@ -344,7 +353,12 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs, o
     dfAT = df * cosA
     if elastic:
         kt = fiso * kft / lts
-        zm = 1.0 / (1.0 / complex(kfAT, dfAT) + 1.0 / complex(kt, 0.0))
+        if kt == 0.0 or (kfAT == 0.0 and dfAT == 0.0):
+            # a slack tendon (f^T' = 0 below slack) or a fibre with no impedance: the series
+            # impedance is 0, not a division by zero
+            zm = complex(0.0, 0.0)
+        else:
+            zm = 1.0 / (1.0 / complex(kfAT, dfAT) + 1.0 / complex(kt, 0.0))
         km = zm.real
         dm = zm.imag
     else:

@@ -10,6 +10,7 @@ both (a new model that shares nothing with them is one module, like
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -168,10 +169,31 @@ class Hill(MuscleModel):
     def state_names(self, tendon: str) -> tuple[str, ...]:
         return self._state_names[tendon]
 
+    def check_parameters(self, params, tendon: str) -> None:
+        super().check_parameters(params, tendon)
+        if params.opensim is not None and tendon != params.tendon:
+            raise ValueError(
+                f"{params.name}: an OpenSim muscle's curves depend on its tendon model (OpenSim "
+                f"updates them when it finalises the muscle); this set is for the "
+                f"{params.tendon} tendon, not {tendon!r} (import it again with --tendon {tendon})"
+            )
+
+    def effective_fiber_damping(self, params, options: dict[str, float]) -> float:
+        """β the set runs with: an OpenSim muscle's own ``fiber_damping`` (OpenSim's rule:
+        below 0.001 it is 0), else the ``fiber_damping`` option (the protocol's)."""
+        if params.opensim is not None:
+            return params.opensim.effective_fiber_damping
+        return self.resolve_options(options)["fiber_damping"]
+
     def pack(self, params, tendon: str, **options: float) -> PackedModel:
-        opts = self.resolve_options(options)
-        system = _hill.build_hill_system(params, tendon, opts["fiber_damping"])
-        return self._packed(system, _hill.H_TAUA, _hill.H_TAUD, _hill.H_AMIN)
+        self.resolve_options(options)
+        damping = self.effective_fiber_damping(params, options)
+        system = _hill.build_hill_system(params, tendon, damping)
+        packed = self._packed(system, _hill.H_TAUA, _hill.H_TAUD, _hill.H_AMIN)
+        if params.opensim is not None and params.opensim.ignore_activation_dynamics:
+            # OpenSim's ignore_activation_dynamics: the activation is the clamped excitation
+            packed = dataclasses.replace(packed, activation_dynamics=False)
+        return packed
 
     def initial_state(self, params, packed, activation, path_length_m, path_velocity_m_per_s,
                       tendon):  # fmt: skip

@@ -1,41 +1,44 @@
 """OpenSim ``.osim`` muscle reader (plain XML with the standard library; no OpenSim needed).
 
-Reads a ``Millard2012EquilibriumMuscle`` or ``Thelen2003Muscle`` element (OpenSim 4 schema:
-``OpenSimDocument/Model/ForceSet/objects/<Type name="...">``) and maps its properties onto a
-vexatlab parameter set built from the five architectural numbers
-(:func:`vexatlab.fitting.architecture.muscle_from_architecture`):
+Reads one muscle of an OpenSim 4 model (``OpenSimDocument/Model/ForceSet/objects/<Type
+name="...">``) and turns it into a vexatlab parameter set, carrying every property that changes a
+simulation:
 
-=================================  ==========================================
-OpenSim property                   vexatlab field
-=================================  ==========================================
-``max_isometric_force`` [N]        ``architecture.max_isometric_force_N``
-``optimal_fiber_length`` [m]       ``architecture.optimal_fiber_length_m``
-``tendon_slack_length`` [m]        ``architecture.tendon_slack_length_m``
-``pennation_angle_at_optimal``     ``architecture.pennation_angle_rad``
-``max_contraction_velocity``       ``architecture.max_contraction_velocity_lo_per_s``
-``activation_time_constant`` [s]   ``activation.activation_time_constant_s``
-``deactivation_time_constant`` [s] ``activation.deactivation_time_constant_s``
-tendon strain at f_o (Millard:     ``architecture.tendon_strain_at_one_norm_force``
-``TendonForceLengthCurve/
-strain_at_one_norm_force``;
-Thelen: ``FmaxTendonStrain``)
-``ignore_tendon_compliance``       tendon model (true → rigid)
-=================================  ==========================================
+``Millard2012EquilibriumMuscle`` -> the ``hill`` model with an ``[opensim]`` table
+    (:class:`vexatlab.params.opensim.OpenSimMillard`): OpenSim's four curve families built from
+    the file's curve properties (OpenSim's class defaults where the file omits them, e.g. the
+    tendon strain 0.049), ``fiber_damping``, ``minimum_activation``,
+    ``ignore_activation_dynamics``, ``maximum_pennation_angle``, the architecture and the
+    activation time constants.
+``DeGrooteFregly2016Muscle`` -> the ``degroote2016`` model
+    (:class:`vexatlab.models.degroote2016.DeGroote2016Parameters`), property for property.
+``Thelen2003Muscle`` -> not imported faithfully: its curves are Thelen's closed-form
+    exponentials and Gaussian, and no registered model runs them (the Hill kernel evaluates
+    quintic Bézier curves only, and a Bézier fit would be an approximation presented as the
+    muscle). It is an error naming the curve properties; ``allow_unmapped=True``
+    (``--allow-unmapped``) imports the architecture onto the cat soleus curves, recorded as such.
 
-Everything else (curve shapes, fibre damping, minimum activation, paths, ...) cannot be mapped
-onto the VEXAT model's normalised curves; it is listed in :attr:`OpenSimMuscle.unmapped`.
+Every property of the muscle element is accounted for: *mapped* (carried into the set),
+*ignored* with the reason (the muscle's path, which vexatlab prescribes; initial-state guesses,
+since every vexatlab trial starts from the static equilibrium; the actuator's optimal force), or
+*unmapped*: a property with no vexatlab counterpart whose value would change the simulation
+(e.g. ``appliesForce`` false, ``ignore_passive_fiber_force`` true, a ``max_control`` below 1, or
+any curve property imported onto the VEXAT model). Unmapped properties are an error naming them,
+unless ``allow_unmapped=True``; then they are listed in the record.
 
 OpenSim omits properties that equal the class default when it prints a model. The five
-architectural properties are required unless ``use_opensim_defaults=True``, in which case the
-OpenSim class defaults are filled in (and reported); the activation time constants always fall
-back to the class defaults.
+architectural properties are required unless ``use_opensim_defaults=True``; every other
+property falls back to the OpenSim class default, reported in :attr:`OpenSimMuscle.defaults_used`.
 
 References
 ----------
 Millard M., Uchida T., Seth A., Delp S. L. (2013) Flexing computational muscle: modeling and
 simulation of musculotendon dynamics. J. Biomech. Eng. 135:021005.
+De Groote F., Kinney A. L., Rao A. V., Fregly B. J. (2016) Evaluation of direct collocation
+optimal control problem formulations for solving the muscle redundancy problem. Ann. Biomed.
+Eng. 44:2922-2936.
 Thelen D. G. (2003) Adjustment of muscle mechanics model parameters to simulate dynamic
-contractions in older adults. J. Biomech. Eng. 125:70–77.
+contractions in older adults. J. Biomech. Eng. 125:70-77.
 Seth A. et al. (2018) OpenSim: simulating musculoskeletal dynamics and neuromuscular control to
 study human and animal movement. PLoS Comput. Biol. 14:e1006223.
 """
@@ -47,9 +50,12 @@ import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 __all__ = [
     "ARCHITECTURE_PROPERTIES",
+    "CLASS_DEFAULTS",
+    "NATIVE_MODEL",
     "SUPPORTED_TYPES",
     "OpenSimMuscle",
     "OsimError",
@@ -58,19 +64,24 @@ __all__ = [
     "read_osim_muscle",
 ]
 
-SUPPORTED_TYPES = ("Millard2012EquilibriumMuscle", "Thelen2003Muscle")
-#: Every OpenSim muscle class name we recognise as "a muscle" (for clearer errors).
+SUPPORTED_TYPES = ("Millard2012EquilibriumMuscle", "DeGrooteFregly2016Muscle", "Thelen2003Muscle")
+#: Every other OpenSim muscle class name we recognise as "a muscle" (for clearer errors).
 _OTHER_MUSCLE_TYPES = (
     "Millard2012AccelerationMuscle",
-    "DeGrooteFregly2016Muscle",
     "Schutte1993Muscle_Deprecated",
     "Delp1990Muscle_Deprecated",
     "RigidTendonMuscle",
     "McKibbenActuator",
     "Thelen2003Muscle_Deprecated",
 )
+#: The registered model that runs each class faithfully (None: no model does).
+NATIVE_MODEL = {
+    "Millard2012EquilibriumMuscle": "hill",
+    "DeGrooteFregly2016Muscle": "degroote2016",
+    "Thelen2003Muscle": None,
+}
 
-#: OpenSim property -> (vexatlab argument, unit, allowed-range text)
+#: OpenSim property -> (vexatlab architecture argument, unit)
 ARCHITECTURE_PROPERTIES = {
     "max_isometric_force": ("max_isometric_force_N", "N"),
     "optimal_fiber_length": ("optimal_fiber_length_m", "m"),
@@ -78,31 +89,79 @@ ARCHITECTURE_PROPERTIES = {
     "pennation_angle_at_optimal": ("pennation_angle_rad", "rad"),
     "max_contraction_velocity": ("max_contraction_velocity_lo_per_s", "optimal fiber lengths/s"),
 }
-ACTIVATION_PROPERTIES = {
-    "activation_time_constant": ("activation_time_constant_s", "s"),
-    "deactivation_time_constant": ("deactivation_time_constant_s", "s"),
+_MUSCLE_DEFAULTS = {  # Muscle.cpp l. 150-156
+    "max_isometric_force": 1000.0,
+    "optimal_fiber_length": 0.1,
+    "tendon_slack_length": 0.2,
+    "pennation_angle_at_optimal": 0.0,
+    "max_contraction_velocity": 10.0,
+    "ignore_tendon_compliance": False,
+    "ignore_activation_dynamics": False,
 }
-#: OpenSim 4 class defaults of the properties above (Muscle / the two concrete classes).
-OPENSIM_DEFAULTS = {
-    "Millard2012EquilibriumMuscle": {
-        "max_isometric_force": 1000.0,
-        "optimal_fiber_length": 0.1,
-        "tendon_slack_length": 0.2,
-        "pennation_angle_at_optimal": 0.0,
-        "max_contraction_velocity": 10.0,
+#: OpenSim 4.6 class defaults of the scalar properties (opensim-core commit 0435b08).
+CLASS_DEFAULTS: dict[str, dict[str, Any]] = {
+    "Millard2012EquilibriumMuscle": {  # Millard2012EquilibriumMuscle.cpp l. 257-265
+        **_MUSCLE_DEFAULTS,
+        "fiber_damping": 0.1,
         "activation_time_constant": 0.01,
         "deactivation_time_constant": 0.04,
+        "minimum_activation": 0.01,
+        "maximum_pennation_angle": math.acos(0.1),
     },
-    "Thelen2003Muscle": {
-        "max_isometric_force": 1000.0,
-        "optimal_fiber_length": 0.1,
-        "tendon_slack_length": 0.2,
-        "pennation_angle_at_optimal": 0.0,
-        "max_contraction_velocity": 10.0,
+    "DeGrooteFregly2016Muscle": {  # DeGrooteFregly2016Muscle.cpp l. 72-82
+        **_MUSCLE_DEFAULTS,
+        "activation_time_constant": 0.015,
+        "deactivation_time_constant": 0.06,
+        "active_force_width_scale": 1.0,
+        "fiber_damping": 0.0,
+        "passive_fiber_strain_at_one_norm_force": 0.6,
+        "tendon_strain_at_one_norm_force": 0.049,
+        "ignore_passive_fiber_force": False,
+        "tendon_compliance_dynamics_mode": "explicit",
+        "activation_dynamics_smoothing": 0.1,
+    },
+    "Thelen2003Muscle": {  # Thelen2003Muscle.cpp l. 179-190
+        **_MUSCLE_DEFAULTS,
+        "FmaxTendonStrain": 0.04,
+        "FmaxMuscleStrain": 0.6,
+        "KshapeActive": 0.45,
+        "KshapePassive": 5.0,
+        "Af": 0.25,
+        "Flen": 1.4,
+        "fv_linear_extrap_threshold": 0.95,
+        "maximum_pennation_angle": math.acos(0.1),
         "activation_time_constant": 0.015,
         "deactivation_time_constant": 0.05,
+        "minimum_activation": 0.01,
     },
 }
+#: Properties that do not change a vexatlab trial, with the reason.
+IGNORED = {
+    "GeometryPath": "the muscle's path: vexatlab prescribes the path length",
+    "path": "the muscle's path: vexatlab prescribes the path length",
+    "components": "sub-components: none is used by a prescribed-path trial",
+    "optimal_force": "the actuator's optimal force: a muscle's force is f_o times its curves",
+    "default_activation": "an initial-state guess: every vexatlab trial starts from the static "
+    "equilibrium at its excitation",
+    "default_fiber_length": "an initial-state guess: every vexatlab trial starts from the static "
+    "equilibrium at its excitation",
+    "default_normalized_tendon_force": "an initial-state guess: every vexatlab trial starts from "
+    "the static equilibrium at its excitation",
+    "tendon_compliance_dynamics_mode": "explicit or implicit: the same equations, solved in a "
+    "different form",
+}
+_THELEN_CURVES = ("FmaxTendonStrain", "FmaxMuscleStrain", "KshapeActive", "KshapePassive", "Af",
+                  "Flen", "fv_linear_extrap_threshold")  # fmt: skip
+#: Scalar properties only the class's own model runs (unmapped onto another model).
+_MODEL_SPECIFIC = (
+    "fiber_damping",
+    "minimum_activation",
+    "maximum_pennation_angle",
+    "active_force_width_scale",
+    "passive_fiber_strain_at_one_norm_force",
+)
+_MILLARD_CURVES = ("ActiveForceLengthCurve", "ForceVelocityCurve", "FiberForceLengthCurve",
+                   "TendonForceLengthCurve")  # fmt: skip
 
 
 class OsimError(ValueError):
@@ -111,7 +170,7 @@ class OsimError(ValueError):
 
 @dataclass(frozen=True)
 class OpenSimMuscle:
-    """One muscle read from an ``.osim`` file.
+    """One muscle read from an ``.osim`` file, and how each of its properties was used.
 
     Attributes
     ----------
@@ -122,24 +181,32 @@ class OpenSimMuscle:
     opensim_version : str
         ``OpenSimDocument`` ``Version`` attribute (e.g. ``"40600"``).
     values : dict
-        vexatlab argument name -> value, for every mapped property.
+        OpenSim property -> value (numbers, booleans, strings) of every scalar property, from
+        the file or the class default; curve properties as ``"Curve/property"``.
     defaults_used : dict
         OpenSim property -> class default filled in because the file omits it.
-    ignore_tendon_compliance : bool or None
-        As stated in the file (None if absent, i.e. the OpenSim default false).
+    ignored : dict
+        OpenSim property -> why it does not change a vexatlab trial.
     unmapped : dict
-        OpenSim property -> text value for every property that has no vexatlab counterpart.
+        OpenSim property -> text value, for each property that would change the simulation
+        and that the chosen vexatlab model cannot carry.
+    notes : tuple of str
+        Departures and OpenSim's own parameter updates, in words.
     """
 
     name: str
     type: str
     source: str
     opensim_version: str
-    values: dict[str, float]
-    defaults_used: dict[str, float] = field(default_factory=dict)
-    ignore_tendon_compliance: bool | None = None
+    values: dict[str, Any]
+    defaults_used: dict[str, Any] = field(default_factory=dict)
+    ignored: dict[str, str] = field(default_factory=dict)
     unmapped: dict[str, str] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+
+    @property
+    def ignore_tendon_compliance(self) -> bool:
+        return bool(self.values["ignore_tendon_compliance"])
 
     def to_dict(self) -> dict:
         return {
@@ -147,9 +214,9 @@ class OpenSimMuscle:
             "type": self.type,
             "source": self.source,
             "opensim_version": self.opensim_version,
-            "mapped": dict(self.values),
+            "values": dict(self.values),
             "defaults_used": dict(self.defaults_used),
-            "ignore_tendon_compliance": self.ignore_tendon_compliance,
+            "ignored": dict(self.ignored),
             "unmapped": dict(self.unmapped),
             "notes": list(self.notes),
         }
@@ -211,18 +278,23 @@ def list_muscles(path: str | os.PathLike) -> list[tuple[str, str]]:
     return [(el.get("name"), el.tag) for el in _muscle_elements(_parse(path))]  # type: ignore[misc]
 
 
-def _number(el: ET.Element, prop: str, muscle: str, src: str) -> float | None:
-    child = el.find(prop)
-    if child is None:
-        return None
-    text = (child.text or "").strip()
-    try:
-        value = float(text)
-    except ValueError:
-        raise OsimError(f"{src}: muscle {muscle!r}: <{prop}> = {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise OsimError(f"{src}: muscle {muscle!r}: <{prop}> = {text!r} is not finite")
-    return value
+def _scalar(el: ET.Element, prop: str, default: Any, muscle: str, src: str) -> Any:
+    """The text of <prop> parsed like the default (float, bool or str)."""
+    text = (el.text or "").strip()
+    where = f"{src}: muscle {muscle!r}: <{prop}> = {text!r}"
+    if isinstance(default, bool):
+        if text.lower() not in ("true", "false"):
+            raise OsimError(f"{where}; allowed true or false")
+        return text.lower() == "true"
+    if isinstance(default, float):
+        try:
+            value = float(text)
+        except ValueError:
+            raise OsimError(f"{where} is not a number") from None
+        if not math.isfinite(value):
+            raise OsimError(f"{where} is not finite")
+        return value
+    return text
 
 
 def _check_range(prop: str, value: float, muscle: str, src: str) -> None:
@@ -233,32 +305,34 @@ def _check_range(prop: str, value: float, muscle: str, src: str) -> None:
                 "outside the allowed range [0, pi/2)"
             )
         return
-    if not value > 0.0:
-        unit = {**ARCHITECTURE_PROPERTIES, **ACTIVATION_PROPERTIES}[prop][1]
-        raise OsimError(
-            f"{src}: muscle {muscle!r}: {prop} = {value!r} {unit} is outside the allowed "
-            "range (0, inf)"
-        )
+    if prop in ARCHITECTURE_PROPERTIES or prop.endswith("time_constant"):
+        if not value > 0.0:
+            unit = ARCHITECTURE_PROPERTIES.get(prop, (None, "s"))[1]
+            raise OsimError(
+                f"{src}: muscle {muscle!r}: {prop} = {value!r} {unit} is outside the allowed "
+                "range (0, inf)"
+            )
 
 
-def _flatten_unmapped(el: ET.Element, mapped: set[str], prefix: str = "") -> dict[str, str]:
-    out: dict[str, str] = {}
-    for child in el:
-        if not isinstance(child.tag, str):
-            continue  # comments
-        key = f"{prefix}{child.tag}"
-        if not prefix and child.tag in mapped:
-            continue
-        if child.tag == "GeometryPath":
-            out[key] = "(muscle path: not used, vexatlab prescribes the path length)"
-            continue
-        if len(child):
-            out.update(_flatten_unmapped(child, mapped, prefix=f"{key}/"))
-        else:
-            text = (child.text or "").strip()
-            if prefix and f"{prefix}{child.tag}" in mapped:
-                continue
-            out[key] = text if text else "(all properties at their OpenSim defaults)"
+def _curve_properties(el: ET.Element, curve: str, muscle: str, src: str) -> dict[str, float]:
+    """The properties a Millard curve element states (OpenSim omits those at their default)."""
+    from vexatlab.params.opensim import CURVE_TABLES
+
+    cls = CURVE_TABLES[curve][1]
+    names = set(cls.__dataclass_fields__)
+    child = el.find(curve)
+    out: dict[str, float] = {}
+    if child is None:
+        return out
+    for prop in child:
+        if not isinstance(prop.tag, str):
+            continue  # a comment
+        if prop.tag not in names:
+            raise OsimError(
+                f"{src}: muscle {muscle!r}: <{curve}> has a property <{prop.tag}> that OpenSim's "
+                f"{curve} does not have; allowed {sorted(names)}"
+            )
+        out[prop.tag] = _scalar(prop, prop.tag, 0.0, muscle, src)
     return out
 
 
@@ -277,11 +351,19 @@ def read_osim_muscle(
         Fill architectural properties the file omits with the OpenSim class defaults instead
         of raising.
 
+    Returns
+    -------
+    OpenSimMuscle
+        Every scalar property (the file's value or the class default), each curve property
+        the file states, the properties that are ignored and why, and those that no vexatlab
+        model can carry for this class (``unmapped``; Thelen's curve properties).
+
     Raises
     ------
     OsimError
         (a ``ValueError``) not XML, not an OpenSim document, no such muscle, an unsupported
-        muscle class, a missing or non-numeric property, or a value out of range.
+        muscle class, a missing or malformed property, a value out of range, or a property
+        this class does not have.
     """
     src = str(path)
     root = _parse(path)
@@ -297,68 +379,59 @@ def read_osim_muscle(
         raise OsimError(
             f"{src}: muscle {muscle!r} is a {el.tag}; supported types: {', '.join(SUPPORTED_TYPES)}"
         )
-    defaults = OPENSIM_DEFAULTS[el.tag]
-    values: dict[str, float] = {}
-    used: dict[str, float] = {}
-    for prop, (arg, _unit) in ARCHITECTURE_PROPERTIES.items():
-        v = _number(el, prop, muscle, src)
-        if v is None:
-            if not use_opensim_defaults:
-                raise OsimError(
-                    f"{src}: muscle {muscle!r} ({el.tag}) has no <{prop}> property (OpenSim "
-                    f"omits properties at their default {defaults[prop]!r}; pass "
-                    "--use-opensim-defaults to accept it)"
-                )
-            v = defaults[prop]
-            used[prop] = v
-        _check_range(prop, v, muscle, src)
-        values[arg] = v
-    for prop, (arg, _unit) in ACTIVATION_PROPERTIES.items():
-        v = _number(el, prop, muscle, src)
-        if v is None:
-            v = defaults[prop]
-            used[prop] = v
-        _check_range(prop, v, muscle, src)
-        values[arg] = v
-    mapped = (
-        set(ARCHITECTURE_PROPERTIES) | set(ACTIVATION_PROPERTIES) | {"ignore_tendon_compliance"}
-    )
-    if el.tag == "Millard2012EquilibriumMuscle":
-        curve = el.find("TendonForceLengthCurve")
-        e = _number(curve, "strain_at_one_norm_force", muscle, src) if curve is not None else None
-        if e is not None:
-            mapped.add("TendonForceLengthCurve/strain_at_one_norm_force")
-    else:
-        e = _number(el, "FmaxTendonStrain", muscle, src)
-        if e is not None:
-            mapped.add("FmaxTendonStrain")
-    if e is not None:
-        if not 0.0 < e < 1.0:
+    defaults = CLASS_DEFAULTS[el.tag]
+    values: dict[str, Any] = {}
+    used: dict[str, Any] = {}
+    ignored: dict[str, str] = {}
+    unmapped: dict[str, str] = {}
+    curve_tags = set(_MILLARD_CURVES) if el.tag == "Millard2012EquilibriumMuscle" else set()
+    for child in el:
+        if not isinstance(child.tag, str) or child.tag in curve_tags:
+            continue
+        tag = child.tag
+        if tag in IGNORED:
+            ignored[tag] = IGNORED[tag]
+        elif tag == "appliesForce":
+            if _scalar(child, tag, True, muscle, src) is False:
+                unmapped[tag] = "false (the muscle is disabled; vexatlab always applies it)"
+            else:
+                ignored[tag] = "true: the muscle applies its force"
+        elif tag in ("min_control", "max_control"):
+            values[tag] = _scalar(child, tag, 0.0, muscle, src)
+        elif tag in defaults:
+            values[tag] = _scalar(child, tag, defaults[tag], muscle, src)
+        else:
             raise OsimError(
-                f"{src}: muscle {muscle!r}: tendon strain at one normalised force = {e!r} is "
-                "outside the allowed range (0, 1)"
+                f"{src}: muscle {muscle!r} ({el.tag}) has a property <{tag}> this reader does "
+                "not know; it may change the simulation, so it is not skipped"
             )
-        values["tendon_strain_at_one_norm_force"] = e
-    itc = el.find("ignore_tendon_compliance")
-    ignore = None
-    if itc is not None:
-        t = (itc.text or "").strip().lower()
-        if t not in ("true", "false"):
+    for prop, default in defaults.items():
+        if prop in values:
+            continue
+        if prop in ARCHITECTURE_PROPERTIES and not use_opensim_defaults:
             raise OsimError(
-                f"{src}: muscle {muscle!r}: <ignore_tendon_compliance> = {t!r}; "
-                "allowed true or false"
+                f"{src}: muscle {muscle!r} ({el.tag}) has no <{prop}> property (OpenSim "
+                f"omits properties at their default {default!r}; pass "
+                "--use-opensim-defaults to accept it)"
             )
-        ignore = t == "true"
-    unmapped = _flatten_unmapped(el, mapped)
-    notes = [
-        "curve shapes are not mapped: the VEXAT/Hill curves use the cat soleus normalised "
-        "defaults (Table 1 F-I)"
-    ]
-    if e is None:
+        values[prop] = default
+        used[prop] = default
+    for prop, value in values.items():
+        if isinstance(value, float):
+            _check_range(prop, value, muscle, src)
+    for curve in sorted(curve_tags):
+        for prop, value in _curve_properties(el, curve, muscle, src).items():
+            values[f"{curve}/{prop}"] = value
+    notes: list[str] = []
+    if el.tag == "Thelen2003Muscle":
+        for prop in _THELEN_CURVES:
+            unmapped[prop] = (
+                f"{values[prop]!r} (Thelen's closed-form curves; no registered model runs them)"
+            )
         notes.append(
-            "tendon strain at one normalised force not in the file (OpenSim default "
-            f"{0.049 if el.tag == 'Millard2012EquilibriumMuscle' else 0.033}); the cat soleus "
-            "1.375/30 = 0.0458 is used"
+            "Thelen2003Muscle: its curves are Thelen's exponentials and Gaussian, which no "
+            "registered model evaluates (the Hill kernel runs quintic Bézier curves only); a "
+            "Bézier fit would be an approximation presented as the muscle, so it is not made"
         )
     return OpenSimMuscle(
         name=muscle,
@@ -367,18 +440,102 @@ def read_osim_muscle(
         opensim_version=root.get("Version", "unknown"),
         values=values,
         defaults_used=used,
-        ignore_tendon_compliance=ignore,
+        ignored=ignored,
         unmapped=unmapped,
         notes=tuple(notes),
     )
+
+
+def _control_range(m: OpenSimMuscle, floor: float) -> dict[str, str]:
+    """Unmapped controls: vexatlab clamps the excitation to [a_min, 1], nothing else."""
+    out = {}
+    lo, hi = m.values.get("min_control"), m.values.get("max_control")
+    if lo is not None and lo > floor:
+        out["min_control"] = f"{lo!r} (above the activation floor {floor!r})"
+    if hi is not None and hi < 1.0:
+        out["max_control"] = f"{hi!r} (below 1)"
+    return out
+
+
+def _millard_set(m: OpenSimMuscle, tendon: str):
+    """The hill parameter set of a Millard2012EquilibriumMuscle, with its [opensim] table."""
+    import dataclasses
+
+    from vexatlab.params.opensim import CURVE_TABLES, OpenSimMillard
+
+    v = m.values
+    curves = {}
+    for table, (attr, cls) in CURVE_TABLES.items():
+        stated = {k.split("/", 1)[1]: x for k, x in v.items() if k.startswith(f"{table}/")}
+        try:
+            curves[attr] = cls(**stated)
+        except ValueError as exc:
+            raise OsimError(f"{m.source}: muscle {m.name!r}: {exc}") from None
+    try:
+        own = OpenSimMillard(
+            fiber_damping=v["fiber_damping"],
+            ignore_activation_dynamics=v["ignore_activation_dynamics"],
+            maximum_pennation_angle=v["maximum_pennation_angle"],
+            **curves,
+        )
+    except ValueError as exc:
+        raise OsimError(f"{m.source}: muscle {m.name!r}: {exc}") from None
+    params = _architecture_set(m, tendon, "hill", own.tendon_force_length.strain_at_one_norm_force)
+    activation = dataclasses.replace(params.activation, minimum_activation=v["minimum_activation"])
+    return params.replace(opensim=own, activation=activation)
+
+
+def _architecture_set(m: OpenSimMuscle, tendon: str, model: str, tendon_strain: float):
+    from vexatlab.fitting.architecture import muscle_from_architecture
+
+    v = m.values
+    arch = {arg: v[prop] for prop, (arg, _u) in ARCHITECTURE_PROPERTIES.items()}
+    return muscle_from_architecture(
+        arch["max_isometric_force_N"],
+        arch["optimal_fiber_length_m"],
+        arch["pennation_angle_rad"],
+        arch["max_contraction_velocity_lo_per_s"],
+        arch["tendon_slack_length_m"],
+        tendon=tendon,
+        model=model,
+        name=f"{m.name} (OpenSim {m.type})",
+        activation_time_constant_s=v["activation_time_constant"],
+        deactivation_time_constant_s=v["deactivation_time_constant"],
+        tendon_strain_at_one_norm_force=tendon_strain,
+        notes=f"from {Path(m.source).name}",
+    )
+
+
+def _degroote_set(m: OpenSimMuscle):
+    from vexatlab.models.degroote2016 import DeGroote2016Parameters
+
+    v = m.values
+    try:
+        return DeGroote2016Parameters(
+            name=f"{m.name} (OpenSim {m.type})",
+            max_isometric_force_N=v["max_isometric_force"],
+            optimal_fiber_length_m=v["optimal_fiber_length"],
+            tendon_slack_length_m=v["tendon_slack_length"],
+            pennation_angle_at_optimal_rad=v["pennation_angle_at_optimal"],
+            max_contraction_velocity_lo_per_s=v["max_contraction_velocity"],
+            tendon_strain_at_one_norm_force=v["tendon_strain_at_one_norm_force"],
+            passive_fiber_strain_at_one_norm_force=v["passive_fiber_strain_at_one_norm_force"],
+            active_force_width_scale=v["active_force_width_scale"],
+            fiber_damping=v["fiber_damping"],
+            activation_time_constant_s=v["activation_time_constant"],
+            deactivation_time_constant_s=v["deactivation_time_constant"],
+        )
+    except ValueError as exc:
+        raise OsimError(f"{m.source}: muscle {m.name!r}: {exc}") from None
 
 
 def muscle_parameters_from_osim(
     path: str | os.PathLike,
     muscle: str,
     tendon: str | None = None,
-    model: str = "vexat",
+    model: str | None = None,
     use_opensim_defaults: bool = False,
+    allow_unmapped: bool = False,
 ):
     """A vexatlab parameter set for one OpenSim muscle, plus the mapping record.
 
@@ -386,29 +543,98 @@ def muscle_parameters_from_osim(
     ----------
     tendon : {"elastic", "rigid"}, optional
         Default: rigid if the file sets ``ignore_tendon_compliance`` true, else elastic.
+    model : str, optional
+        The registered model to import onto. Default: the one that runs the class faithfully
+        (``hill`` for Millard2012EquilibriumMuscle, ``degroote2016`` for
+        DeGrooteFregly2016Muscle); Thelen2003Muscle has none and needs ``allow_unmapped``.
+        ``vexat`` (or ``hill`` for a De Groote or Thelen muscle) keeps only the architecture and
+        the activation time constants: every curve property is then unmapped.
+    allow_unmapped : bool
+        Import even though some properties cannot be carried (they are listed in the record's
+        ``unmapped``); without it they are an error naming them.
 
     Returns
     -------
-    (MuscleParameters, OpenSimMuscle)
-    """
-    from vexatlab.fitting.architecture import muscle_from_architecture
+    (parameters, OpenSimMuscle)
 
+    Raises
+    ------
+    OsimError
+        As :func:`read_osim_muscle`, and for unmapped properties without ``allow_unmapped``.
+    """
     m = read_osim_muscle(path, muscle, use_opensim_defaults=use_opensim_defaults)
+    native = NATIVE_MODEL[m.type]
+    model = model if model is not None else (native or "vexat")
     if tendon is None:
         tendon = "rigid" if m.ignore_tendon_compliance else "elastic"
     v = m.values
-    params = muscle_from_architecture(
-        v["max_isometric_force_N"],
-        v["optimal_fiber_length_m"],
-        v["pennation_angle_rad"],
-        v["max_contraction_velocity_lo_per_s"],
-        v["tendon_slack_length_m"],
-        tendon=tendon,
-        model=model,
-        name=f"{m.name} (OpenSim {m.type})",
-        activation_time_constant_s=v["activation_time_constant_s"],
-        deactivation_time_constant_s=v["deactivation_time_constant_s"],
-        tendon_strain_at_one_norm_force=v.get("tendon_strain_at_one_norm_force"),
-        notes=f"from {Path(m.source).name}",
-    )
-    return params, m
+    unmapped = dict(m.unmapped)
+    notes = list(m.notes)
+    if model == native == "hill":
+        unmapped.update(_control_range(m, v["minimum_activation"]))
+        params = _millard_set(m, tendon)
+        _c, updates = params.opensim.curves(elastic_tendon=tendon == "elastic")
+        notes += [f"OpenSim's parameter update: {u}" for u in updates]
+        notes.append(
+            "activation dynamics: vexatlab's first-order rule (Millard et al. 2013, the 2023 "
+            "reference's form) with these time constants; OpenSim's differs only in how it "
+            "clamps (identical at a constant excitation)"
+        )
+    elif model == native == "degroote2016":
+        unmapped.update(_control_range(m, 0.0))
+        if v["ignore_passive_fiber_force"]:
+            unmapped["ignore_passive_fiber_force"] = "true (degroote2016 always has it)"
+        if v["ignore_activation_dynamics"]:
+            unmapped["ignore_activation_dynamics"] = "true (degroote2016 always has them)"
+        if v["activation_dynamics_smoothing"] != CLASS_DEFAULTS[m.type][
+                "activation_dynamics_smoothing"]:  # fmt: skip
+            unmapped["activation_dynamics_smoothing"] = repr(v["activation_dynamics_smoothing"])
+        params = _degroote_set(m)
+        notes.append(
+            "activation dynamics: vexatlab's first-order rule with these time constants and a "
+            "floor of 0.01, not OpenSim's tanh-smoothed form without a floor (the same at a "
+            "constant excitation above 0.01)"
+        )
+    elif model in ("vexat", "hill"):
+        # the architecture only, onto the cat soleus normalised curves
+        for prop, value in v.items():
+            if "/" in prop or prop in _THELEN_CURVES:
+                unmapped[prop] = repr(value)
+        for prop in _MODEL_SPECIFIC:
+            if prop in v:
+                unmapped[prop] = repr(v[prop])
+        for prop in _MILLARD_CURVES if m.type == "Millard2012EquilibriumMuscle" else ():
+            if not any(k.startswith(f"{prop}/") for k in v):
+                unmapped[prop] = "(the class defaults: OpenSim's curve, not the cat's)"
+        if v.get("ignore_activation_dynamics"):
+            unmapped["ignore_activation_dynamics"] = "true"
+        if m.type == "Millard2012EquilibriumMuscle":
+            strain = v.get("TendonForceLengthCurve/strain_at_one_norm_force", 0.049)
+        elif m.type == "DeGrooteFregly2016Muscle":
+            strain = v["tendon_strain_at_one_norm_force"]
+        else:
+            strain = v["FmaxTendonStrain"]
+        params = _architecture_set(m, tendon, model, strain)
+        notes.append(
+            f"the curves are the {model} cat soleus normalised curves (Table 1 F-I), not the "
+            f"{m.type}'s; the tendon strain at one normalised force is the file's or "
+            f"OpenSim's default ({strain!r})"
+        )
+    else:
+        raise OsimError(
+            f"{m.source}: muscle {m.name!r} is a {m.type}; --model {model!r} cannot take it "
+            f"(allowed: {native or 'vexat'}{', vexat, hill' if native else ', hill'})"
+        )
+    if unmapped and not allow_unmapped:
+        listed = ", ".join(f"{k} = {x}" for k, x in unmapped.items())
+        raise OsimError(
+            f"{m.source}: muscle {m.name!r} ({m.type}) onto the {model} model: these properties "
+            f"would change the simulation and cannot be carried: {listed}. Pass "
+            "--allow-unmapped to import it without them"
+        )
+    record = OpenSimMuscle(
+        name=m.name, type=m.type, source=m.source, opensim_version=m.opensim_version,
+        values=m.values, defaults_used=m.defaults_used, ignored=m.ignored, unmapped=unmapped,
+        notes=tuple(notes),
+    )  # fmt: skip
+    return params, record

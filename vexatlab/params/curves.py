@@ -129,4 +129,11 @@ def build_curves(p: MuscleParameters) -> Mapping[str, BezierCurve]:
         a.pennation_angle_rad,
         curviness_c=s.compressive_c,
     )
+    if p.opensim is not None:
+        # an OpenSim Millard muscle: OpenSim's four curve families replace the reference's
+        opensim_curves, _notes = p.opensim.curves(elastic_tendon=p.tendon == "elastic")
+        curves.update(opensim_curves)
+        curves["tendon_stiffness"] = tendon_stiffness_curve(
+            curves["tendon_force_length"], curviness=s.tendon_stiffness_curviness
+        )
     return MappingProxyType(curves)

@@ -17,6 +17,7 @@ import tomli_w
 from vexatlab._io import atomic_write_text
 from vexatlab.curves.bezier import BezierCurve
 from vexatlab.params.architecture import Architecture
+from vexatlab.params.opensim import OpenSimMillard
 from vexatlab.params.sarcomere import ActivationParameters, CurveSettings, SarcomereParameters
 from vexatlab.params.validation import check_choice
 
@@ -52,6 +53,11 @@ class MuscleParameters:
         Whether the titin curves carry the worm-like-chain extension.
     notes : str
         Free-form provenance notes (reference departures, fits).
+    opensim : OpenSimMillard, optional
+        OpenSim ``Millard2012EquilibriumMuscle`` properties (a Hill set imported from, or meant
+        for, OpenSim): its curves are then OpenSim's families and the Hill model runs it with
+        OpenSim's damping, minimum activation and activation switch
+        (:mod:`vexatlab.params.opensim`). None for every vexatlab preset.
 
     Notes
     -----
@@ -71,6 +77,7 @@ class MuscleParameters:
     use_calibrated_curves: bool = True
     use_wlc_titin: bool = False
     notes: str = field(default="", compare=False)
+    opensim: OpenSimMillard | None = None
 
     def __post_init__(self) -> None:
         check_choice(self, "tendon", TENDON_TYPES)
@@ -111,8 +118,29 @@ class MuscleParameters:
                 f"must be below half the passive slack length "
                 f"{0.5 * s.passive_length_zero_norm!r}"
             )
+        if self.opensim is not None:
+            self._check_opensim()
         # build (and so validate) every curve now: a bad geometry fails at construction
         _ = self.curves
+
+    def _check_opensim(self) -> None:
+        if not isinstance(self.opensim, OpenSimMillard):
+            raise ValueError(
+                f"MuscleParameters.opensim = {self.opensim!r}; allowed: an OpenSimMillard or None"
+            )
+        if self.model != "hill":
+            raise ValueError(
+                f"MuscleParameters.model = {self.model!r} with an [opensim] table; OpenSim's "
+                "Millard curves are run by the 'hill' model only"
+            )
+        e_arch = self.architecture.tendon_strain_at_one_norm_force
+        e_curve = self.opensim.tendon_force_length.strain_at_one_norm_force
+        if e_arch != e_curve:
+            raise ValueError(
+                f"Architecture.tendon_strain_at_one_norm_force = {e_arch!r} differs from "
+                f"[opensim.TendonForceLengthCurve] strain_at_one_norm_force = {e_curve!r}; "
+                "they must be equal"
+            )
 
     @cached_property
     def curves(self) -> Mapping[str, BezierCurve]:
@@ -193,6 +221,10 @@ def to_dict(p: MuscleParameters) -> dict[str, Any]:
     out: dict[str, Any] = {"format_version": FORMAT_VERSION, "muscle": {}}
     for f in dataclasses.fields(p):
         value = getattr(p, f.name)
+        if f.name == "opensim":
+            if value is not None:
+                out["opensim"] = value.to_dict()
+            continue
         if f.name in _SECTIONS:
             out[f.name] = {g.name: getattr(value, g.name) for g in dataclasses.fields(value)}
         else:
@@ -202,7 +234,7 @@ def to_dict(p: MuscleParameters) -> dict[str, Any]:
 
 def from_dict(data: dict[str, Any], source: str = "parameters") -> MuscleParameters:
     """Inverse of :func:`to_dict`; unknown or missing keys raise ``ValueError``."""
-    known = {"format_version", "muscle", *_SECTIONS}
+    known = {"format_version", "muscle", "opensim", *_SECTIONS}
     unknown = set(data) - known
     if unknown:
         raise ValueError(f"{source}: unknown table(s) {sorted(unknown)}; allowed {sorted(known)}")
@@ -215,7 +247,7 @@ def from_dict(data: dict[str, Any], source: str = "parameters") -> MuscleParamet
                 f"[{section}]"
             )
     kwargs: dict[str, Any] = dict(data["muscle"])
-    top = {f.name for f in dataclasses.fields(MuscleParameters)} - set(_SECTIONS)
+    top = {f.name for f in dataclasses.fields(MuscleParameters)} - set(_SECTIONS) - {"opensim"}
     bad = set(kwargs) - top
     if bad:
         raise ValueError(
@@ -244,6 +276,8 @@ def from_dict(data: dict[str, Any], source: str = "parameters") -> MuscleParamet
             kwargs[section] = cls(**values)
         except (TypeError, ValueError) as exc:  # a missing field, a value out of range
             raise ValueError(f"{source}: [{section}]: {exc}") from None
+    if "opensim" in data:
+        kwargs["opensim"] = OpenSimMillard.from_dict(data["opensim"], source)
     try:
         return MuscleParameters(**kwargs)
     except (TypeError, ValueError) as exc:

@@ -258,3 +258,59 @@ def from_opensim_cmd(
         click.echo(f"  UNMAPPED {k} = {v} (not carried: --allow-unmapped)", err=True)
     for note in m.notes:
         click.echo(f"  note: {note}")
+
+
+@command.command(name="to-opensim")
+@click.argument("params_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="Output .osim file (a one-muscle model: a block on a slider joint).",
+)
+@click.option("--muscle-name", default="muscle", show_default=True, help="The muscle's name.")
+@click.option(
+    "--tendon",
+    type=click.Choice(["elastic", "rigid"]),
+    default=None,
+    help="Tendon model of a degroote2016 set [default: elastic]; a hill set states its own.",
+)
+@click.option(
+    "--opensim-curves",
+    is_flag=True,
+    help="Write a hill set that has the reference's curves on OpenSim's default curve families "
+    "(the curve differences are printed); without it such a set is refused.",
+)
+@_usage_errors
+def to_opensim_cmd(params_file, out, muscle_name, tendon, opensim_curves) -> None:
+    """Write PARAMS_FILE (a hill set with an [opensim] table, or a degroote2016 set) as a
+    one-muscle OpenSim model that OpenSim 4 loads (``opensim.Model(path)``)."""
+    from vexatlab.muscle_io.opensim_write import write_osim
+    from vexatlab.provenance import file_record
+
+    params = registry.load_parameters(params_file)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    export = write_osim(out, params, muscle_name=muscle_name, tendon=tendon,
+                        opensim_curves=opensim_curves)  # fmt: skip
+    from vexatlab._io import atomic_write_json
+    from vexatlab.provenance import provenance
+
+    record = {
+        "command": "muscle to-opensim",
+        "inputs": {"params_file": file_record(params_file), "muscle_name": muscle_name,
+                   "tendon": tendon, "opensim_curves": opensim_curves},  # fmt: skip
+        "opensim_class": export.opensim_class,
+        "curve_differences": export.curve_differences,
+        "notes": list(export.notes),
+        "output": str(out),
+        "versions": provenance(),
+    }
+    atomic_write_json(out.with_suffix(".json"), record)
+    cls = export.opensim_class
+    click.echo(f"muscle to-opensim: {params_file} -> {out} ({cls} {muscle_name!r})")
+    for name, gap in export.curve_differences.items():
+        click.echo(f"  WARNING {name}: OpenSim's default curve differs by up to {gap:.3g}",
+                   err=True)  # fmt: skip
+    for note in export.notes:
+        click.echo(f"  note: {note}")

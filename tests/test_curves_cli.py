@@ -101,3 +101,39 @@ def test_out_is_a_file(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
     _one_line_error(_run("--out", str(f)))
+
+
+def test_curves_of_a_closed_form_model(tmp_path):
+    """`curves --model degroote2016`: the four curves under the presets' role names, with
+    slopes that are the derivative of the values (checked by finite differences)."""
+    from vexatlab.models import degroote2016 as D
+
+    out = tmp_path / "dg"
+    res = CliRunner().invoke(main, ["curves", "--model", "degroote2016", "--preset",
+                                    "cat-soleus-kbr1994", "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    table = pd.read_csv(out / "curves.csv")
+    assert list(table.columns) == ["curve", "x", "value", "slope"]
+    names = {"active_force_length", "fiber_force_length", "force_velocity", "tendon_force_length"}
+    assert set(table["curve"]) == names
+    p = D.MODEL.presets["cat-soleus-kbr1994"]()
+    fv = table[table["curve"] == "force_velocity"]
+    assert fv["x"].min() < -1.0 and fv["x"].max() > 1.0  # over v/v_max, past both ends
+    i = int(np.argmin(np.abs(fv["x"].to_numpy())))
+    assert fv["value"].iloc[i] == pytest.approx(D.force_velocity(fv["x"].iloc[i])[0], rel=1e-15)
+    for name in names:
+        part = table[table["curve"] == name]
+        x, v, s = part["x"].to_numpy(), part["value"].to_numpy(), part["slope"].to_numpy()
+        fd = np.gradient(v, x)
+        inner = slice(2, -2)
+        assert np.max(np.abs(fd[inner] - s[inner])) < 1e-3 * max(1.0, np.max(np.abs(s))), name
+    ft = table[table["curve"] == "tendon_force_length"]
+    at_one = float(np.interp(1.0 + p.tendon_strain_at_one_norm_force, ft["x"], ft["value"]))
+    assert at_one == pytest.approx(1.0, abs=1e-4)  # f^T = 1 at the strain at one norm. force
+    manifest = json.loads((out / "curves_manifest.json").read_text())
+    assert manifest["model"] == "degroote2016" and (out / "curves.png").stat().st_size > 0
+    res = CliRunner().invoke(main, ["curves", "--model", "spring-damper", "--out", str(out)])
+    assert res.exit_code == 2 and "has no curves" in res.output
+    res = CliRunner().invoke(main, ["curves", "--model", "degroote2016", "--preset", "x",
+                                    "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 2 and "opensim-defaults" in res.output

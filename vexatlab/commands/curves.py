@@ -13,7 +13,6 @@ PRESETS = ("cat-soleus-elastic", "cat-soleus-rigid", "rabbit-psoas-linear", "rab
 @click.command(name="curves")
 @click.option(
     "--preset",
-    type=click.Choice(PRESETS),
     default=None,
     help="Built-in parameter set (default: cat-soleus-elastic).",
 )
@@ -39,13 +38,28 @@ PRESETS = ("cat-soleus-elastic", "cat-soleus-rigid", "rabbit-psoas-linear", "rab
     type=click.IntRange(min=400, max=100000),
     help="Samples per curve (over its domain and 10 % beyond each end).",
 )
-def command(preset: str | None, params_file: Path | None, out_dir: Path, n_points: int) -> None:
+@click.option(
+    "--model",
+    "model",
+    default=None,
+    help="A registered model whose curves are closed-form (e.g. degroote2016); --preset then "
+    "names one of its presets and --params takes its parameter file.",
+)
+def command(
+    preset: str | None, params_file: Path | None, out_dir: Path, n_points: int, model: str | None
+) -> None:
     """Tabulate and plot a parameter set's curves.
 
     Writes OUT/curves.csv (long format: curve, x, value, slope), OUT/curves.png (force-length
     with passive, force-velocity, titin + ECM decomposition, tendon, compressive),
     OUT/params.toml (the set used) and OUT/curves_manifest.json (source, units, versions).
     """
+    from vexatlab.models import registry
+    from vexatlab.params.muscle import MuscleParameters
+
+    if model is not None and model not in registry.names(MuscleParameters):
+        _model_curves(model, preset, params_file, out_dir, n_points)
+        return
     from vexatlab._io import atomic_write_bytes, atomic_write_text
     from vexatlab.curves.plot import curves_figure_png
     from vexatlab.curves.tabulate import CURVE_AXES, tabulate_curves
@@ -55,10 +69,14 @@ def command(preset: str | None, params_file: Path | None, out_dir: Path, n_point
 
     if preset is not None and params_file is not None:
         raise click.UsageError("give either --preset or --params, not both")
+    if preset is not None and preset not in PRESETS:
+        raise click.BadParameter(f"{preset!r}; allowed: {', '.join(PRESETS)}",
+                                 param_hint="--preset")  # fmt: skip
     if params_file is not None:
         if not params_file.is_file():
-            raise click.BadParameter(f"file {str(params_file)!r} does not exist",
-                                     param_hint="--params")
+            raise click.BadParameter(
+                f"file {str(params_file)!r} does not exist", param_hint="--params"
+            )
         try:
             p = MuscleParameters.from_toml(params_file)
         except ValueError as exc:
@@ -71,8 +89,9 @@ def command(preset: str | None, params_file: Path | None, out_dir: Path, n_point
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise click.BadParameter(f"cannot create {str(out_dir)!r}: {exc.strerror}",
-                                 param_hint="--out") from None
+        raise click.BadParameter(
+            f"cannot create {str(out_dir)!r}: {exc.strerror}", param_hint="--out"
+        ) from None
 
     table = tabulate_curves(p, n_points)
     atomic_write_text(out_dir / "curves.csv", table.to_csv(index=False, float_format="%.17g"))
@@ -84,15 +103,118 @@ def command(preset: str | None, params_file: Path | None, out_dir: Path, n_point
         "parameter_set": p.name,
         "points_per_curve": n_points,
         "domain": "knot range [x_end] widened by 10 % of its width on each side",
-        "columns": {"curve": "curve name", "x": "curve argument (see units)",
-                    "value": "curve value", "slope": "d value / d x"},
+        "columns": {
+            "curve": "curve name",
+            "x": "curve argument (see units)",
+            "value": "curve value",
+            "slope": "d value / d x",
+        },
         "units": {name: {"x": ax[0], "value": ax[1]} for name, ax in CURVE_AXES.items()},
-        "curves": {name: {"x_end": list(c.x_end), "n_segments": c.n_segments}
-                   for name, c in p.curves.items()},
+        "curves": {
+            name: {"x_end": list(c.x_end), "n_segments": c.n_segments}
+            for name, c in p.curves.items()
+        },
         "versions": versions(),
     }
-    atomic_write_text(out_dir / "curves_manifest.json",
-                      json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")
+    atomic_write_text(
+        out_dir / "curves_manifest.json", json.dumps(manifest, indent=2, ensure_ascii=False) + "\n"
+    )
     click.echo(f"wrote {out_dir / 'curves.csv'} ({len(table)} rows), {out_dir / 'curves.png'}")
 
 
+def _model_curves(model: str, preset, params_file, out_dir: Path, n_points: int) -> None:
+    """``curves --model NAME`` for a model with closed-form curves (``Model.curve_functions``)."""
+    import numpy as np
+    import pandas as pd
+
+    from vexatlab._io import atomic_write_bytes, atomic_write_text
+    from vexatlab.models import registry
+    from vexatlab.provenance import versions
+
+    if model not in registry.names():
+        raise click.BadParameter(f"{model!r}; allowed: {', '.join(registry.names())}",
+                                 param_hint="--model")  # fmt: skip
+    spec = registry.get(model)
+    if preset is not None and params_file is not None:
+        raise click.UsageError("give either --preset or --params, not both")
+    if params_file is not None:
+        try:
+            params = registry.load_parameters(params_file)
+        except (OSError, ValueError) as exc:
+            raise click.BadParameter(str(exc).splitlines()[0], param_hint="--params") from None
+        if not isinstance(params, spec.parameter_type):
+            raise click.BadParameter(f"{params_file} is not a {model} parameter file",
+                                     param_hint="--params")  # fmt: skip
+        source = {"params_file": str(params_file)}
+    elif preset is not None:
+        if preset not in spec.presets:
+            allowed = ", ".join(spec.presets) or "none"
+            raise click.BadParameter(f"{preset!r}; allowed for {model}: {allowed}",
+                                     param_hint="--preset")  # fmt: skip
+        params, source = spec.presets[preset](), {"preset": preset}
+    else:
+        params, source = spec.default_parameters(spec.tendons[0]), {"preset": "default"}
+    functions = spec.curve_functions(params)
+    if not functions:
+        raise click.BadParameter(f"model {model!r} has no curves to tabulate", param_hint="--model")
+    rows = []
+    for fn in functions:
+        lo, hi = fn.domain
+        pad = 0.1 * (hi - lo)
+        for x in np.linspace(lo - pad, hi + pad, n_points):
+            value, slope = fn.evaluate(float(x))
+            rows.append((fn.name, float(x), float(value), float(slope)))
+    table = pd.DataFrame(rows, columns=["curve", "x", "value", "slope"])
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise click.BadParameter(f"cannot create {str(out_dir)!r}: {exc.strerror}",
+                                 param_hint="--out") from None  # fmt: skip
+    atomic_write_text(out_dir / "curves.csv", table.to_csv(index=False, float_format="%.17g"))
+    atomic_write_bytes(out_dir / "curves.png", _figure_png(spec.title, functions, table))
+    params.to_toml(out_dir / "params.toml")
+    manifest = {
+        "command": "vexatlab curves",
+        "model": model,
+        **source,
+        "parameter_set": getattr(params, "name", None),
+        "points_per_curve": n_points,
+        "domain": "each curve's domain widened by 10 % of its width on each side",
+        "columns": {
+            "curve": "curve name",
+            "x": "curve argument (see units)",
+            "value": "curve value",
+            "slope": "d value / d x",
+        },  # fmt: skip
+        "units": {fn.name: {"x": fn.x_label, "value": fn.value_label} for fn in functions},
+        "curves": {fn.name: {"domain": list(fn.domain)} for fn in functions},
+        "versions": versions(),
+    }
+    atomic_write_text(out_dir / "curves_manifest.json",
+                      json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")  # fmt: skip
+    click.echo(f"wrote {out_dir / 'curves.csv'} ({len(table)} rows), {out_dir / 'curves.png'}")
+
+
+def _figure_png(title: str, functions, table) -> bytes:
+    import io
+
+    import matplotlib
+    import numpy as np
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(functions), figsize=(3.2 * len(functions), 3.0))
+    for ax, fn in zip(np.atleast_1d(axes), functions, strict=True):
+        part = table[table["curve"] == fn.name]
+        ax.plot(part["x"], part["value"], color="C0", label=fn.name.replace("_", " "))
+        ax.axvspan(*fn.domain, color="0.93", zorder=0, label="domain")
+        ax.set_xlabel(fn.x_label)
+        ax.set_ylabel(fn.value_label)
+        ax.legend(fontsize=7, loc="best")
+    fig.suptitle(f"{title}: normalised curves")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    return buf.getvalue()

@@ -110,6 +110,30 @@ class PackedModel:
 
 
 @dataclass(frozen=True)
+class CurveFunction:
+    """One of a model's normalised curves, for tables and figures (``vexatlab curves``).
+
+    Attributes
+    ----------
+    name : str
+        The role's name, as the muscle presets name it (``active_force_length``,
+        ``fiber_force_length``, ``force_velocity``, ``tendon_force_length``).
+    x_label, value_label : str
+        Axis labels with units (e.g. ``"ℓ^M/ℓo [1]"``).
+    domain : tuple of float
+        The x range to tabulate.
+    evaluate : Callable[[float], tuple[float, float]]
+        x -> (value, d value/d x).
+    """
+
+    name: str
+    x_label: str
+    value_label: str
+    domain: tuple[float, float]
+    evaluate: Callable[[float], tuple[float, float]]
+
+
+@dataclass(frozen=True)
 class OperatingPoint:
     """A static operating point: a path length held at a constant excitation."""
 
@@ -163,6 +187,11 @@ class Model(abc.ABC):
     cache_size: ClassVar[int] = 0
     options: ClassVar[Mapping[str, float]] = {}
     presets: ClassVar[Mapping[str, Callable[[], Any]]] = {}
+
+    def curve_functions(self, params: Any) -> tuple[CurveFunction, ...]:
+        """The model's normalised curves for ``vexatlab curves`` (empty: it has none to show;
+        the Bézier-curve models are tabulated from their parameter sets' curve mapping)."""
+        return ()
 
     # ---- states ----------------------------------------------------------------------------
     @abc.abstractmethod
@@ -236,7 +265,14 @@ class Model(abc.ABC):
         return {**self.options, **given}
 
 
-__all__ = ["ActivationConstants", "Model", "OperatingPoint", "PackedModel", "unit_of"]
+__all__ = [
+    "ActivationConstants",
+    "CurveFunction",
+    "Model",
+    "OperatingPoint",
+    "PackedModel",
+    "unit_of",
+]
 
 
 class FlatParameterFile:
@@ -351,4 +387,3 @@ def brent_root(fun: Callable[[float], float], lo: float, hi: float) -> float:
     from scipy.optimize import brentq
 
     return float(brentq(fun, lo, hi, xtol=1e-15, rtol=4.0 * np.finfo(float).eps, maxiter=200))
-

@@ -88,6 +88,7 @@ from numba import njit
 from vexatlab.models import ModelError
 from vexatlab.models.contract import (
     ActivationConstants,
+    CurveFunction,
     FlatParameterFile,
     Model,
     OperatingPoint,
@@ -584,6 +585,24 @@ class DeGroote2016(Model):
 
     def state_names(self, tendon: str) -> tuple[str, ...]:
         return ("normalized_tendon_force",) if tendon == "elastic" else ()
+
+    def curve_functions(self, params) -> tuple[CurveFunction, ...]:
+        """The four closed-form curves, over OpenSim's fibre-length domain [0.2, 1.8] ℓo,
+        v/v_max in [−1, 1] and the tendon from slack to twice its strain at f_o."""
+        s = float(params.active_force_width_scale)
+        e0 = float(params.passive_fiber_strain_at_one_norm_force)
+        kt = float(params.tendon_stiffness_parameter)
+        et = float(params.tendon_strain_at_one_norm_force)
+        return (
+            CurveFunction("active_force_length", "ℓ^M/ℓo [1]", "f^L [1]",
+                          (MIN_NORM_FIBER_LENGTH, 1.8), lambda x: active_force_length(x, s)),
+            CurveFunction("fiber_force_length", "ℓ^M/ℓo [1]", "f^PE [1]",
+                          (MIN_NORM_FIBER_LENGTH, 1.8), lambda x: passive_force_length(x, e0)),
+            CurveFunction("force_velocity", "v^M/(v_max ℓo) [1]", "f^V [1]", (-1.0, 1.0),
+                          force_velocity),
+            CurveFunction("tendon_force_length", "ℓ^T/ℓsT [1]", "f^T [1]",
+                          (1.0, 1.0 + 2.0 * et), lambda x: tendon_force_length(x, kt)),
+        )  # fmt: skip
 
     def default_parameters(self, tendon: str) -> DeGroote2016Parameters:
         """The cat soleus (:func:`cat_soleus_kbr1994`), the muscle of the Kirsch study;

@@ -323,7 +323,8 @@ def parameters(
     model/tendon combinations of the study, a set is built from the file's five architectural
     numbers, activation time constants and tendon strain with the paper's normalised defaults
     (:func:`vexatlab.fitting.architecture.muscle_from_architecture`), so a whole study can be
-    run on one muscle file. With ``params_sha256`` (the trial specification's) the file must
+    run on one muscle file; an OpenSim muscle (a hill file with an ``[opensim]`` table) keeps
+    OpenSim's curves for the Hill model's other tendon. With ``params_sha256`` (the trial specification's) the file must
     still have that content, else ``ValueError``: a trial never runs on a file other than the
     one that named it; the hash also keys this function's cache.
     """
@@ -342,6 +343,10 @@ def parameters(
             return user
         if user.model == model and user.tendon == tendon:
             return user
+        if user.opensim is not None and model == "hill":
+            # an OpenSim muscle keeps OpenSim's curves with the other tendon (OpenSim's
+            # parameter updates for that tendon follow from the [opensim] table)
+            return user.replace(tendon=tendon, name=f"{user.name} ({tendon} tendon)")
         if not issubclass(registry.get(model).parameter_type, MuscleParameters):
             raise ValueError(
                 f"{params_file}: a muscle parameter file cannot parameterise model {model!r}"

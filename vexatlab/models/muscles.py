@@ -160,6 +160,8 @@ class Hill(MuscleModel):
         "J Biomech Eng 135:021005)"
     )
     has_analytic_jacobian = True
+    #: an OpenSim Millard muscle adds the optional [opensim] table (vexatlab.params.opensim)
+    parameter_file_keys = (*MuscleModel.parameter_file_keys, "opensim")
     output_names = _hill.OUTPUT_NAMES
     cache_size = _hill.CACHE_SIZE
     #: normalised fiber damping β (0.1 Kirsch ET, 0 Kirsch RT; β = 0 sets a_min = 0.001)

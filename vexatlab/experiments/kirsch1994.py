@@ -324,9 +324,9 @@ def parameters(
     numbers, activation time constants and tendon strain with the paper's normalised defaults
     (:func:`vexatlab.fitting.architecture.muscle_from_architecture`), so a whole study can be
     run on one muscle file; an OpenSim muscle (a hill file with an ``[opensim]`` table) keeps
-    OpenSim's curves for the Hill model's other tendon. With ``params_sha256`` (the trial specification's) the file must
-    still have that content, else ``ValueError``: a trial never runs on a file other than the
-    one that named it; the hash also keys this function's cache.
+    OpenSim's curves for the Hill model's other tendon. With ``params_sha256`` (the trial
+    specification's) the file must still have that content, else ``ValueError``: a trial never
+    runs on a file other than the one that named it; the hash also keys this function's cache.
     """
     if params_file:
         from vexatlab.params import MuscleParameters

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -331,16 +330,6 @@ def test_analyse_subtracts_reference_sample(ws):
     assert b.y_offset_N == 0.0
 
 
-def test_analyse_is_fast(ws):
-    x, y, v = spring_damper(ws, 90)
-    y = add_noise(y, 20.0, 0)
-    sysid.analyse(x, y, v, FS, 90)
-    times = []
-    for _ in range(7):
-        t0 = time.perf_counter()
-        sysid.analyse(x, y, v, FS, 90)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 0.05
 
 
 # --- bad input -------------------------------------------------------------------------

@@ -61,9 +61,18 @@ def test_every_simulation_property_is_carried(tmp_path):
     res = CliRunner().invoke(main, args)
     assert res.exit_code == 0, res.output
     p = MuscleParameters.from_toml(out)
-    # the damping the trial runs with is the file's 0.01, not the protocol's 0.1
-    packed = registry.get("hill").pack(p, "elastic", fiber_damping=0.1)
+    # the damping the trial runs with is the file's 0.01; another value is refused, not used
+    packed = registry.get("hill").pack(p, "elastic")
     assert packed.constants[H.H_BETA] == 0.01
+    with pytest.raises(ValueError, match="differs from this OpenSim muscle's own"):
+        registry.get("hill").pack(p, "elastic", fiber_damping=0.1)
+    from vexatlab.models import ModelError
+    from vexatlab.simulate import simulate
+
+    t = np.linspace(0.0, 0.01, 21)
+    lp = np.full_like(t, STATIC["millard_damping_001"][2]["path_length_m"])
+    with pytest.raises(ModelError, match="fiber_damping = 0.1 differs"):
+        simulate("hill", p, t, lp, np.zeros_like(t), excitation=0.2, hill_fiber_damping=0.1)
     # the omitted tendon strain is OpenSim's default, not the cat's
     assert p.architecture.tendon_strain_at_one_norm_force == 0.049
     custom, _ = muscle_parameters_from_osim(HERE / "millard_custom.osim", "millard_custom")

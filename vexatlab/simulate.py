@@ -206,7 +206,7 @@ def simulate(
     path_length_m,
     path_velocity_m_per_s,
     excitation: float | StepExcitation | Callable[[float], float],
-    hill_fiber_damping: float = 0.1,
+    hill_fiber_damping: float | None = None,
     rtol: float = 1e-6,
     atol: float = 1e-6,
     max_step_s: float = 1e-3,
@@ -235,9 +235,12 @@ def simulate(
         ℓ^P and ℓ̇^P sampled on time_s, each interpolated linearly in between.
     excitation : float, StepExcitation or callable
         Excitation u(t) in [0, 1]. A general callable needs ``method="scipy"``.
-    hill_fiber_damping : float
+    hill_fiber_damping : float, optional
         Hill fiber damping β (0.1 Kirsch ET; 0 Kirsch RT, which sets a_min = 0.001); passed to
-        every model that has a ``fiber_damping`` option (see ``Model.options``).
+        every model that has a ``fiber_damping`` option (see ``Model.options``). Default: the
+        model's default option (Hill 0.1), or, for an OpenSim muscle (a Hill set with an
+        ``[opensim]`` table), its own ``fiber_damping``; a different value for such a set is a
+        ``ModelError``, not silently replaced.
     rtol, atol : float
         Integrator tolerances (reference Kirsch settings 1e-6 / 1e-6).
     max_step_s : float
@@ -299,7 +302,11 @@ def simulate(
             "excitation: a general callable needs method='scipy'; the compiled integrator takes "
             "a float or a StepExcitation"
         )
-    options = {"fiber_damping": hill_fiber_damping} if "fiber_damping" in spec.options else {}
+    options = (
+        {"fiber_damping": hill_fiber_damping}
+        if "fiber_damping" in spec.options and hill_fiber_damping is not None
+        else {}
+    )
     problem, packed = build_problem(
         model, params, time_s, path_length_m, path_velocity_m_per_s,
         0.0 if callable_exc else excitation, tendon=tendon, model_options=options,

@@ -184,7 +184,15 @@ class Hill(MuscleModel):
         """β the set runs with: an OpenSim muscle's own ``fiber_damping`` (OpenSim's rule:
         below 0.001 it is 0), else the ``fiber_damping`` option (the protocol's)."""
         if params.opensim is not None:
-            return params.opensim.effective_fiber_damping
+            own = params.opensim.effective_fiber_damping
+            given = options.get("fiber_damping")
+            if given is not None and given != own:
+                raise ValueError(
+                    f"fiber_damping = {given!r} differs from this OpenSim muscle's own "
+                    f"fiber_damping = {params.opensim.fiber_damping!r} (effective {own!r}); the "
+                    "muscle's damping is part of its parameter set: edit its [opensim] table"
+                )
+            return own
         return self.resolve_options(options)["fiber_damping"]
 
     def pack(self, params, tendon: str, **options: float) -> PackedModel:

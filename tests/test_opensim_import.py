@@ -185,3 +185,22 @@ def test_a_slack_tendon_gives_zero_stiffness_not_a_crash():
     sim = simulate("hill", p, t, lp, np.zeros_like(t), excitation=0.3)
     k = sim.outputs["musculotendon_stiffness_N_per_m"]
     assert np.all(np.isfinite(k)) and np.all(k == 0.0)
+
+
+def test_curves_of_an_opensim_muscle_are_its_own(tmp_path):
+    """`vexatlab curves` on an OpenSim muscle tabulates the curves it has (not the VEXAT
+    model's titin, ECM or calibrated curves, which it does not use)."""
+    import pandas as pd
+
+    from vexatlab.params.opensim import OPENSIM_CURVE_NAMES
+
+    params, _ = muscle_parameters_from_osim(HERE / "millard_custom.osim", "millard_custom")
+    src = tmp_path / "m.toml"
+    params.to_toml(src)
+    res = CliRunner().invoke(main, ["curves", "--params", str(src), "--out", str(tmp_path / "c")])
+    assert res.exit_code == 0, res.output
+    table = pd.read_csv(tmp_path / "c" / "curves.csv")
+    assert set(table["curve"]) == set(OPENSIM_CURVE_NAMES)
+    fv = table[table["curve"] == "force_velocity"]
+    i = int(np.argmin(np.abs(fv["x"].to_numpy())))
+    assert fv["slope"].iloc[i] == pytest.approx(6.0, rel=1e-6)  # the file's isometric_slope

@@ -25,6 +25,8 @@ def curves_figure_png(p: MuscleParameters, dpi: int = 120) -> bytes:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
+    if getattr(p, "opensim", None) is not None:
+        return _opensim_figure_png(p, dpi)
     c = p.curves
     fig = Figure(figsize=(13.0, 7.6), layout="constrained")
     ax = fig.subplots(2, 3)
@@ -88,6 +90,44 @@ def curves_figure_png(p: MuscleParameters, dpi: int = 120) -> bytes:
     a.set_title("(f) compressive element")
 
     for a in ax.flat:
+        a.grid(alpha=0.3)
+        a.legend(loc="upper left", fontsize=8, frameon=False)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def _opensim_figure_png(p: MuscleParameters, dpi: int) -> bytes:
+    """The three panels of an OpenSim Millard muscle: f^L with f^PE, f^V, f^T with its slope."""
+    from matplotlib.figure import Figure
+
+    c = p.curves
+    fig = Figure(figsize=(13.0, 3.9), layout="constrained")
+    ax = fig.subplots(1, 3)
+    fig.suptitle(f"{p.name}: OpenSim Millard 2012 curves (as run, after OpenSim's updates)")
+    x = np.linspace(0.3, 1.9, 600)
+    ax[0].plot(x, c["active_force_length"](x), label="f^L (ActiveForceLengthCurve)")
+    ax[0].plot(x, c["fiber_force_length"](x), label="f^PE (FiberForceLengthCurve)")
+    ax[0].set_xlabel(CURVE_AXES["active_force_length"][0])
+    ax[0].set_ylabel("force [f_o^M]")
+    ax[0].set_ylim(-0.05, 1.6)
+    ax[0].set_title("(a) force-length")
+    v = np.linspace(-1.1, 1.1, 600)
+    ax[1].plot(v, c["force_velocity"](v), label="f^V (ForceVelocityCurve)")
+    ax[1].axvline(0.0, color="0.8", lw=0.8)
+    ax[1].set_xlabel(CURVE_AXES["force_velocity"][0])
+    ax[1].set_ylabel("force-velocity multiplier f^V [-]")
+    ax[1].set_title("(b) force-velocity")
+    xs = curve_domain(c["tendon_force_length"].x_end, 400, margin=0.3)
+    ax[2].plot(xs, c["tendon_force_length"](xs), label="f^T (TendonForceLengthCurve)")
+    ax[2].set_xlabel(CURVE_AXES["tendon_force_length"][0])
+    ax[2].set_ylabel("tendon force f^T [f_o^M]")
+    b = ax[2].twinx()
+    b.plot(xs, c["tendon_force_length"](xs, der=1), "C2:", label="df^T/dℓ̃^T")
+    b.set_ylabel("tendon stiffness [f_o^M/ℓ_s^T]")
+    b.legend(loc="lower right", fontsize=8, frameon=False)
+    ax[2].set_title("(c) tendon" + (" (unused: rigid tendon)" if p.tendon == "rigid" else ""))
+    for a in ax:
         a.grid(alpha=0.3)
         a.legend(loc="upper left", fontsize=8, frameon=False)
     buf = io.BytesIO()

@@ -46,10 +46,17 @@ def tabulate_curves(p: MuscleParameters, n_points: int = 401) -> pd.DataFrame:
     """Long-format table ``curve, x, value, slope`` of every curve of ``p``.
 
     Each curve is sampled at ``n_points`` points over its knot domain and 10 % beyond (into
-    the linear extrapolation) on each side.
+    the linear extrapolation) on each side. For an OpenSim muscle (a set with an ``[opensim]``
+    table) only the curves it has (:data:`vexatlab.params.opensim.OPENSIM_CURVE_NAMES`).
     """
     frames = []
-    for name, curve in p.curves.items():
+    names = list(p.curves)
+    if getattr(p, "opensim", None) is not None:
+        from vexatlab.params.opensim import OPENSIM_CURVE_NAMES
+
+        names = list(OPENSIM_CURVE_NAMES)  # an OpenSim muscle's own curves only
+    for name in names:
+        curve = p.curves[name]
         x = curve_domain(curve.x_end, n_points)
         frames.append(
             pd.DataFrame({"curve": name, "x": x, "value": curve(x), "slope": curve(x, der=1)})

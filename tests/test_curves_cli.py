@@ -137,3 +137,41 @@ def test_curves_of_a_closed_form_model(tmp_path):
     res = CliRunner().invoke(main, ["curves", "--model", "degroote2016", "--preset", "x",
                                     "--out", str(out)])  # fmt: skip
     assert res.exit_code == 2 and "opensim-defaults" in res.output
+
+
+def test_curves_of_the_ehtm(tmp_path):
+    """`curves --model ehtm`: F_isom, F_PEE, F_SEE and the CE force-velocity relation, with
+    analytic slopes equal to the values' finite-difference derivative away from the model's
+    kinks (ℓ_opt, the PEE's rest length, v = 0, the SEE's linear transition)."""
+    from vexatlab.models import ehtm as E
+
+    out = tmp_path / "e"
+    res = CliRunner().invoke(main, ["curves", "--model", "ehtm", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    table = pd.read_csv(out / "curves.csv")
+    p = E.MODEL.default_parameters("elastic")
+    c = E.pack_constants(p)
+    kinks = {
+        "active_force_length": [1.0],
+        "fiber_force_length": [c[E.C_LPEE0] / c[E.C_LOPT]],
+        "force_velocity": [0.0],
+        "tendon_force_length": [c[E.C_LSEENLL] / c[E.C_LSEE0], 1.0],
+    }
+    for name, at in kinks.items():
+        part = table[table["curve"] == name]
+        x, v, s = part["x"].to_numpy(), part["value"].to_numpy(), part["slope"].to_numpy()
+        h = x[1] - x[0]
+        far = np.all([np.abs(x - k) > 3 * h for k in at], axis=0)
+        # the slope column: a fine central difference of the model's own value function
+        fn = {f.name: f for f in E.MODEL.curve_functions(p)}[name]
+        step = 1e-7
+        for xi, si in zip(x[far][::7], s[far][::7], strict=True):
+            fd = (fn.evaluate(xi + step)[0] - fn.evaluate(xi - step)[0]) / (2 * step)
+            assert abs(fd - si) < 1e-5 * max(1.0, abs(si)), (name, xi)
+        # and the value column is that function
+        assert np.allclose(v, [fn.evaluate(xi)[0] for xi in x], rtol=1e-15, atol=0.0)
+    fv = table[table["curve"] == "force_velocity"]
+    assert np.interp(0.0, fv["x"], fv["value"]) == pytest.approx(1.0, abs=1e-9)
+    assert np.interp(-1.0, fv["x"], fv["value"]) == pytest.approx(0.0, abs=2e-3)  # v_max
+    fl = table[table["curve"] == "active_force_length"]
+    assert fl["value"].max() == pytest.approx(1.0, abs=1e-4)

@@ -82,6 +82,7 @@ from numba import njit
 from vexatlab.models import ModelError
 from vexatlab.models.contract import (
     ActivationConstants,
+    CurveFunction,
     FlatParameterFile,
     Model,
     OperatingPoint,
@@ -639,6 +640,54 @@ class Ehtm(Model):
 
     def state_names(self, tendon: str) -> tuple[str, ...]:
         return ("ce_length_m",)
+
+    def curve_functions(self, params) -> tuple[CurveFunction, ...]:
+        """The CE's isometric force-length F_isom, the PEE and SEE forces and the CE's
+        force-velocity relation at ℓ_opt and full activity, normalised by F_max, ℓ_CE,opt,
+        ℓ_SEE,0 and v_max = ℓ_CE,opt B_rel,0/A_rel,0 (the concentric hyperbola's zero). Slopes
+        are analytic (the paper's equations differentiated)."""
+        c = pack_constants(params)
+        fmax, lopt, lsee0 = c[C_FMAX], c[C_LOPT], c[C_LSEE0]
+        arel0, brel0 = c[C_AREL0], c[C_BREL0]
+        vmax = lopt * brel0 / arel0  # m/s: F_CE = 0 on the concentric branch at q = 1
+
+        def active(x: float) -> tuple[float, float]:
+            f = isometric_force(x * lopt, c)
+            u = x - 1.0
+            width, nu = (c[C_DWDES], c[C_NUDES]) if u >= 0.0 else (c[C_DWASC], c[C_NUASC])
+            r = abs(u / width)
+            slope = 0.0 if u == 0.0 else -f * nu * r ** (nu - 1.0) * math.copysign(1.0, u) / width
+            return f, slope
+
+        def passive(x: float) -> tuple[float, float]:
+            f, k = pee_force(x * lopt, c)
+            return f / fmax, k * lopt / fmax
+
+        def tendon_curve(x: float) -> tuple[float, float]:
+            f, k = see_force(x * lsee0, c)
+            return f / fmax, k * lsee0 / fmax
+
+        def velocity(x: float) -> tuple[float, float]:
+            v = x * vmax
+            arel, brel = _concentric_hill(lopt, 1.0, 1.0, c)
+            if v > 0.0:
+                arel, brel = _eccentric_hill(1.0, 1.0, arel, brel, c)
+            den = 1.0 - v / (lopt * brel)
+            value = (1.0 + arel) / den - arel
+            slope = (1.0 + arel) / (lopt * brel * den * den) * vmax
+            return value, slope
+
+        see_end = float(c[C_LSEENLL]) / lsee0
+        return (
+            CurveFunction("active_force_length", "ℓ_CE/ℓ_CE,opt [1]", "F_isom [1]",
+                          (0.4, 1.6), active),
+            CurveFunction("fiber_force_length", "ℓ_CE/ℓ_CE,opt [1]", "F_PEE/F_max [1]",
+                          (float(c[C_LPEE0]) / lopt, 1.6), passive),
+            CurveFunction("force_velocity", "v_CE/v_max [1]", "F_CE/F_max at ℓ_opt, q = 1 [1]",
+                          (-1.0, 1.0), velocity),
+            CurveFunction("tendon_force_length", "ℓ_SEE/ℓ_SEE,0 [1]", "F_SEE/F_max [1]",
+                          (1.0, 1.0 + 2.0 * (see_end - 1.0)), tendon_curve),
+        )  # fmt: skip
 
     def default_parameters(self, tendon: str) -> EhtmParameters:
         """The benchmark's cat soleus (:func:`cat_soleus_kbr1994`), the muscle of the Kirsch

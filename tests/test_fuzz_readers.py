@@ -32,6 +32,7 @@ from vexatlab.refdata import (
 
 FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 OSIM = Path(__file__).parent / "fixtures" / "opensim" / "two_muscle_model.osim"
+OSIM_MILLARD = OSIM.parent / "millard_custom.osim"
 
 # values an edit may put in place of a token: numbers of every kind, and things that are not
 JUNK = st.one_of(
@@ -84,6 +85,9 @@ def _templates() -> list[str]:
     for model in registry.MODELS:
         for tendon in model.tendons:
             texts.append(tomli_w.dumps(model.default_parameters(tendon).to_dict()))
+    # an OpenSim muscle: a hill set with an [opensim] table and its curve sub-tables
+    opensim_set, _ = muscle_parameters_from_osim(OSIM_MILLARD, "millard_custom")
+    texts.append(tomli_w.dumps(opensim_set.to_dict()))
     return texts
 
 
@@ -193,6 +197,30 @@ def _read_osim(data: bytes) -> None:
 @given(edited(OSIM_TEXT))
 def test_osim_reader_edited_files(data):
     _read_osim(data)
+
+
+def _read_osim_muscle_file(data: bytes, muscle: str) -> None:
+    folder, path = _write(data)
+    with folder:
+        try:
+            muscle_parameters_from_osim(path, muscle)
+        except OsimError as exc:
+            assert str(path) in str(exc), exc
+        except ValueError as exc:  # a parameter set that does not validate
+            assert "=" in str(exc) or "allowed" in str(exc), exc
+
+
+@FUZZ
+@given(edited(OSIM_MILLARD.read_text()))
+def test_osim_reader_edited_millard_curves(data):
+    """Edits of an OpenSim-written Millard muscle with all four curve elements."""
+    _read_osim_muscle_file(data, "millard_custom")
+
+
+@FUZZ
+@given(edited((OSIM.parent / "degroote_cat.osim").read_text()))
+def test_osim_reader_edited_degroote(data):
+    _read_osim_muscle_file(data, "degroote_cat")
 
 
 @FUZZ

@@ -160,3 +160,157 @@ def test_a_worker_with_other_code_is_refused(tmp_path):
 
     with pytest.raises(RuntimeError, match="other code than the client"):
         study._execute_batch(toy_trial, [("id", {"x": 1.0})], "not this code", False)
+
+
+# ---- the streaming batch runner (bounded client memory, one cache file a batch) --------------
+
+
+def _toy_specs(n, **extra):
+    return [{"x": float(i)} | extra for i in range(n)]
+
+
+def test_batches_resume_after_a_killed_client(tmp_path):
+    from tests._toy_trials import toy_trial
+    from vexatlab.study import StudyInterrupted, iter_batch_rows, run_batches
+
+    with pytest.raises(StudyInterrupted):
+        run_batches(_toy_specs(10), toy_trial, tmp_path, batch_size=3, progress=False,
+                    stop_after=4)  # fmt: skip
+    # batches of 3: the client stopped after two batches (6 trials), and they are on disk
+    assert len(list((tmp_path / "batches").glob("*.json.gz"))) == 2
+    bids, counts = run_batches(_toy_specs(10), toy_trial, tmp_path, batch_size=3,
+                               progress=False)  # fmt: skip
+    assert (counts["total"], counts["cached"], counts["computed"]) == (10, 6, 4)
+    assert len(bids) == 4  # 3 + 3 + 3 + 1
+    rows = [r for batch in iter_batch_rows(tmp_path, bids) for r in batch]
+    assert [r["y"] for r in rows] == [float(i) ** 2 for i in range(10)]
+    _, counts = run_batches(_toy_specs(10), toy_trial, tmp_path, batch_size=3, progress=False)
+    assert (counts["cached"], counts["computed"]) == (10, 0)
+
+
+def test_a_rerun_keeps_the_cache_batch_size(tmp_path):
+    from tests._toy_trials import toy_trial
+    from vexatlab.study import run_batches
+
+    notes = []
+    run_batches(_toy_specs(6), toy_trial, tmp_path, batch_size=2, progress=False)
+    bids, counts = run_batches(_toy_specs(6), toy_trial, tmp_path, batch_size=5,
+                               progress=False, echo=notes.append)  # fmt: skip
+    assert counts["computed"] == 0 and counts["batch_size"] == 2 and len(bids) == 3
+    assert "batches of 2 trials" in notes[0]
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "empty", "other trials"])
+def test_a_corrupt_batch_file_is_recomputed_with_a_warning(tmp_path, damage):
+    import gzip
+
+    from tests._toy_trials import toy_trial
+    from vexatlab.study import BatchCache, iter_batch_rows, run_batches
+
+    bids, _ = run_batches(_toy_specs(6), toy_trial, tmp_path, batch_size=3, progress=False)
+    path = BatchCache(tmp_path).path(bids[1])
+    raw = path.read_bytes()
+    if damage == "truncate":
+        path.write_bytes(raw[: len(raw) // 2])
+    elif damage == "garbage":
+        path.write_bytes(b"\x1f\x8b" + bytes(range(200)))
+    elif damage == "empty":
+        path.write_bytes(b"")
+    else:  # a valid file, but of the first batch's trials
+        path.write_bytes(BatchCache(tmp_path).path(bids[0]).read_bytes())
+    assert gzip.decompress(raw)  # the original was a valid gzip file
+    notes = []
+    bids2, counts = run_batches(_toy_specs(6), toy_trial, tmp_path, batch_size=3,
+                                progress=False, echo=notes.append)  # fmt: skip
+    assert bids2 == bids
+    assert (counts["cached"], counts["computed"]) == (3, 3)
+    assert any("could not be read" in n and str(path) in n for n in notes)
+    rows = [r for batch in iter_batch_rows(tmp_path, bids) for r in batch]
+    assert [r["y"] for r in rows] == [float(i) ** 2 for i in range(6)]
+
+
+def test_only_the_failed_trials_of_a_batch_are_rerun(tmp_path):
+    from tests._toy_trials import flaky_trial
+    from vexatlab.study import iter_batch_rows, run_batches
+
+    ready = tmp_path / "ready"
+    specs = [{"x": float(i), "ready": str(ready if i == 1 else tmp_path)} for i in range(4)]
+    bids, counts = run_batches(specs, flaky_trial, tmp_path / "c", batch_size=4, progress=False)
+    assert (counts["ok"], counts["failed"]) == (3, 1)
+    first = [r["wall_s"] for r in next(iter_batch_rows(tmp_path / "c", bids))]
+    ready.write_text("now")
+    bids, counts = run_batches(specs, flaky_trial, tmp_path / "c", batch_size=4, progress=False)
+    assert counts == {"total": 4, "cached": 3, "computed": 1, "retried": 1, "ok": 4,
+                      "failed": 0, "batch_size": 4}  # fmt: skip
+    again = next(iter_batch_rows(tmp_path / "c", bids))
+    assert [r["status"] for r in again] == ["ok"] * 4
+    # the three finished rows are the cached ones (same wall time), the failed one was rerun
+    assert [again[i]["wall_s"] for i in (0, 2, 3)] == [first[i] for i in (0, 2, 3)]
+
+
+def test_local_pool_batches_equal_the_in_process_ones(tmp_path):
+    from tests._toy_trials import toy_trial
+    from vexatlab.study import iter_batch_rows, run_batches
+
+    a, _ = run_batches(_toy_specs(7), toy_trial, tmp_path / "a", batch_size=2, progress=False)
+    b, _ = run_batches(_toy_specs(7), toy_trial, tmp_path / "b", batch_size=2, jobs=2,
+                       progress=False)  # fmt: skip
+    assert a == b
+    ya = [r["y"] for rows in iter_batch_rows(tmp_path / "a", a) for r in rows]
+    yb = [r["y"] for rows in iter_batch_rows(tmp_path / "b", b) for r in rows]
+    assert ya == yb == [float(i) ** 2 for i in range(7)]
+
+
+def test_a_killed_dask_worker_loses_no_batch(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    from tests._toy_trials import suicidal_trial
+    from vexatlab.study import iter_batch_rows, run_batches
+
+    marker = tmp_path / "died"
+    specs = [{"x": float(i), "die": i == 5, "marker": str(marker)} for i in range(12)]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0") as cluster, \
+            distributed.Client(cluster) as client:  # fmt: skip
+        bids, counts = run_batches(specs, suicidal_trial, tmp_path / "cache", progress=False,
+                                   executor=client.get_executor(), slots=2,
+                                   batch_size=2)  # fmt: skip
+    assert marker.exists()  # a worker did die mid-sweep
+    rows = [r for batch in iter_batch_rows(tmp_path / "cache", bids) for r in batch]
+    assert [r["y"] for r in rows] == [float(i) ** 2 for i in range(12)]
+    assert counts["total"] == counts["ok"] == counts["computed"] == 12
+    assert len(list((tmp_path / "cache" / "batches").glob("*.json.gz"))) == 6
+
+
+def test_a_sweep_killed_midway_resumes_with_the_same_results(tmp_path):
+    from vexatlab.study import StudyInterrupted
+
+    path = _spec(tmp_path)
+    with pytest.raises(StudyInterrupted):
+        sw.run_sweep(path, tmp_path / "x", batch_size=3, progress=False, echo=lambda m: None,
+                     stop_after=3)  # fmt: skip
+    assert not (tmp_path / "x" / "results.csv").exists()
+    m = sw.run_sweep(path, tmp_path / "x", batch_size=3, progress=False, echo=lambda m: None)
+    assert (m["counts"]["cached"], m["counts"]["computed"]) == (3, 8)
+    whole = sw.run_sweep(path, tmp_path / "y", batch_size=20, progress=False,
+                         echo=lambda m: None)  # fmt: skip
+    assert whole["counts"]["computed"] == 11
+    a = pd.read_csv(tmp_path / "x" / "results.csv").drop(columns="wall_s")
+    b = pd.read_csv(tmp_path / "y" / "results.csv").drop(columns="wall_s")
+    pd.testing.assert_frame_equal(a, b)
+    pq = pd.read_parquet(tmp_path / "x" / "results.parquet").drop(columns="wall_s")
+    text = ["parameter", "error"]  # CSV reads their empty strings as NaN
+    pd.testing.assert_frame_equal(pq.drop(columns=text), a.drop(columns=text), check_dtype=False)
+    assert (pq[text].to_numpy() == a[text].astype(object).fillna("").to_numpy()).all()
+
+
+def test_lazy_trial_plan_matches_the_list(tmp_path):
+    spec = sw.load_spec(_spec(tmp_path))
+    plan = sw.TrialPlan(spec)
+    assert len(plan) == sw.n_trials(spec) == 11
+    assert list(plan) == list(plan) == sw.trial_specs(spec)
+
+
+def test_repeated_grid_values_are_an_error(tmp_path):
+    path = _spec(tmp_path, SPRING.replace("[5.0, 10.0]", "[5.0, 5.0]"))
+    with pytest.raises(sw.SweepError, match="distinct values"):
+        sw.load_spec(path)

@@ -26,12 +26,19 @@ import hashlib
 import importlib.metadata
 import importlib.util
 import io
+import itertools
 import json
 import os
 import time
 import traceback
-from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import (
+    FIRST_COMPLETED,
+    Executor,
+    ProcessPoolExecutor,
+    as_completed,
+    wait,
+)
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -426,3 +433,295 @@ def _worker_init(parent_pid: int) -> None:
             pass
     if os.getppid() != parent_pid:  # the parent died before prctl took effect
         os._exit(1)
+
+
+# ---- one cache file a batch: the runner of long sweeps ------------------------------------------
+
+#: Format of a batch file (:class:`BatchCache`); another number is read as corrupt.
+BATCH_FORMAT = 1
+
+
+def batch_id(tids: Sequence[str]) -> str:
+    """Stable 16-hex-digit name of a batch: the hash of its trials' ids, in order."""
+    return hashlib.sha1("\n".join(tids).encode()).hexdigest()[:16]
+
+
+class BatchCache:
+    """Finished trials on disk, one file a batch: ``batches/<batch id>.json.gz``.
+
+    A batch file holds its trial ids and one row per trial, gzip-compressed (its CRC catches a
+    truncated or damaged file) and written atomically, so a file under its real name is either
+    complete or detected as corrupt by :meth:`load`. Arrays (traces), when kept, go to
+    ``traces/<trial id>.npz`` as in :class:`TrialCache`, before the batch file that lists them.
+
+    The number of trials a batch holds is pinned by the first run in ``batching.json``: the
+    batch ids depend on it, so a rerun with another ``batch_size`` reuses the cache's.
+    """
+
+    def __init__(self, cache_dir: str | os.PathLike[str]) -> None:
+        self.root = Path(cache_dir)
+
+    def path(self, bid: str) -> Path:
+        """The file of batch ``bid``."""
+        return self.root / "batches" / f"{bid}.json.gz"
+
+    def pinned_batch_size(self, requested: int) -> int:
+        """The cache's batch size (written now, as ``requested``, if the cache has none)."""
+        path = self.root / "batching.json"
+        try:
+            size = json.loads(path.read_text())["batch_size"]
+            if isinstance(size, int) and size >= 1:
+                return size
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        atomic_write_text(path, json.dumps({"batch_size": int(requested)}) + "\n")
+        return int(requested)
+
+    def load(self, bid: str, tids: Sequence[str]) -> tuple[str, list[dict[str, Any]] | None]:
+        """``("missing", None)``, ``("corrupt", None)`` (unreadable, truncated, another
+        format, or not the rows of ``tids``: to be recomputed, never read as data) or
+        ``("ok", rows)`` with one row per trial id, in order."""
+        import gzip
+        import zlib
+
+        path = self.path(bid)
+        try:
+            raw = path.read_bytes()
+        except FileNotFoundError:
+            return "missing", None
+        except OSError:
+            return "corrupt", None
+        try:
+            data = json.loads(gzip.decompress(raw))
+        except (OSError, EOFError, ValueError, zlib.error):
+            return "corrupt", None
+        ok = (
+            isinstance(data, dict) and data.get("format") == BATCH_FORMAT
+            and data.get("trial_ids") == list(tids) and isinstance(data.get("rows"), list)
+            and len(data["rows"]) == len(tids)
+            and all(isinstance(r, dict) and r.get("trial_id") == t
+                    for r, t in zip(data["rows"], tids, strict=True))
+        )  # fmt: skip
+        return ("ok", data["rows"]) if ok else ("corrupt", None)
+
+    def store(
+        self,
+        bid: str,
+        tids: Sequence[str],
+        rows: Sequence[Mapping[str, Any]],
+        arrays: Mapping[str, Mapping[str, np.ndarray]] | None = None,
+    ) -> None:
+        """Write batch ``bid`` (its arrays first: a batch file promises they are complete)."""
+        import gzip
+
+        for tid, arr in (arrays or {}).items():
+            if arr:
+                buf = io.BytesIO()
+                np.savez_compressed(buf, **arr)
+                atomic_write_bytes(self.root / "traces" / f"{tid}.npz", buf.getvalue())
+        text = json.dumps({"format": BATCH_FORMAT, "batch_id": bid, "trial_ids": list(tids),
+                           "rows": list(rows)}, sort_keys=True, default=float)  # fmt: skip
+        atomic_write_bytes(self.path(bid), gzip.compress(text.encode(), compresslevel=1))
+
+
+def plan_batches(
+    specs: Iterable[Mapping[str, Any]], size: int, code: str
+) -> Iterator[tuple[str, list[str], list[Mapping[str, Any]]]]:
+    """``(batch id, trial ids, specs)`` of consecutive runs of ``size`` specs (lazily)."""
+    it = iter(specs)
+    while True:
+        chunk = list(itertools.islice(it, size))
+        if not chunk:
+            return
+        tids = [trial_id(s, code) for s in chunk]
+        if len(set(tids)) != len(tids):
+            raise ValueError("specs contains duplicate trial specifications")
+        yield batch_id(tids), tids, chunk
+
+
+def run_batches(
+    specs: Iterable[Mapping[str, Any]],
+    run_trial: TrialFunction,
+    cache_dir: str | os.PathLike[str],
+    *,
+    jobs: int = 1,
+    executor: Executor | None = None,
+    slots: int = 1,
+    batch_size: int = 20,
+    keep_arrays: bool = False,
+    progress: bool = True,
+    label: str = "trials",
+    stop_after: int | None = None,
+    warm_up: Callable[[], None] | None = None,
+    echo: Callable[[str], None] | None = None,
+) -> tuple[list[str], dict[str, int]]:
+    """Run every trial not yet in a :class:`BatchCache`, with memory that does not grow with
+    the number of trials.
+
+    The specs are taken ``batch_size`` at a time (each batch one task), at most
+    ``2 * slots + 2`` tasks in flight; each finished batch is written to its cache file at
+    once by this process, and its rows are not kept. A run killed at any moment loses at most
+    the batches in flight; a rerun computes only the batches without a valid file and, in a
+    batch with failed trials, only those.
+
+    Parameters
+    ----------
+    specs : iterable of mapping
+        Trial specifications in order. Iterated twice (a list, or an object whose
+        ``__iter__`` starts a fresh generator): once to find what is cached, once to run it.
+    run_trial : callable
+        Module-level function ``spec -> TrialResult``.
+    cache_dir : path-like
+        Folder of the batch cache (created when missing).
+    jobs : int, default 1
+        Local worker processes (forked after ``warm_up``) when no ``executor`` is given;
+        1 runs the batches in this process.
+    executor : concurrent.futures.Executor, optional
+        Run the batches there (e.g. a Dask ``Client.get_executor()``); ``jobs`` is then
+        ignored and ``slots`` is the number of tasks it runs at once.
+    batch_size : int, default 20
+        Trials per batch and task, unless the cache was made with another
+        (:meth:`BatchCache.pinned_batch_size`).
+    keep_arrays : bool, default False
+        Keep the trials' arrays (traces) in ``cache_dir/traces``.
+    progress : bool, default True
+        A progress bar (trials done, ETA) on stderr.
+    label : str
+        Progress-bar label.
+    stop_after : int, optional
+        Stop (raising :class:`StudyInterrupted`) once at least this many new trials finished
+        (a test hook, like killing the client then).
+    warm_up : callable, optional
+        Called here before a local process pool starts (its workers fork with the kernels).
+    echo : callable, optional
+        Where warnings go (default: stderr).
+
+    Returns
+    -------
+    batch_ids : list of str
+        The batch ids in order (read them with :func:`iter_batch_rows`).
+    counts : dict
+        ``total``, ``cached``, ``computed``, ``retried``, ``ok``, ``failed`` (trials) and
+        ``batch_size``.
+    """
+    import click
+
+    echo = echo or (lambda m: click.echo(m, err=True))
+    cache = BatchCache(cache_dir)
+    cache.root.mkdir(parents=True, exist_ok=True)
+    code = code_fingerprint()
+    size = cache.pinned_batch_size(max(1, int(batch_size)))
+    if size != batch_size:
+        echo(f"note: this cache holds batches of {size} trials; using {size}, not {batch_size}")
+    # pass 1: what is there (one batch file in memory at a time)
+    bids: list[str] = []
+    todo: dict[int, int] = {}  # batch index -> trials to compute
+    counts = dict.fromkeys(("total", "cached", "computed", "retried", "ok", "failed"), 0)
+    corrupt = []
+    for k, (bid, tids, _) in enumerate(plan_batches(specs, size, code)):
+        bids.append(bid)
+        counts["total"] += len(tids)
+        state, rows = cache.load(bid, tids)
+        if state == "corrupt":
+            corrupt.append(cache.path(bid))
+        if rows is None:
+            todo[k] = len(tids)
+            continue
+        failed = sum(r.get("status") == "failed" for r in rows)
+        counts["cached"] += len(tids) - failed
+        counts["retried"] += failed
+        counts["ok"] += len(tids) - failed
+        if failed:
+            todo[k] = failed
+    if corrupt:
+        echo(f"warning: {len(corrupt)} cached batch file(s) could not be read as their "
+             f"trials (empty, truncated, damaged or of other trials, e.g. {corrupt[0]}); "
+             "discarded and recomputed")  # fmt: skip
+    if not todo:
+        return bids, counts | {"batch_size": size}
+
+    pool = None
+    if executor is None and jobs > 1:
+        if warm_up is not None:
+            warm_up()
+        pool = executor = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init,
+                                              initargs=(os.getpid(),))  # fmt: skip
+        slots = jobs
+    window = 2 * max(1, int(slots)) + 2
+    bar = click.progressbar(length=sum(todo.values()), label=f"{label} ({counts['cached']} "
+                            "cached)", show_pos=True, show_eta=True,
+                            file=None if progress else io.StringIO())  # fmt: skip
+    in_flight: dict[Any, tuple[str, list[str], list[dict[str, Any]] | None]] = {}
+
+    def finish(bid, tids, kept, results) -> None:
+        new = {tid: row for tid, row, _ in results}
+        rows = [new.get(t) or kept_row for t, kept_row in
+                zip(tids, kept or [None] * len(tids), strict=True)]  # fmt: skip
+        cache.store(bid, tids, rows, {t: a for t, _, a in results if a})
+        n_failed = sum(r.get("status") == "failed" for r in new.values())
+        counts["computed"] += len(new)
+        counts["ok"] += len(new) - n_failed
+        counts["failed"] += n_failed
+        bar.update(len(new))
+
+    try:
+        with bar:
+            for k, (bid, tids, chunk) in enumerate(plan_batches(specs, size, code)):
+                if k not in todo:
+                    continue
+                kept = None
+                if todo[k] < len(tids):  # a cached batch with failed trials: rerun those
+                    kept = cache.load(bid, tids)[1]
+                items = [(t, s) for t, s, r in zip(tids, chunk, kept or [None] * len(tids),
+                                                   strict=True)
+                         if r is None or r.get("status") == "failed"]  # fmt: skip
+                if executor is None:
+                    finish(bid, tids, kept, _execute_batch(run_trial, items, code, keep_arrays))
+                else:
+                    fut = executor.submit(_execute_batch, run_trial, items, code, keep_arrays)
+                    in_flight[fut] = (bid, tids, kept)
+                    while len(in_flight) >= window:
+                        _drain(in_flight, finish, return_when=FIRST_COMPLETED)
+                if stop_after is not None and counts["computed"] >= stop_after:
+                    raise StudyInterrupted(f"stopped after {counts['computed']} trials")
+            while in_flight:
+                _drain(in_flight, finish, return_when=FIRST_COMPLETED)
+                if stop_after is not None and counts["computed"] >= stop_after:
+                    raise StudyInterrupted(f"stopped after {counts['computed']} trials")
+    finally:
+        for f in in_flight:
+            f.cancel()
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return bids, counts | {"batch_size": size}
+
+
+def _drain(in_flight: dict, finish: Callable, return_when: str) -> None:
+    """Wait for tasks of ``in_flight`` and hand each finished one to ``finish``."""
+    done, _ = wait(list(in_flight), return_when=return_when)
+    for fut in done:
+        bid, tids, kept = in_flight.pop(fut)
+        finish(bid, tids, kept, fut.result())
+
+
+def iter_batch_rows(
+    cache_dir: str | os.PathLike[str], bids: Sequence[str]
+) -> Iterator[list[dict[str, Any]]]:
+    """The rows of each batch of ``bids`` in order, one batch in memory at a time.
+
+    Raises
+    ------
+    RuntimeError
+        If a batch file is missing or unreadable (it was removed or damaged after the run).
+    """
+    import gzip
+
+    cache = BatchCache(cache_dir)
+    for bid in bids:
+        try:
+            data = json.loads(gzip.decompress(cache.path(bid).read_bytes()))
+            rows = data["rows"]
+        except (OSError, EOFError, ValueError, KeyError, TypeError) as exc:
+            raise RuntimeError(f"{cache.path(bid)}: cannot read this batch of the run ({exc}); "
+                               "rerun to recompute it") from None  # fmt: skip
+        yield rows

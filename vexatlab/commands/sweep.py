@@ -24,7 +24,7 @@ from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="local: worker processes [default: all cores; capped at them].")
 @click.option("--batch-size", type=click.IntRange(min=1), default=None,
-              help="Trials per Dask task [default: 20, ~1-2 s of work].")
+              help="Trials per task and per cache file [default: 20, ~4 s of work].")
 @click.option("--keep-traces", is_flag=True,
               help="Keep every trial's time series (off: a large sweep would fill the disk).")
 @click.option("--progress/--no-progress", default=True, show_default=True)
@@ -52,7 +52,7 @@ def command(spec_file, out_dir, executor, scheduler, workers, jobs, batch_size, 
             raise click.UsageError(
                 f"--executor {executor} needs Dask: pip install \"vexatlab[dask]\""
             ) from None
-    n = len(sw.trial_specs(spec))
+    n = sw.n_trials(spec)
     click.echo(f"sweep: {n} trials of {spec.model} ({spec.tendon} tendon), executor {executor}",
                err=True)  # fmt: skip
     manifest = sw.run_sweep(

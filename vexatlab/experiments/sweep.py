@@ -29,13 +29,14 @@ on a local process pool or a Dask cluster.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import itertools
 import json
 import math
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -218,7 +219,7 @@ def load_spec(path: str | Path) -> SweepSpec:
                              "or use a base set where it is not 0")  # fmt: skip
     spec = SweepSpec(src, model, tendon, base_file, amplitude, bandwidth, force, int(seed),
                      variant, method, int(n), int(sample_seed), step, ranges)  # fmt: skip
-    total = len(points(spec)) + (1 + 2 * len(ranges) if step > 0 else 0)
+    total = n_trials(spec)
     if total > MAX_TRIALS:
         raise SweepError(f"{src}: {total} trials; allowed at most {MAX_TRIALS}")
     return spec
@@ -234,7 +235,11 @@ def _range(src: str, name: str, rng: Any, method: str) -> dict[str, Any]:
             raise SweepError(f"{src}: {where}: values must be a non-empty list, alone")
         if method != "grid":
             raise SweepError(f"{src}: {where}: a values list needs sample.method = \"grid\"")
-        return {"values": [_number(src, f"{where} value", v) for v in rng["values"]]}
+        values = [_number(src, f"{where} value", v) for v in rng["values"]]
+        if len(set(values)) != len(values):
+            raise SweepError(f"{src}: {where}: values {values}; allowed distinct values (a "
+                             "repeated value would be the same trial twice)")  # fmt: skip
+        return {"values": values}
     allowed = {"min", "max", "n", "scale"}
     if set(rng) - allowed or not {"min", "max"} <= set(rng):
         raise SweepError(f"{src}: {where}: keys {sorted(rng)}; allowed min, max, n, scale")
@@ -259,8 +264,9 @@ def _scaled(u: np.ndarray, rng: Mapping[str, Any]) -> np.ndarray:
     return lo + u * (hi - lo)
 
 
-def points(spec: SweepSpec) -> list[dict[str, float]]:
-    """The sweep's points, each a {parameter: value} dict, in a reproducible order."""
+def iter_points(spec: SweepSpec) -> Iterator[dict[str, float]]:
+    """The sweep's points, each a {parameter: value} dict, in a reproducible order (lazily: a
+    grid is never held in memory; a random or Latin-hypercube sample is one float array)."""
     names = list(spec.ranges)
     if spec.method == "grid":
         axes = []
@@ -268,8 +274,9 @@ def points(spec: SweepSpec) -> list[dict[str, float]]:
             rng = spec.ranges[name]
             axes.append(rng["values"] if "values" in rng
                         else list(_scaled(np.linspace(0.0, 1.0, rng["n"]), rng)))  # fmt: skip
-        return [dict(zip(names, map(float, combo), strict=True))
-                for combo in itertools.product(*axes)]  # fmt: skip
+        for combo in itertools.product(*axes):
+            yield dict(zip(names, map(float, combo), strict=True))
+        return
     if spec.method == "random":
         u = np.random.default_rng(spec.sample_seed).random((spec.n, len(names)))
     else:
@@ -277,12 +284,30 @@ def points(spec: SweepSpec) -> list[dict[str, float]]:
 
         u = qmc.LatinHypercube(d=len(names), seed=spec.sample_seed).random(spec.n)
     cols = [_scaled(u[:, j], spec.ranges[name]) for j, name in enumerate(names)]
-    return [{name: float(cols[j][i]) for j, name in enumerate(names)} for i in range(spec.n)]
+    for i in range(spec.n):
+        yield {name: float(cols[j][i]) for j, name in enumerate(names)}
 
 
-def trial_specs(spec: SweepSpec) -> list[dict[str, Any]]:
+def points(spec: SweepSpec) -> list[dict[str, float]]:
+    """:func:`iter_points` as a list."""
+    return list(iter_points(spec))
+
+
+def n_points(spec: SweepSpec) -> int:
+    """The number of sweep points (without building them)."""
+    if spec.method != "grid":
+        return spec.n
+    return math.prod(len(r["values"]) if "values" in r else r["n"] for r in spec.ranges.values())
+
+
+def n_trials(spec: SweepSpec) -> int:
+    """Sweep points plus sensitivity trials (the base point and two per parameter)."""
+    return n_points(spec) + (1 + 2 * len(spec.ranges) if spec.relative_step > 0 else 0)
+
+
+def iter_trial_specs(spec: SweepSpec) -> Iterator[dict[str, Any]]:
     """One trial specification per point, then the sensitivity trials (the base point, and
-    each parameter at base × (1 ± relative_step))."""
+    each parameter at base × (1 ± relative_step)), lazily."""
     base_sha = k94.file_sha256(spec.base_file) if spec.base_file else None
     protocol = json.dumps(k94.protocol_settings(spec.variant), sort_keys=True)
     common = {
@@ -293,18 +318,36 @@ def trial_specs(spec: SweepSpec) -> list[dict[str, Any]]:
         "protocol_sha256": hashlib.sha256(protocol.encode()).hexdigest(),
         "vexat_initialiser": k94.VARIANT_SETTINGS[spec.variant]["vexat_initialiser"],
     }  # fmt: skip
-    specs = [common | {"kind": "point", "point": i, "parameter": "", "overrides": p}
-             for i, p in enumerate(points(spec))]  # fmt: skip
+    for i, p in enumerate(iter_points(spec)):
+        yield common | {"kind": "point", "point": i, "parameter": "", "overrides": p}
     if spec.relative_step > 0:
         base = k94.parameters(spec.model, spec.tendon, "fig12", spec.base_file)
-        specs.append(common | {"kind": "base", "point": -1, "parameter": "", "overrides": {}})
+        yield common | {"kind": "base", "point": -1, "parameter": "", "overrides": {}}
         for name in spec.ranges:
             value = get_value(base, name)
             for sign, kind in ((-1, "minus"), (1, "plus")):
                 moved = {name: value * (1 + sign * spec.relative_step)}
-                specs.append(common | {"kind": kind, "point": -1, "parameter": name,
-                                       "overrides": moved})  # fmt: skip
-    return specs
+                yield common | {"kind": kind, "point": -1, "parameter": name,
+                                "overrides": moved}  # fmt: skip
+
+
+def trial_specs(spec: SweepSpec) -> list[dict[str, Any]]:
+    """:func:`iter_trial_specs` as a list."""
+    return list(iter_trial_specs(spec))
+
+
+class TrialPlan:
+    """The trial specifications of a sweep as a re-iterable (each ``iter`` a fresh
+    generator), so a runner can walk them twice without holding them."""
+
+    def __init__(self, spec: SweepSpec) -> None:
+        self.spec = spec
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        return iter_trial_specs(self.spec)
+
+    def __len__(self) -> int:
+        return n_trials(self.spec)
 
 
 def sweep_trial(spec: Mapping[str, Any]) -> TrialResult:
@@ -343,9 +386,18 @@ def sensitivities(rows: Sequence[Mapping[str, Any]], step: float) -> dict[str, d
 # ---- running a sweep -----------------------------------------------------------------------------
 
 EXECUTORS = ("local", "dask", "dask-local")
-#: Trials per Dask task: ~1-2 s of work at 0.05-0.1 s a trial, so the scheduler's per-task
-#: cost (~1 ms) is < 0.1 % and a killed worker loses at most that much work per task.
+#: Trials per task and per cache file: ~4 s of work at ~0.2 core-s a trial (this machine), so
+#: the scheduler's per-task cost (~1 ms) is < 0.1 %, a killed worker loses at most that much
+#: work per task, and a 10^6-trial sweep is 5 * 10^4 cache files (benchmarks/bench_sweep.py,
+#: docs/scaling.md).
 DASK_BATCH = 20
+#: Most sweep points drawn in ``sweep_outputs.png`` (every k-th point beyond that): the figure
+#: of a 10^6-trial sweep must not hold every point in memory.
+MAX_PLOTTED_POINTS = 20_000
+#: Dask settings of the sweep's clusters (see docs/scaling.md for what each one costs): the
+#: worker's statistical profiler samples the task thread every 10 ms, which a CPU-bound
+#: Python/numba trial pays for in GIL hand-offs; it is off.
+DASK_CONFIG = {"distributed.worker.profile.enabled": False}
 
 
 def _warm_worker() -> bool:
@@ -368,24 +420,33 @@ def run_sweep(
     progress: bool = True,
     command: str = "",
     echo=print,
+    stop_after: int | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) a sweep into ``out_dir``: ``results.csv`` (and ``results.parquet``
     where pyarrow is installed), ``manifest.json`` and the figures.
+
+    The client keeps no result rows: every finished batch goes to its cache file
+    (``cache/batches``, :class:`vexatlab.study.BatchCache`), and the result tables are then
+    assembled from those files one batch at a time, so the client's memory does not grow with
+    the number of trials.
 
     Parameters
     ----------
     spec_path : path-like
         The sweep file (:func:`load_spec`).
     out_dir : path-like
-        Output folder; its ``cache/`` holds the finished trials (a rerun computes only what
+        Output folder; its ``cache/`` holds the finished batches (a rerun computes only what
         is missing, whichever executor ran them).
     executor : {"local", "dask", "dask-local"}
         A local process pool of ``jobs`` workers; an existing Dask cluster at ``scheduler``;
         or a Dask ``LocalCluster`` of ``workers`` single-threaded worker processes.
     batch_size : int
-        Trials per Dask task (:data:`DASK_BATCH`).
+        Trials per task and per cache file (:data:`DASK_BATCH`); a cache made with another
+        keeps its own.
     keep_traces : bool, default False
         Keep every trial's time series in the cache (a large sweep would fill the disk).
+    stop_after : int, optional
+        Stop once this many trials were computed (a test hook, like killing the client).
     """
     import datetime as _dt
     import time
@@ -393,26 +454,30 @@ def run_sweep(
     from vexatlab._io import atomic_write_text, json_text, output_lock
     from vexatlab.provenance import versions
     from vexatlab.simulate import warm_up
-    from vexatlab.study import run_trials
+    from vexatlab.study import run_batches
 
     if executor not in EXECUTORS:
         raise ValueError(f"executor = {executor!r}; allowed {', '.join(EXECUTORS)}")
     spec = load_spec(spec_path)
-    specs = trial_specs(spec)
     out = Path(out_dir)
     started = time.perf_counter()
     started_utc = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     client = cluster = None
+    config = contextlib.nullcontext()
     try:
         pool = None
+        slots = jobs
         if executor != "local":
             try:
+                import dask
                 from dask.distributed import Client, LocalCluster
             except ImportError:
                 raise ValueError(
                     f"--executor {executor} needs Dask: pip install \"vexatlab[dask]\" (or "
                     "pip install \"dask[distributed]\")"
                 ) from None
+            config = dask.config.set(DASK_CONFIG)
+            config.__enter__()
             if executor == "dask":
                 if not scheduler:
                     raise ValueError("--executor dask needs --scheduler tcp://HOST:PORT")
@@ -423,26 +488,29 @@ def run_sweep(
                 client = Client(cluster)
             echo(f"sweep: Dask dashboard {client.dashboard_link}")
             client.run(_warm_worker)  # each worker compiles or loads the kernels once
+            slots = max(1, sum(client.nthreads().values()))
             pool = client.get_executor()
         with output_lock(out):
-            rows, counts = run_trials(
-                specs, sweep_trial, out / "cache", jobs=jobs, progress=progress,
-                label=f"sweep {spec.model}", warm_up=warm_up if pool is None else None,
-                executor=pool, batch_size=batch_size, keep_arrays=keep_traces,
+            bids, counts = run_batches(
+                TrialPlan(spec), sweep_trial, out / "cache", jobs=jobs, executor=pool,
+                slots=slots, batch_size=batch_size, keep_arrays=keep_traces,
+                progress=progress, label=f"sweep {spec.model}", warm_up=warm_up,
+                stop_after=stop_after, echo=echo,
             )  # fmt: skip
-            results = results_table(rows, spec)
-            files = write_results(results, out, echo)
-            files += write_figures(results, spec, out)
-            sens = sensitivities(rows, spec.relative_step) if spec.relative_step > 0 else {}
+            files, extra = write_results_streamed(out, bids, spec, echo)
+            sens = sensitivities(extra["sensitivity_rows"], spec.relative_step) \
+                if spec.relative_step > 0 else {}  # fmt: skip
+            files += write_figures(extra["plotted"], spec, out, sens, extra["n_points"])
             manifest = {
                 "command": command, "sweep_file": spec.source,
                 "sweep_file_sha256": k94.file_sha256(spec.source),
                 "spec": dataclasses.asdict(spec), "executor": executor,
                 "jobs": jobs if executor == "local" else None,
                 "workers": workers if executor == "dask-local" else None,
-                "scheduler": scheduler, "batch_size": batch_size if pool else None,
+                "scheduler": scheduler, "batch_size": counts.pop("batch_size"),
                 "keep_traces": keep_traces, "counts": counts,
                 "sensitivity": sens, "protocol": k94.protocol_settings(spec.variant),
+                "dask_config": DASK_CONFIG if pool is not None else None,
                 "versions": versions(), "started_utc": started_utc,
                 "finished_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
                 "wall_s": time.perf_counter() - started,
@@ -454,6 +522,7 @@ def run_sweep(
             client.close()
         if cluster is not None:
             cluster.close()
+        config.__exit__(None, None, None)
     return manifest
 
 
@@ -462,25 +531,36 @@ def run_sweep(
 PARAM_PREFIX = "param."
 
 
-def results_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec):
+def results_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, base: Any = None):
     """One row per trial: the swept parameters' values (``param.<name>``), then
-    :data:`RESULT_COLUMNS`."""
+    :data:`RESULT_COLUMNS` (``base``: the base parameter set, looked up when not given)."""
     import pandas as pd
 
-    base = k94.parameters(spec.model, spec.tendon, "fig12", spec.base_file)
+    if base is None:
+        base = k94.parameters(spec.model, spec.tendon, "fig12", spec.base_file)
     records = []
     for r in rows:
         values = {PARAM_PREFIX + name: r["overrides"].get(name, get_value(base, name))
                   for name in spec.ranges}  # fmt: skip
         records.append(values | {c: r.get(c, math.nan) for c in RESULT_COLUMNS})
-    df = pd.DataFrame(records)
+    df = pd.DataFrame(records, columns=[*(PARAM_PREFIX + n for n in spec.ranges),
+                                        *RESULT_COLUMNS])  # fmt: skip
     df["error"] = df["error"].fillna("").astype(str)
     df["parameter"] = df["parameter"].fillna("").astype(str)
+    for c in ("kind", "status", "trial_id"):
+        df[c] = df[c].astype(str)
+    df["point"] = df["point"].astype("int64")
+    floats = [c for c in df.columns if c not in _TEXT_COLUMNS and c != "point"]
+    df[floats] = df[floats].astype(float)
     return df
 
 
+_TEXT_COLUMNS = frozenset({"kind", "parameter", "status", "error", "trial_id"})
+
+
 def write_results(results, out: Path, echo=print) -> list[Path]:
-    """``results.csv`` and, where pyarrow is installed, ``results.parquet`` (else a note)."""
+    """``results.csv`` and, where pyarrow is installed, ``results.parquet`` (else a note),
+    from a table in memory (a small sweep; :func:`write_results_streamed` is the runner's)."""
     import io
 
     from vexatlab._io import atomic_write_bytes, atomic_write_text
@@ -490,8 +570,7 @@ def write_results(results, out: Path, echo=print) -> list[Path]:
     try:
         import pyarrow  # noqa: F401
     except ImportError:
-        echo("note: results.parquet not written: pyarrow is not installed (pip install "
-             "\"vexatlab[dask]\" or pyarrow); results.csv holds the same table")
+        echo(_NO_PYARROW)
         return files
     buf = io.BytesIO()
     results.to_parquet(buf, index=False)
@@ -499,9 +578,95 @@ def write_results(results, out: Path, echo=print) -> list[Path]:
     return files
 
 
-def write_figures(results, spec: SweepSpec, out: Path) -> list[Path]:
-    """Each output against each swept parameter (sweep points), and the one-at-a-time
-    sensitivity bars (when the sweep has them)."""
+_NO_PYARROW = ("note: results.parquet not written: pyarrow is not installed (pip install "
+               "\"vexatlab[dask]\" or pyarrow); results.csv holds the same table")  # fmt: skip
+
+
+def write_results_streamed(
+    out: Path, bids: Sequence[str], spec: SweepSpec, echo=print
+) -> tuple[list[Path], dict[str, Any]]:
+    """Assemble ``results.csv`` and ``results.parquet`` from the cache, one batch at a time.
+
+    Each file is written under a temporary name and renamed when complete. Returns the files
+    and what the figures and the sensitivities need, bounded whatever the sweep's size: every
+    k-th sweep point (at most :data:`MAX_PLOTTED_POINTS`), the sensitivity trials' rows, and
+    the number of points.
+    """
+    import os
+    import tempfile
+
+    from vexatlab.study import iter_batch_rows
+
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        pa = pq = None
+        echo(_NO_PYARROW)
+    base = k94.parameters(spec.model, spec.tendon, "fig12", spec.base_file)
+    n_pts = n_points(spec)
+    every = max(1, math.ceil(n_pts / MAX_PLOTTED_POINTS))
+    plotted, sens_rows = [], []
+    out.mkdir(parents=True, exist_ok=True)
+    targets = [out / "results.csv"] + ([out / "results.parquet"] if pq is not None else [])
+    tmps = []
+    for t in targets:
+        fd, name = tempfile.mkstemp(dir=out, prefix=f".{t.name}.", suffix=".tmp")
+        os.close(fd)
+        tmps.append(Path(name))
+    writer = None
+    try:
+        with open(tmps[0], "w", encoding="utf-8", newline="") as csv:
+            for k, rows in enumerate(iter_batch_rows(out / "cache", bids)):
+                df = results_table(rows, spec, base)
+                csv.write(df.to_csv(index=False, header=k == 0, float_format="%.10g",
+                                    lineterminator="\n"))  # fmt: skip
+                if pq is not None:
+                    table = pa.Table.from_pandas(df, preserve_index=False)
+                    if writer is None:
+                        writer = pq.ParquetWriter(tmps[1], table.schema)
+                    writer.write_table(table.cast(writer.schema))
+                pts = df[df["kind"] == "point"]
+                plotted.append(pts[pts["point"] % every == 0])
+                sens_rows += [r for r in rows if r.get("kind") != "point"]
+            csv.flush()
+            os.fsync(csv.fileno())
+        if writer is not None:
+            writer.close()
+            writer = None
+        for tmp, target in zip(tmps, targets, strict=True):
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, target)
+    finally:
+        if writer is not None:
+            writer.close()
+        for tmp in tmps:
+            tmp.unlink(missing_ok=True)
+    import pandas as pd
+
+    shown = pd.concat(plotted, ignore_index=True) if plotted else results_table([], spec, base)
+    return targets, {"plotted": shown, "sensitivity_rows": sens_rows, "n_points": n_pts}
+
+
+def write_figures(
+    results,
+    spec: SweepSpec,
+    out: Path,
+    sens: Mapping[str, Mapping[str, float]] | None = None,
+    n_points_total: int | None = None,
+) -> list[Path]:
+    """Each output against each swept parameter (the sweep points of ``results``), and the
+    one-at-a-time sensitivity bars (when the sweep has them).
+
+    Parameters
+    ----------
+    results : pandas.DataFrame
+        :func:`results_table` rows: all of a small sweep, or every k-th point of a large one.
+    sens : mapping, optional
+        :func:`sensitivities`; default computed from the rows of ``results``.
+    n_points_total : int, optional
+        The sweep's number of points; the title says when fewer are drawn.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -529,12 +694,16 @@ def write_figures(results, spec: SweepSpec, out: Path) -> list[Path]:
                 ax.set_xscale("log")
             if i == 0 and j == 0:
                 ax.legend(frameon=False, fontsize=7)
+    shown = ""
+    if n_points_total is not None and len(pts) < n_points_total:
+        shown = f" ({len(pts)} of {n_points_total} points drawn: every k-th)"
     fig.suptitle(f"Sweep of {registry.title(spec.model)} ({spec.tendon} tendon): "
-                 f"{spec.amplitude_mm:g} mm, {spec.bandwidth_hz:g} Hz, {spec.force_N:g} N",
-                 fontsize=10)  # fmt: skip
+                 f"{spec.amplitude_mm:g} mm, {spec.bandwidth_hz:g} Hz, {spec.force_N:g} N"
+                 f"{shown}", fontsize=10)  # fmt: skip
     files = [save_png(fig, out / "sweep_outputs.png")]
     if spec.relative_step > 0:
-        sens = sensitivities(results.to_dict("records"), spec.relative_step)
+        if sens is None:
+            sens = sensitivities(results.to_dict("records"), spec.relative_step)
         fig, ax = plt.subplots(figsize=(6.4, 0.6 + 0.5 * len(names)), layout="constrained")
         y = np.arange(len(names))
         for k, (key, label, color) in enumerate((

@@ -1,21 +1,29 @@
 """Sweep throughput: trials per second with the local process pool and with a Dask
-LocalCluster, and the peak memory of the client and the workers.
+LocalCluster, and the peak memory of the client and of a worker.
 
 Usage::
 
-    python benchmarks/bench_sweep.py [--trials 2000,500] [--workers 2] [--batch 20]
+    nice -n 5 python benchmarks/bench_sweep.py [--trials 1000,10000] [--workers 2] [--batch 20]
 
 For each size, a Latin-hypercube sweep of the VEXAT elastic-tendon cat soleus (crossbridge
 stiffness and damping, 1.6 mm / 90 Hz at 5 N, no sensitivity trials) runs into a fresh folder
 once with ``--executor local`` and once with ``--executor dask-local`` (numba's cache warm).
-Two sizes show whether the memory grows with the number of trials.
+Every run is its own Python process, so its peak RSS (``ru_maxrss``) is its own: the client's
+(for ``dask-local`` it includes the scheduler, which runs in the client process), and the
+largest worker's (``local``: the largest pool process, ``RUSAGE_CHILDREN``; ``dask-local``:
+each worker's own ``ru_maxrss``, asked for before the cluster closes). Two sizes show whether
+the memory grows with the number of trials. The load average (the machine is shared) is
+printed before and after each run.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -39,40 +47,68 @@ relative_step = 0.0
 """
 
 
-
-
-def main() -> None:
+def one_run(n: int, executor: str, workers: int, batch: int) -> dict:
+    """One sweep of ``n`` trials in this process; its wall time, rate and peak memory."""
     from vexatlab.experiments.sweep import run_sweep
     from vexatlab.simulate import warm_up
 
+    warm_up()  # numba's cache loaded (compiled on the first run ever), outside the timing
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / "sweep.toml"
+        spec.write_text(SPEC.format(n=n))
+        load_before = os.getloadavg()
+        t0 = time.perf_counter()
+        cpu0 = os.times()
+        m = run_sweep(spec, Path(tmp) / "out", executor=executor, jobs=workers,
+                      workers=workers, batch_size=batch, progress=False,
+                      echo=lambda _m: None)  # fmt: skip
+        wall_s = time.perf_counter() - t0
+        cpu1 = os.times()
+        cache_files = len(list((Path(tmp) / "out" / "cache" / "batches").iterdir()))
+    workers_mib = m.get("worker_peak_rss_MiB")
+    worker_mib = max(workers_mib.values()) if workers_mib else \
+        resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # fmt: skip
+    return {
+        "trials": n, "executor": executor, "workers": workers, "batch": batch,
+        "wall_s": round(wall_s, 1), "trials_per_s": round(n / wall_s, 3),
+        "ok": m["counts"]["ok"], "cache_files": cache_files,
+        "client_cpu_s": round(cpu1.user + cpu1.system - cpu0.user - cpu0.system, 1),
+        "client_peak_rss_MiB": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024),
+        "worker_peak_rss_MiB": round(worker_mib),
+        "load_before": [round(x, 2) for x in load_before],
+        "load_after": [round(x, 2) for x in os.getloadavg()],
+    }  # fmt: skip
+
+
+def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--trials", default="2000,500")
+    ap.add_argument("--trials", default="1000,10000")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--batch", type=int, default=20)
+    ap.add_argument("--executors", default="local,dask-local")
+    ap.add_argument("--one", nargs=2, metavar=("N", "EXECUTOR"), help=argparse.SUPPRESS)
     args = ap.parse_args()
-    warm_up()
-    print(f"cores: {os.cpu_count()}, load average before: {os.getloadavg()}")
+    if args.one:
+        res = one_run(int(args.one[0]), args.one[1], args.workers, args.batch)
+        print(json.dumps(res), flush=True)
+        return
+    print(f"cores: {os.cpu_count()}, load average before: {os.getloadavg()}", flush=True)
+    rates: dict[tuple[int, str], float] = {}
     for n in (int(v) for v in args.trials.split(",")):
-        with tempfile.TemporaryDirectory() as tmp:
-            spec = Path(tmp) / "sweep.toml"
-            spec.write_text(SPEC.format(n=n))
-            rates = {}
-            for executor in ("local", "dask-local"):
-                out = Path(tmp) / executor
-                t0 = time.perf_counter()
-                m = run_sweep(spec, out, executor=executor, jobs=args.workers,
-                              workers=args.workers, batch_size=args.batch, progress=False,
-                              echo=lambda _m: None)  # fmt: skip
-                wall = time.perf_counter() - t0
-                rates[executor] = n / wall
-                print(f"n={n} {executor}: {wall:.1f} s, {n / wall:.2f} trials/s, "
-                      f"{m['counts']['ok']} ok")  # fmt: skip
-            client_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-            child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-            overhead = 100.0 * (rates["local"] / rates["dask-local"] - 1.0)
-            print(f"n={n}: Dask overhead {overhead:+.1f} % (time), peak RSS so far: client "
-                  f"{client_mb:.0f} MiB, largest child process {child_mb:.0f} MiB")  # fmt: skip
-    print(f"load average after: {os.getloadavg()}")
+        for executor in args.executors.split(","):
+            out = subprocess.run(
+                [sys.executable, __file__, "--one", str(n), executor, "--workers",
+                 str(args.workers), "--batch", str(args.batch)],
+                check=True, capture_output=True, text=True,
+            )  # fmt: skip
+            res = json.loads(out.stdout.strip().splitlines()[-1])
+            rates[(n, executor)] = res["trials_per_s"]
+            print(json.dumps(res), flush=True)
+        if (n, "local") in rates and (n, "dask-local") in rates:
+            overhead = 100.0 * (rates[(n, "local")] / rates[(n, "dask-local")] - 1.0)
+            print(f"n={n}: Dask overhead {overhead:+.1f} % (wall time, dask-local vs local)",
+                  flush=True)  # fmt: skip
+    print(f"load average after: {os.getloadavg()}", flush=True)
 
 
 if __name__ == "__main__":

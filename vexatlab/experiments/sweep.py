@@ -407,6 +407,13 @@ def _warm_worker() -> bool:
     return True
 
 
+def _peak_rss_mib() -> float:
+    """This process's peak resident memory in MiB (Linux ``ru_maxrss`` is in KiB)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def run_sweep(
     spec_path: str | Path,
     out_dir: str | Path,
@@ -516,6 +523,8 @@ def run_sweep(
                 "wall_s": time.perf_counter() - started,
                 "files": sorted(p.name for p in files) + ["manifest.json"],
             }  # fmt: skip
+            if client is not None:  # the workers' peak memory, for benchmarks/bench_sweep.py
+                manifest["worker_peak_rss_MiB"] = client.run(_peak_rss_mib)
             atomic_write_text(out / "manifest.json", json_text(manifest))
     finally:
         if client is not None:

@@ -124,16 +124,27 @@ def is_ensemble(trials: pd.DataFrame) -> bool:
     return "seed" in trials and trials["seed"].nunique() > 1
 
 
+def n_seeds(trials: pd.DataFrame) -> int:
+    """The number of waveform seeds in ``trials`` (1 without a ``seed`` column)."""
+    return int(trials["seed"].nunique()) if "seed" in trials else 1
+
+
 def write_ensemble(
-    trials: pd.DataFrame, summary: pd.DataFrame, out_dir: str | os.PathLike[str]
+    trials: pd.DataFrame,
+    summary: pd.DataFrame,
+    out_dir: str | os.PathLike[str],
+    spread: pd.DataFrame | None = None,
 ) -> list[Path]:
-    """Write ``ensemble_summary.csv`` and rewrite ``paper_comparison.csv`` with each paper
-    value's place in the ensemble (:func:`paper_in_ensemble`)."""
+    """Write ``ensemble_summary.csv`` (``spread``, default :func:`ensemble_summary` of
+    ``trials``) and rewrite ``paper_comparison.csv`` with each paper value's place in the
+    ensemble (:func:`paper_in_ensemble`)."""
     from reports.tables import paper_comparison
 
     out = Path(out_dir)
+    if spread is None:
+        spread = ensemble_summary(trials)
     return [
-        atomic_write_csv(out / ENSEMBLE_FILE, ensemble_summary(trials)),
+        atomic_write_csv(out / ENSEMBLE_FILE, spread),
         atomic_write_csv(out / "paper_comparison.csv",
                          paper_in_ensemble(paper_comparison(summary), trials)),
     ]  # fmt: skip

@@ -329,7 +329,10 @@ def fig7_stiffness_damping(
 
     VEXAT and Hill fig12 trials at ``amplitude_mm``/``bandwidth_hz``; Kirsch Fig. 12 soleus
     and MG in grey when ``fig12`` (:attr:`reports.kirsch_data.KirschData.fig12`) is given. Each
-    panel states the VAF range (min-max over forces) of each model.
+    panel states the VAF range (min-max over forces) of each model. When ``trials`` holds
+    several waveform seeds (a ``seed`` column), each model is drawn as its mean over the seeds
+    at every force and a shaded 2.5-97.5 % band over the seeds (:func:`_spread_vs_force`),
+    labelled as such in the legend.
     """
     title = f"Fig. 7: stiffness and damping vs force ({amplitude_mm:g} mm, {bandwidth_hz:g} Hz)"
     sel = trials[
@@ -340,6 +343,9 @@ def fig7_stiffness_damping(
     ]
     if sel.empty:
         return placeholder(out_path, title, "no successful fig12 trials at this waveform")
+    seeds = int(sel["seed"].nunique()) if "seed" in sel else 1
+    if seeds > 1:
+        title += f"; {seeds} waveform seeds: mean, 2.5-97.5 % band"
     fig = _figure(9.0, 6.5)
     axes = fig.subplots(2, 2)
     fig.suptitle(title, fontsize=10)
@@ -365,10 +371,14 @@ def fig7_stiffness_damping(
                 rows = sel[(sel["tendon"] == tendon) & (sel["model"] == model)]
                 if rows.empty:
                     continue
-                ax.scatter(
-                    rows["nominal_force_N"], rows[column].astype(float) * scale, s=16,
-                    color=model_color(model, sel["model"]), label=model_label(model),
-                )  # fmt: skip
+                color = model_color(model, sel["model"])
+                if seeds > 1:
+                    _spread_vs_force(ax, rows, column, scale, color, model_label(model), seeds)
+                else:
+                    ax.scatter(
+                        rows["nominal_force_N"], rows[column].astype(float) * scale, s=16,
+                        color=color, label=model_label(model),
+                    )  # fmt: skip
                 vaf = 100.0 * rows["vaf"].astype(float)
                 notes.append(f"{model_label(model)} VAF {vaf.min():.0f}-{vaf.max():.0f}%")
             if not notes:
@@ -379,6 +389,36 @@ def fig7_stiffness_damping(
             ax.set_title(f"{next(letters)}. {tendon} tendon", loc="left", fontsize=9)
             _legend(ax, loc="lower right")
     return atomic_savefig(out_path, fig, dpi=DPI)
+
+
+def force_spread(rows: pd.DataFrame, column: str, scale: float = 1.0) -> pd.DataFrame:
+    """Per target force of one model's trials: the mean force (``force_N``) and, over the
+    seeds, the mean, 2.5 % and 97.5 % quantiles (linear interpolation) and count of
+    ``column * scale`` (columns ``force_N, mean, q025, q975, n_seeds``), sorted by force."""
+    out = []
+    for _, g in rows.groupby("target_force_N", sort=True):
+        v = g[column].to_numpy(dtype=float) * scale
+        v = v[np.isfinite(v)]
+        if not v.size:
+            continue
+        lo, hi = np.quantile(v, [0.025, 0.975])
+        out.append({"force_N": float(g["nominal_force_N"].astype(float).mean()),
+                    "mean": float(v.mean()), "q025": float(lo), "q975": float(hi),
+                    "n_seeds": int(v.size)})  # fmt: skip
+    cols = ["force_N", "mean", "q025", "q975", "n_seeds"]
+    return pd.DataFrame(out, columns=cols).sort_values("force_N", kind="mergesort")
+
+
+def _spread_vs_force(
+    ax: Axes, rows: pd.DataFrame, column: str, scale: float, color: str, label: str, seeds: int
+) -> None:
+    """A model's seed ensemble in Fig. 7: the mean over the seeds at each force (markers
+    and line) and the 2.5-97.5 % band over the seeds (shaded)."""
+    st = force_spread(rows, column, scale)
+    ax.fill_between(st["force_N"], st["q025"], st["q975"], color=color, alpha=0.25, lw=0,
+                    label=f"{label} 2.5-97.5 % over {seeds} seeds")  # fmt: skip
+    ax.plot(st["force_N"], st["mean"], "o-", ms=3, lw=0.8, color=color,
+            label=f"{label} mean over seeds")  # fmt: skip
 
 
 # --------------------------------------------------------------------------------- Fig 8
@@ -418,6 +458,7 @@ def fig8_vaf_bars(
     summary: pd.DataFrame,
     out_path: str | os.PathLike[str],
     kirsch_points: pd.DataFrame | None = None,
+    spread: pd.DataFrame | None = None,
 ) -> Path:
     """Fig. 8: bars of norm. stiffness, norm. damping and VAF (rows) at 15/35/90 Hz (columns).
 
@@ -425,10 +466,21 @@ def fig8_vaf_bars(
     forces) with min-max whiskers; the Kirsch VAF range 78-99 % is shaded. Kirsch K/F and
     beta/F whiskers come from ``kirsch_points`` (:attr:`reports.kirsch_data.KirschData.
     normalised`) when given; missing bars are left out.
+
+    ``spread`` (a seed ensemble's :func:`reports.ensemble.ensemble_summary`): the model
+    whiskers are instead the 2.5-97.5 % range over the seeds of the per-seed cell, and the
+    legend says so (the bars stay the pooled means of ``summary``; Kirsch keeps min-max).
     """
     fig = _figure(12.0, 8.0)
     axes = fig.subplots(3, 3)
-    fig.suptitle("Fig. 8: stiffness, damping and VAF (mean over forces, min-max)", fontsize=10)
+    seeds = int(spread["n_seeds"].max()) if spread is not None and len(spread) else 0
+    if seeds > 1:
+        fig.suptitle(f"Fig. 8: stiffness, damping and VAF (mean over {seeds} waveform seeds "
+                     "and the forces; model whiskers 2.5-97.5 % over the seeds, Kirsch "
+                     "min-max)", fontsize=10)  # fmt: skip
+    else:
+        fig.suptitle("Fig. 8: stiffness, damping and VAF (mean over forces, min-max)",
+                     fontsize=10)  # fmt: skip
     series = bar_series(summary)
     width = 0.8 / len(series)
     x_amp = np.arange(len(pv.AMPLITUDES_MM), dtype=float)
@@ -442,6 +494,8 @@ def fig8_vaf_bars(
                 mean, low, high = _bar_values(summary, kirsch_points, model, tendon, quantity, bw)
                 if not np.isfinite(mean).any():
                     continue
+                if seeds > 1 and model != "kirsch":
+                    low, high = _seed_range(spread, model, tendon, quantity, bw)
                 xs = x_amp + (k - (len(series) - 1) / 2) * width
                 err = np.clip(np.nan_to_num(np.vstack([mean - low, high - mean])), 0.0, None)
                 color = model_color(model, summary["model"])
@@ -457,8 +511,33 @@ def fig8_vaf_bars(
                 ax.set_ylim(0.0, 100.0)
             if i == 0:
                 ax.set_title(f"{'ABC'[j]}. {bw:g} Hz", loc="left", fontsize=9)
-    _legend(axes[2, 2], loc="lower right")
+    if seeds > 1:
+        from matplotlib.lines import Line2D
+
+        ax = axes[2, 2]
+        handles, labels = ax.get_legend_handles_labels()
+        handles.append(Line2D([], [], color="k", marker="|", ms=8, lw=0))
+        labels.append(f"whiskers: 2.5-97.5 % over {seeds} seeds (Kirsch: min-max)")
+        ax.legend(handles, labels, frameon=False, fontsize=6, loc="lower right")
+    else:
+        _legend(axes[2, 2], loc="lower right")
     return atomic_savefig(out_path, fig, dpi=DPI)
+
+
+def _seed_range(
+    spread: pd.DataFrame, model: str, tendon: str, quantity: str, bw: float
+) -> tuple[NDArray, NDArray]:
+    """The 2.5 % and 97.5 % quantiles over the seeds of one bar series' cells, per
+    amplitude (NaN where the ensemble has no such cell)."""
+    low, high = (np.full(len(pv.AMPLITUDES_MM), np.nan) for _ in range(2))
+    sel = spread[(spread["model"] == model) & (spread["tendon"] == tendon)
+                 & (spread["quantity"] == quantity)
+                 & np.isclose(spread["bandwidth_hz"].astype(float), bw)]  # fmt: skip
+    for a, amp in enumerate(pv.AMPLITUDES_MM):
+        rows = sel[np.isclose(sel["amplitude_mm"].astype(float), amp)]
+        if not rows.empty:
+            low[a], high[a] = float(rows.iloc[0]["q025"]), float(rows.iloc[0]["q975"])
+    return low, high
 
 
 def _bar_values(
@@ -502,6 +581,7 @@ def write_kirsch_figures(
     kirsch: KirschData | None = None,
     out_dir: str | os.PathLike[str] | None = None,
     workers: int | None = None,
+    spread: pd.DataFrame | None = None,
 ) -> list[Path]:
     """Write Figs. 5, 6, 16, 7 and 8 for a study directory.
 
@@ -519,6 +599,9 @@ def write_kirsch_figures(
     workers : int, optional
         Processes that draw the figures in parallel (default: the CPU count; 1: in this
         process).
+    spread : pandas.DataFrame, optional
+        A seed ensemble's :func:`reports.ensemble.ensemble_summary`: Fig. 8's model whiskers
+        show the spread over the seeds (Fig. 7 finds the seeds in ``trials``).
 
     Returns
     -------
@@ -539,7 +622,8 @@ def write_kirsch_figures(
         (fig_frequency_response, (trials, traces, "elastic", out / FIG_FILES["fig6"], fig3)),
         (fig_frequency_response, (trials, traces, "rigid", out / FIG_FILES["fig16"], fig3)),
         (fig7_stiffness_damping, (trials, out / FIG_FILES["fig7"], fig12)),
-        (fig8_vaf_bars, (summary, out / FIG_FILES["fig8"], points)),
+        (fig8_vaf_bars, (summary, out / FIG_FILES["fig8"], points)
+         + ((spread,) if spread is not None else ())),
     ]
     return _draw_all(jobs, workers)
 

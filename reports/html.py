@@ -55,6 +55,14 @@ FIGURE_CAPTIONS: dict[str, str] = {
     "over the forces, whiskers: min-max), Kirsch et al. beside the models. Look for: bars near "
     "Kirsch's, and a VAF above 78 % (Kirsch's lowest) where a spring-damper describes the model.",
 }
+#: what Figs 7/8 add for a seed ensemble ({n}: the number of seeds)
+ENSEMBLE_CAPTIONS: dict[str, str] = {
+    "fig7": " Seed ensemble: points are the means over {n} waveform seeds at each force, the "
+    "shaded band each model's 2.5-97.5 % range over the seeds.",
+    "fig8": " Seed ensemble: bars are the means over {n} waveform seeds and the forces; the "
+    "model whiskers are the 2.5-97.5 % range over the seeds of the per-seed cell (Kirsch: "
+    "min-max).",
+}
 #: figures shown beside the answer on the report's first screen
 HEADLINE_FIGURES = ("fig7", "fig8")
 FAILED_COLUMNS: list[str] = [
@@ -222,12 +230,14 @@ def write_study_outputs(
         trials = read_trials(study / "trials.csv")
     if summary is None:
         summary = summarise(trials)
-    tables = tb.write_paper_tables(summary, study)
+    # a seed ensemble: the tables print mean ± SD and Figs 7/8 draw the spread over the seeds
+    spread = ens.ensemble_summary(trials) if ens.is_ensemble(trials) else None
+    tables = tb.write_paper_tables(summary, study, spread)
     tables.append(rk.write_ranking(rk.rank_models(summary), study / rk.RANKING_FILE))
     tables.extend(rk.write_comparison(trials, summary, study))
-    if ens.is_ensemble(trials):
-        tables.extend(ens.write_ensemble(trials, summary, study))
-    return tables + fk.write_kirsch_figures(study, summary, trials, kirsch)
+    if spread is not None:
+        tables.extend(ens.write_ensemble(trials, summary, study, spread))
+    return tables + fk.write_kirsch_figures(study, summary, trials, kirsch, spread=spread)
 
 
 def render_report(context: dict[str, Any]) -> str:
@@ -288,6 +298,8 @@ def build_report(
         write_study_outputs(study, summary, kirsch, trials=trials)
     comparison = tb.paper_comparison(summary)
     ranking = rk.rank_models(summary)
+    spread = ens.ensemble_summary(trials) if ens.is_ensemble(trials) else None
+    seeds = ens.n_seeds(trials) if spread is not None else None
     failed = trials[trials["status"] != "ok"].sort_values("trial_id", kind="mergesort")
     timing_columns, timing_rows = _timing_rows(trials)
     counts = manifest.get("counts") or {
@@ -306,8 +318,8 @@ def build_report(
         "versions": _flat(manifest.get("versions") or {}),
         "tables": [
             {
-                "title": tb.table_caption(tendon),
-                "html": tb.table_html(tb.table_cells(summary, tendon)),
+                "title": tb.table_caption(tendon, seeds),
+                "html": tb.table_html(tb.table_cells(summary, tendon, spread)),
             }
             for tendon in pv.TENDONS
         ],
@@ -326,7 +338,9 @@ def build_report(
         ],  # fmt: skip
         "ranking_file": (study / rk.RANKING_FILE).is_file(),
         "figures": [
-            {"file": name, "caption": FIGURE_CAPTIONS[key], "headline": key in HEADLINE_FIGURES}
+            {"file": name, "caption": FIGURE_CAPTIONS[key]
+             + (ENSEMBLE_CAPTIONS.get(key, "").format(n=seeds) if seeds else ""),
+             "headline": key in HEADLINE_FIGURES}
             for key, name in fk.FIG_FILES.items()
             if (study / name).is_file()
         ],

@@ -82,7 +82,8 @@ class Cell:
 
     def to_tex(self) -> str:
         """LaTeX, bold parts in ``\\textbf``."""
-        return "".join(rf"\textbf{{{t}}}" if b else t for t, b in self.parts)
+        parts = ((t.replace("\u00b1", r"$\pm$"), b) for t, b in self.parts)
+        return "".join(rf"\textbf{{{t}}}" if b else t for t, b in parts)
 
 
 BLANK = Cell(())
@@ -152,7 +153,27 @@ def _get(row: pd.Series, column: str) -> float:
     return float(value) if value is not None and pd.notna(value) else math.nan
 
 
-def table_cells(summary: pd.DataFrame, tendon: str) -> pd.DataFrame:
+def spread_cell(cell: Cell, block: str, sd: float) -> Cell:
+    """``cell`` followed by `` ± sd`` in the block's format (unchanged if blank or sd NaN)."""
+    if not cell.parts or not math.isfinite(sd):
+        return cell
+    return Cell((*cell.parts, (" \u00b1 " + FORMATS[block] % sd, False)))
+
+
+def _spread_lookup(spread: pd.DataFrame | None, tendon: str) -> dict[tuple, float]:
+    """(block, model, amplitude_mm, bandwidth_hz) -> the ensemble SD of one tendon's cells."""
+    if spread is None or spread.empty:
+        return {}
+    sub = spread[spread["tendon"] == tendon]
+    return {
+        (r.block, str(r.model), float(r.amplitude_mm), float(r.bandwidth_hz)): float(r.sd)
+        for r in sub.itertuples(index=False)
+    }
+
+
+def table_cells(
+    summary: pd.DataFrame, tendon: str, spread: pd.DataFrame | None = None
+) -> pd.DataFrame:
     """The cells of Table 4 (``tendon="elastic"``) or 5 (``"rigid"``) in long form.
 
     Parameters
@@ -160,16 +181,24 @@ def table_cells(summary: pd.DataFrame, tendon: str) -> pd.DataFrame:
     summary : pandas.DataFrame
         ``summary.csv`` rows (including the ``kirsch`` rows).
     tendon : {"elastic", "rigid"}
+    spread : pandas.DataFrame, optional
+        A seed ensemble's ``ensemble_summary.csv``
+        (:func:`reports.ensemble.ensemble_summary`): every model cell of blocks A-C then
+        prints ``mean ± SD`` (the pooled mean of ``summary``; the SD over the seeds of the
+        per-seed cell, in the block's format), and the table gains an ``sd`` column. None (one
+        seed): the paper's layout exactly.
 
     Returns
     -------
     pandas.DataFrame
         Columns ``table, tendon, block, column, amplitude_mm, bandwidth_hz, value, band_lo_hz,
-        band_hi_hz, text, bold`` and ``cell`` (the :class:`Cell`), in paper order.
+        band_hi_hz, text, bold`` (and ``sd`` with ``spread``) and ``cell`` (the
+        :class:`Cell`), in paper order. ``bold`` follows the mean alone.
     """
     if tendon not in pv.TENDONS:
         raise ValueError(f"tendon: got {tendon!r}, allowed values are {', '.join(pv.TENDONS)}")
     rows = []
+    sds = _spread_lookup(spread, tendon)
     groups = _by_model(summary, tendon)
     columns = table_columns(summary)
     for block in pv.BLOCKS:
@@ -187,15 +216,20 @@ def table_cells(summary: pd.DataFrame, tendon: str) -> pd.DataFrame:
                     else:
                         value = _get(row, pv.BLOCK_QUANTITY[block])
                         cell = number_cell(block, value, bold_rule=(block == "C"))
+                    sd = sds.get((block, column, float(amp), float(bw)), math.nan)
+                    cell = spread_cell(cell, block, sd)
                     rows.append(
                         {
                             "table": pv.TABLE_NUMBER[tendon], "tendon": tendon, "block": block,
                             "column": column, "amplitude_mm": amp, "bandwidth_hz": bw,
                             "value": value, "band_lo_hz": lo, "band_hi_hz": hi,
                             "text": cell.text, "bold": cell.bold, "cell": cell,
-                        }
+                        } | ({"sd": sd} if spread is not None else {})
                     )  # fmt: skip
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    if spread is not None:  # sd beside value, the cell last as without a spread
+        out = out[[*out.columns.drop(["sd", "cell"]).insert(7, "sd"), "cell"]]
+    return out
 
 
 def _cell_grid(cells: pd.DataFrame) -> dict[tuple[str, float, str, float], Cell]:
@@ -252,17 +286,25 @@ def table_tex(cells: pd.DataFrame, caption: str = "") -> str:
             lines.append(f"{amp:g} mm & {tds} \\\\")
     lines += [r"\hline", r"\end{tabular}"]
     if caption:
-        lines.append(rf"\caption{{{caption}}}")
+        tex_caption = caption.replace("\u00b1", r"$\pm$")
+        lines.append(rf"\caption{{{tex_caption}}}")
     lines += [r"\end{table}", ""]
     return "\n".join(lines)
 
 
-def table_caption(tendon: str) -> str:
-    """A short caption naming the table and its tendon."""
-    return (
+def table_caption(tendon: str, n_seeds: int | None = None) -> str:
+    """A short caption naming the table and its tendon (and, for a seed ensemble of
+    ``n_seeds`` > 1 waveform draws, what the ± is)."""
+    text = (
         f"Table {pv.TABLE_NUMBER[tendon]} ({tendon} tendon): means over the forces of K/F, "
         "beta/F, VAF and the coherence-squared > 0.67 band; bold = worse than Kirsch et al."
     )
+    if n_seeds is not None and n_seeds > 1:
+        text += (
+            f" Model cells A-C: mean over {n_seeds} waveform seeds and the forces \u00b1 SD "
+            "over the seeds of the per-seed cell (the band: the pooled mean)."
+        )
+    return text
 
 
 def paper_comparison(summary: pd.DataFrame) -> pd.DataFrame:
@@ -327,7 +369,11 @@ def standalone_html(title: str, body: str) -> str:
     )
 
 
-def write_paper_tables(summary: pd.DataFrame, out_dir: str | os.PathLike[str]) -> list[Path]:
+def write_paper_tables(
+    summary: pd.DataFrame,
+    out_dir: str | os.PathLike[str],
+    spread: pd.DataFrame | None = None,
+) -> list[Path]:
     """Write Tables 4 and 5 (CSV, HTML, TeX) and ``paper_comparison.csv`` into ``out_dir``.
 
     Parameters
@@ -336,6 +382,9 @@ def write_paper_tables(summary: pd.DataFrame, out_dir: str | os.PathLike[str]) -
         ``summary.csv`` rows (see :func:`reports.summarise`).
     out_dir : path-like
         Created if needed.
+    spread : pandas.DataFrame, optional
+        A seed ensemble's ``ensemble_summary.csv``: the tables print mean ± SD
+        (:func:`table_cells`). ``paper_comparison.csv`` compares the means either way.
 
     Returns
     -------
@@ -347,10 +396,11 @@ def write_paper_tables(summary: pd.DataFrame, out_dir: str | os.PathLike[str]) -
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
+    n_seeds = int(spread["n_seeds"].max()) if spread is not None and len(spread) else None
     for tendon in pv.TENDONS:
-        cells = table_cells(summary, tendon)
+        cells = table_cells(summary, tendon, spread)
         stem = TABLE_STEM[tendon]
-        caption = table_caption(tendon)
+        caption = table_caption(tendon, n_seeds)
         written.append(atomic_write_csv(out / f"{stem}.csv", cells.drop(columns="cell")))
         written.append(
             atomic_write_text(

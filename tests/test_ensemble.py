@@ -77,3 +77,138 @@ def test_paper_position_in_the_ensemble():
 def test_seeds_option_errors(tmp_path, args, message):
     res = CliRunner().invoke(main, ["study", "kirsch1994", *args, "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and message in res.output, res.output
+
+
+# ---- Tables 4/5 print mean ± SD, Figs 7/8 draw the spread (a synthetic 4-seed ensemble) ------
+
+SEED_SCALE = (0.96, 1.0, 1.02, 1.06)  # K of seed s: the synthetic K times SEED_SCALE[s]
+
+
+def _ensemble_study(root):
+    """The synthetic study (tests._synthetic_study) as 4 waveform seeds whose stiffness is
+    scaled by SEED_SCALE; returns the folder."""
+    import json
+
+    from tests._synthetic_study import make_study
+
+    study = make_study(root)
+    one = pd.read_csv(study / "trials.csv", dtype={"trial_id": str, "error": str})
+    runs = []
+    for seed, scale in enumerate(SEED_SCALE):
+        t = one.copy()
+        t["stiffness_N_per_m"] *= scale
+        t["trial_id"] = t["trial_id"] + f"s{seed}"
+        t.insert(1, "seed", seed)
+        runs.append(t)
+    pd.concat(runs, ignore_index=True).to_csv(study / "trials.csv", index=False)
+    for seed in range(1, len(SEED_SCALE)):  # the traces of Figs 6/16 (one per trial id)
+        for tid in one["trial_id"]:
+            src = study / "traces" / f"{tid}.npz"
+            if src.exists():
+                (study / "traces" / f"{tid}s{seed}.npz").write_bytes(src.read_bytes())
+    for tid in one["trial_id"]:
+        src = study / "traces" / f"{tid}.npz"
+        if src.exists():
+            src.rename(study / "traces" / f"{tid}s0.npz")
+    manifest = json.loads((study / "manifest.json").read_text())
+    manifest["options"]["seeds"] = list(range(len(SEED_SCALE)))
+    (study / "manifest.json").write_text(json.dumps(manifest))
+    return study
+
+
+@pytest.fixture(scope="module")
+def synthetic_ensemble(tmp_path_factory):
+    import reports
+
+    study = _ensemble_study(tmp_path_factory.mktemp("synth_ens"))
+    reports.build_report(study)
+    return study
+
+
+def test_tables_print_mean_and_sd_over_the_seeds(synthetic_ensemble):
+    trials = pd.read_csv(synthetic_ensemble / "trials.csv")
+    table = pd.read_csv(synthetic_ensemble / "table4_elastic_tendon.csv")
+    assert "sd" in table.columns
+    cell = table[(table["block"] == "A") & (table["column"] == "vexat")
+                 & (table["amplitude_mm"] == 0.8)
+                 & (table["bandwidth_hz"] == 35)].iloc[0]  # fmt: skip
+    # the oracle: per seed, the mean over the ok forces of K/1000/F; mean and SD over seeds
+    sel = trials[(trials["model"] == "vexat") & (trials["tendon"] == "elastic")
+                 & (trials["fit"] == "fig12") & (trials["status"] == "ok")
+                 & (trials["amplitude_mm"] == 0.8) & (trials["bandwidth_hz"] == 35)]  # fmt: skip
+    per_seed = (sel["stiffness_N_per_m"] / 1000.0 / sel["nominal_force_N"]).groupby(
+        sel["seed"]).mean().to_numpy()  # fmt: skip
+    assert len(per_seed) == 4 and per_seed.std(ddof=1) > 0.01
+    assert cell["value"] == pytest.approx(per_seed.mean(), rel=1e-9)
+    assert cell["sd"] == pytest.approx(per_seed.std(ddof=1), rel=1e-9)
+    assert cell["text"] == f"{per_seed.mean():1.2f} \u00b1 {per_seed.std(ddof=1):1.2f}"
+    # the Kirsch column and block D print as in one-seed tables
+    kirsch = table[(table["column"] == "kirsch") & (table["block"] == "A")]
+    assert not kirsch["text"].str.contains("\u00b1").any()
+    assert not table[table["block"] == "D"]["text"].str.contains("\u00b1").any()
+    html = (synthetic_ensemble / "report.html").read_text()
+    assert f"{per_seed.mean():1.2f} \u00b1 {per_seed.std(ddof=1):1.2f}" in html
+    assert "SD over the seeds" in html and "4 waveform seeds" in html
+    tex = (synthetic_ensemble / "table4_elastic_tendon.tex").read_text()
+    assert r"$\pm$" in tex and "\u00b1" not in tex
+    # the paper comparison still compares the means (its texts are the mean alone)
+    comparison = pd.read_csv(synthetic_ensemble / "paper_comparison.csv")
+    assert not comparison["ours_text"].astype(str).str.contains("\u00b1").any()
+
+
+def test_one_seed_tables_have_no_spread(tmp_path):
+    import reports
+    from tests._synthetic_study import make_study
+
+    study = make_study(tmp_path)
+    reports.build_report(study)
+    table = pd.read_csv(study / "table4_elastic_tendon.csv")
+    assert "sd" not in table.columns
+    assert not table["text"].astype(str).str.contains("\u00b1").any()
+    assert "\u00b1" not in (study / "report.html").read_text()
+
+
+def test_figs_7_and_8_draw_the_seed_spread(synthetic_ensemble, tmp_path, monkeypatch):
+    from reports import figures_kirsch as fk
+    from reports.ensemble import ensemble_summary
+    from reports.summary import read_trials
+    from tests._support import spy_legends
+
+    seen = spy_legends(monkeypatch)
+    trials = read_trials(synthetic_ensemble / "trials.csv")
+    spread = ensemble_summary(trials)
+    fk.write_kirsch_figures(synthetic_ensemble, summarise(trials), trials, None,
+                            out_dir=tmp_path, spread=spread)  # fmt: skip
+    assert "VEXAT 2.5-97.5 % over 4 seeds" in seen[fk.FIG_FILES["fig7"]]
+    assert "Hill mean over seeds" in seen[fk.FIG_FILES["fig7"]]
+    assert "whiskers: 2.5-97.5 % over 4 seeds (Kirsch: min-max)" in seen[fk.FIG_FILES["fig8"]]
+    # one seed: the figures' legends are those of today
+    one = trials[trials["seed"] == 0].drop(columns="seed")
+    fk.write_kirsch_figures(synthetic_ensemble, summarise(one), one, None, out_dir=tmp_path)
+    assert not any("seeds" in t for t in seen[fk.FIG_FILES["fig7"]])
+    assert not any("seeds" in t for t in seen[fk.FIG_FILES["fig8"]])
+
+
+def test_force_spread_by_hand():
+    from reports.figures_kirsch import force_spread
+
+    rows = pd.DataFrame({"target_force_N": [5.0] * 4 + [2.0] * 4,
+                         "nominal_force_N": [5.1] * 4 + [2.1] * 4,
+                         "k": [1.0, 2.0, 3.0, 4.0, 10.0, 20.0, np.nan, 40.0]})  # fmt: skip
+    st = force_spread(rows, "k", scale=0.5)
+    assert list(st["force_N"]) == [2.1, 5.1]  # sorted by force
+    assert list(st["n_seeds"]) == [3, 4]  # the NaN seed is left out
+    assert st["mean"].tolist() == pytest.approx([35.0 / 3, 1.25])
+    lo, hi = np.quantile([0.5, 1.0, 1.5, 2.0], [0.025, 0.975])
+    assert (st["q025"].iloc[1], st["q975"].iloc[1]) == pytest.approx((lo, hi))
+
+
+def test_fig8_whiskers_are_the_seed_quantiles():
+    from reports.figures_kirsch import _seed_range
+
+    spread = pd.DataFrame({"tendon": "elastic", "model": "vexat", "quantity": "vaf_percent",
+                           "bandwidth_hz": 35.0, "amplitude_mm": [0.4, 1.6],
+                           "q025": [80.0, 70.0], "q975": [90.0, 85.0]})  # fmt: skip
+    low, high = _seed_range(spread, "vexat", "elastic", "vaf_percent", 35.0)
+    np.testing.assert_array_equal(low, [80.0, np.nan, 70.0])
+    np.testing.assert_array_equal(high, [90.0, np.nan, 85.0])

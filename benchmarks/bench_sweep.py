@@ -14,6 +14,11 @@ largest worker's (``local``: the largest pool process, ``RUSAGE_CHILDREN``; ``da
 each worker's own ``ru_maxrss``, asked for before the cluster closes). Two sizes show whether
 the memory grows with the number of trials. The load average (the machine is shared) is
 printed before and after each run.
+
+``--fake`` swaps the simulation for a trial that costs nothing (:func:`fake_trial`), to
+measure the memory of the client and the workers at 10^4-10^5 trials in minutes::
+
+    nice -n 5 python benchmarks/bench_sweep.py --fake --trials 10000,100000 --batch 100
 """
 
 from __future__ import annotations
@@ -47,11 +52,31 @@ relative_step = 0.0
 """
 
 
-def one_run(n: int, executor: str, workers: int, batch: int) -> dict:
-    """One sweep of ``n`` trials in this process; its wall time, rate and peak memory."""
+def fake_trial(spec):
+    """A stand-in for the VEXAT trial that costs nothing (``--fake``): the same row fields as
+    :func:`vexatlab.experiments.sweep.sweep_trial`, so the runner, the cache and the result
+    assembly do all their work, and the client's memory can be measured at 10^5 trials in
+    minutes. Its numbers are not a muscle's."""
+    from vexatlab.study import TrialResult
+
+    k = 1000.0 * spec["overrides"]["sarcomere.crossbridge_stiffness_norm"]
+    b = 10.0 * spec["overrides"]["sarcomere.crossbridge_damping_norm"]
+    row = {"stiffness_N_per_m": k, "damping_Ns_per_m": b, "vaf": 0.9, "band_lo_hz": 4.0,
+           "band_hi_hz": 90.0, "nominal_force_N": 5.0, "activation": 0.2,
+           "norm_stiffness_per_mm": k / 5000.0, "norm_damping_s_per_mm": b / 5000.0,
+           "vaf_percent": 90.0}  # fmt: skip
+    return TrialResult(row=row)
+
+
+def one_run(n: int, executor: str, workers: int, batch: int, fake: bool = False) -> dict:
+    """One sweep of ``n`` trials in this process; its wall time, rate and peak memory
+    (``fake``: with :func:`fake_trial` in place of the simulation)."""
+    from vexatlab.experiments import sweep as sw
     from vexatlab.experiments.sweep import run_sweep
     from vexatlab.simulate import warm_up
 
+    if fake:
+        sw.sweep_trial = fake_trial  # run_sweep looks the trial function up when it runs
     warm_up()  # numba's cache loaded (compiled on the first run ever), outside the timing
     with tempfile.TemporaryDirectory() as tmp:
         spec = Path(tmp) / "sweep.toml"
@@ -69,7 +94,7 @@ def one_run(n: int, executor: str, workers: int, batch: int) -> dict:
     worker_mib = max(workers_mib.values()) if workers_mib else \
         resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # fmt: skip
     return {
-        "trials": n, "executor": executor, "workers": workers, "batch": batch,
+        "trials": n, "executor": executor, "workers": workers, "batch": batch, "fake": fake,
         "wall_s": round(wall_s, 1), "trials_per_s": round(n / wall_s, 3),
         "ok": m["counts"]["ok"], "cache_files": cache_files,
         "client_cpu_s": round(cpu1.user + cpu1.system - cpu0.user - cpu0.system, 1),
@@ -86,10 +111,13 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--batch", type=int, default=20)
     ap.add_argument("--executors", default="local,dask-local")
+    ap.add_argument("--fake", action="store_true",
+                    help="memory only: a trial that costs nothing (fake_trial), e.g. "
+                    "--fake --trials 10000,100000 --batch 100")  # fmt: skip
     ap.add_argument("--one", nargs=2, metavar=("N", "EXECUTOR"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one:
-        res = one_run(int(args.one[0]), args.one[1], args.workers, args.batch)
+        res = one_run(int(args.one[0]), args.one[1], args.workers, args.batch, args.fake)
         print(json.dumps(res), flush=True)
         return
     print(f"cores: {os.cpu_count()}, load average before: {os.getloadavg()}", flush=True)
@@ -98,7 +126,7 @@ def main() -> None:
         for executor in args.executors.split(","):
             out = subprocess.run(
                 [sys.executable, __file__, "--one", str(n), executor, "--workers",
-                 str(args.workers), "--batch", str(args.batch)],
+                 str(args.workers), "--batch", str(args.batch)] + (["--fake"] if args.fake else []),
                 check=True, capture_output=True, text=True,
             )  # fmt: skip
             res = json.loads(out.stdout.strip().splitlines()[-1])
@@ -106,8 +134,9 @@ def main() -> None:
             print(json.dumps(res), flush=True)
         if (n, "local") in rates and (n, "dask-local") in rates:
             overhead = 100.0 * (rates[(n, "local")] / rates[(n, "dask-local")] - 1.0)
-            print(f"n={n}: Dask overhead {overhead:+.1f} % (wall time, dask-local vs local)",
-                  flush=True)  # fmt: skip
+            if not args.fake:
+                print(f"n={n}: Dask overhead {overhead:+.1f} % (wall time, dask-local vs local)",
+                      flush=True)  # fmt: skip
     print(f"load average after: {os.getloadavg()}", flush=True)
 
 

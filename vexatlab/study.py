@@ -17,6 +17,12 @@ Inputs that a specification names but does not contain (a parameter file, protoc
 must be put into the specification by content (a hash) by the experiment that builds it.
 
 The trial function must be a module-level function (it is pickled to worker processes).
+
+Long sweeps use :func:`run_batches` instead: the same trial ids and code check, but one cache
+file per batch of trials (:class:`BatchCache`, validated on reading; a corrupt file is
+recomputed with a warning), at most a few batches in flight, and no result rows kept in the
+client, so its memory does not grow with the number of trials (:func:`iter_batch_rows` reads
+them back one batch at a time).
 """
 
 from __future__ import annotations

@@ -393,7 +393,10 @@ EXECUTORS = ("local", "dask", "dask-local")
 DASK_BATCH = 20
 #: Most sweep points drawn in ``sweep_outputs.png`` (every k-th point beyond that): the figure
 #: of a 10^6-trial sweep must not hold every point in memory.
-MAX_PLOTTED_POINTS = 20_000
+MAX_PLOTTED_POINTS = 10_000
+#: Rows per Parquet row group of ``results.parquet`` (buffered, then written): big enough to
+#: read fast, small enough (~5 MB) that the client's memory stays bounded.
+PARQUET_ROW_GROUP = 20_000
 #: Dask settings of the sweep's clusters (see docs/scaling.md for what each one costs): the
 #: worker's statistical profiler samples the task thread every 10 ms, which a CPU-bound
 #: Python/numba trial pays for in GIL hand-offs; it is off.
@@ -624,6 +627,18 @@ def write_results_streamed(
         os.close(fd)
         tmps.append(Path(name))
     writer = None
+    pending: list = []  # Arrow tables of the next Parquet row group
+    plot_columns = [*(PARAM_PREFIX + n for n in spec.ranges), "kind", "status",
+                    "norm_stiffness_per_mm", "norm_damping_s_per_mm", "vaf_percent"]  # fmt: skip
+
+    def flush_row_group() -> None:
+        nonlocal writer
+        table = pa.concat_tables(pending)
+        pending.clear()
+        if writer is None:
+            writer = pq.ParquetWriter(tmps[1], table.schema)
+        writer.write_table(table.cast(writer.schema))
+
     try:
         with open(tmps[0], "w", encoding="utf-8", newline="") as csv:
             for k, rows in enumerate(iter_batch_rows(out / "cache", bids)):
@@ -632,14 +647,18 @@ def write_results_streamed(
                                     lineterminator="\n"))  # fmt: skip
                 if pq is not None:
                     table = pa.Table.from_pandas(df, preserve_index=False)
-                    if writer is None:
-                        writer = pq.ParquetWriter(tmps[1], table.schema)
-                    writer.write_table(table.cast(writer.schema))
+                    if pending and table.schema != pending[0].schema:
+                        table = table.cast(pending[0].schema)
+                    pending.append(table)
+                    if sum(t.num_rows for t in pending) >= PARQUET_ROW_GROUP:
+                        flush_row_group()
                 pts = df[df["kind"] == "point"]
-                plotted.append(pts[pts["point"] % every == 0])
+                plotted.append(pts.loc[pts["point"] % every == 0, plot_columns])
                 sens_rows += [r for r in rows if r.get("kind") != "point"]
             csv.flush()
             os.fsync(csv.fileno())
+        if pending:
+            flush_row_group()
         if writer is not None:
             writer.close()
             writer = None
@@ -653,7 +672,8 @@ def write_results_streamed(
             tmp.unlink(missing_ok=True)
     import pandas as pd
 
-    shown = pd.concat(plotted, ignore_index=True) if plotted else results_table([], spec, base)
+    shown = pd.concat(plotted, ignore_index=True) if plotted else \
+        results_table([], spec, base)[plot_columns]  # fmt: skip
     return targets, {"plotted": shown, "sensitivity_rows": sens_rows, "n_points": n_pts}
 
 

@@ -622,8 +622,10 @@ def write_kirsch_figures(
         (fig_frequency_response, (trials, traces, "elastic", out / FIG_FILES["fig6"], fig3)),
         (fig_frequency_response, (trials, traces, "rigid", out / FIG_FILES["fig16"], fig3)),
         (fig7_stiffness_damping, (trials, out / FIG_FILES["fig7"], fig12)),
-        (fig8_vaf_bars, (summary, out / FIG_FILES["fig8"], points)
-         + ((spread,) if spread is not None else ())),
+        (
+            fig8_vaf_bars,
+            (summary, out / FIG_FILES["fig8"], points) + ((spread,) if spread is not None else ()),
+        ),
     ]
     return _draw_all(jobs, workers)
 

@@ -338,9 +338,12 @@ def build_report(
         ],  # fmt: skip
         "ranking_file": (study / rk.RANKING_FILE).is_file(),
         "figures": [
-            {"file": name, "caption": FIGURE_CAPTIONS[key]
-             + (ENSEMBLE_CAPTIONS.get(key, "").format(n=seeds) if seeds else ""),
-             "headline": key in HEADLINE_FIGURES}
+            {
+                "file": name,
+                "caption": FIGURE_CAPTIONS[key]
+                + (ENSEMBLE_CAPTIONS.get(key, "").format(n=seeds) if seeds else ""),
+                "headline": key in HEADLINE_FIGURES,
+            }
             for key, name in fk.FIG_FILES.items()
             if (study / name).is_file()
         ],

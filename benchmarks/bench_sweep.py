@@ -1,21 +1,34 @@
 """Sweep throughput: trials per second with the local process pool and with a Dask
-LocalCluster, and the peak memory of the client and the workers.
+LocalCluster, and the peak memory of the client and of a worker.
 
 Usage::
 
-    python benchmarks/bench_sweep.py [--trials 2000,500] [--workers 2] [--batch 20]
+    nice -n 5 python benchmarks/bench_sweep.py [--trials 1000,10000] [--workers 2] [--batch 20]
 
 For each size, a Latin-hypercube sweep of the VEXAT elastic-tendon cat soleus (crossbridge
 stiffness and damping, 1.6 mm / 90 Hz at 5 N, no sensitivity trials) runs into a fresh folder
 once with ``--executor local`` and once with ``--executor dask-local`` (numba's cache warm).
-Two sizes show whether the memory grows with the number of trials.
+Every run is its own Python process, so its peak RSS (``ru_maxrss``) is its own: the client's
+(for ``dask-local`` it includes the scheduler, which runs in the client process), and the
+largest worker's (``local``: the largest pool process, ``RUSAGE_CHILDREN``; ``dask-local``:
+each worker's own ``ru_maxrss``, asked for before the cluster closes). Two sizes show whether
+the memory grows with the number of trials. The load average (the machine is shared) is
+printed before and after each run.
+
+``--fake`` swaps the simulation for a trial that costs nothing (:func:`fake_trial`), to
+measure the memory of the client and the workers at 10^4-10^5 trials in minutes::
+
+    nice -n 5 python benchmarks/bench_sweep.py --fake --trials 10000,100000 --batch 100
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -39,40 +52,92 @@ relative_step = 0.0
 """
 
 
+def fake_trial(spec):
+    """A stand-in for the VEXAT trial that costs nothing (``--fake``): the same row fields as
+    :func:`vexatlab.experiments.sweep.sweep_trial`, so the runner, the cache and the result
+    assembly do all their work, and the client's memory can be measured at 10^5 trials in
+    minutes. Its numbers are not a muscle's."""
+    from vexatlab.study import TrialResult
+
+    k = 1000.0 * spec["overrides"]["sarcomere.crossbridge_stiffness_norm"]
+    b = 10.0 * spec["overrides"]["sarcomere.crossbridge_damping_norm"]
+    row = {"stiffness_N_per_m": k, "damping_Ns_per_m": b, "vaf": 0.9, "band_lo_hz": 4.0,
+           "band_hi_hz": 90.0, "nominal_force_N": 5.0, "activation": 0.2,
+           "norm_stiffness_per_mm": k / 5000.0, "norm_damping_s_per_mm": b / 5000.0,
+           "vaf_percent": 90.0}  # fmt: skip
+    return TrialResult(row=row)
 
 
-def main() -> None:
+def one_run(n: int, executor: str, workers: int, batch: int, fake: bool = False) -> dict:
+    """One sweep of ``n`` trials in this process; its wall time, rate and peak memory
+    (``fake``: with :func:`fake_trial` in place of the simulation)."""
+    from vexatlab.experiments import sweep as sw
     from vexatlab.experiments.sweep import run_sweep
     from vexatlab.simulate import warm_up
 
+    if fake:
+        sw.sweep_trial = fake_trial  # run_sweep looks the trial function up when it runs
+    warm_up()  # numba's cache loaded (compiled on the first run ever), outside the timing
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / "sweep.toml"
+        spec.write_text(SPEC.format(n=n))
+        load_before = os.getloadavg()
+        t0 = time.perf_counter()
+        cpu0 = os.times()
+        m = run_sweep(spec, Path(tmp) / "out", executor=executor, jobs=workers,
+                      workers=workers, batch_size=batch, progress=False,
+                      echo=lambda _m: None)  # fmt: skip
+        wall_s = time.perf_counter() - t0
+        cpu1 = os.times()
+        cache_files = len(list((Path(tmp) / "out" / "cache" / "batches").iterdir()))
+    workers_mib = m.get("worker_peak_rss_MiB")
+    worker_mib = max(workers_mib.values()) if workers_mib else \
+        resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # fmt: skip
+    return {
+        "trials": n, "executor": executor, "workers": workers, "batch": batch, "fake": fake,
+        "wall_s": round(wall_s, 1), "trials_per_s": round(n / wall_s, 3),
+        "ok": m["counts"]["ok"], "cache_files": cache_files,
+        "client_cpu_s": round(cpu1.user + cpu1.system - cpu0.user - cpu0.system, 1),
+        "client_peak_rss_MiB": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024),
+        "worker_peak_rss_MiB": round(worker_mib),
+        "load_before": [round(x, 2) for x in load_before],
+        "load_after": [round(x, 2) for x in os.getloadavg()],
+    }  # fmt: skip
+
+
+def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--trials", default="2000,500")
+    ap.add_argument("--trials", default="1000,10000")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--batch", type=int, default=20)
+    ap.add_argument("--executors", default="local,dask-local")
+    ap.add_argument("--fake", action="store_true",
+                    help="memory only: a trial that costs nothing (fake_trial), e.g. "
+                    "--fake --trials 10000,100000 --batch 100")  # fmt: skip
+    ap.add_argument("--one", nargs=2, metavar=("N", "EXECUTOR"), help=argparse.SUPPRESS)
     args = ap.parse_args()
-    warm_up()
-    print(f"cores: {os.cpu_count()}, load average before: {os.getloadavg()}")
+    if args.one:
+        res = one_run(int(args.one[0]), args.one[1], args.workers, args.batch, args.fake)
+        print(json.dumps(res), flush=True)
+        return
+    print(f"cores: {os.cpu_count()}, load average before: {os.getloadavg()}", flush=True)
+    rates: dict[tuple[int, str], float] = {}
     for n in (int(v) for v in args.trials.split(",")):
-        with tempfile.TemporaryDirectory() as tmp:
-            spec = Path(tmp) / "sweep.toml"
-            spec.write_text(SPEC.format(n=n))
-            rates = {}
-            for executor in ("local", "dask-local"):
-                out = Path(tmp) / executor
-                t0 = time.perf_counter()
-                m = run_sweep(spec, out, executor=executor, jobs=args.workers,
-                              workers=args.workers, batch_size=args.batch, progress=False,
-                              echo=lambda _m: None)  # fmt: skip
-                wall = time.perf_counter() - t0
-                rates[executor] = n / wall
-                print(f"n={n} {executor}: {wall:.1f} s, {n / wall:.2f} trials/s, "
-                      f"{m['counts']['ok']} ok")  # fmt: skip
-            client_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-            child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-            overhead = 100.0 * (rates["local"] / rates["dask-local"] - 1.0)
-            print(f"n={n}: Dask overhead {overhead:+.1f} % (time), peak RSS so far: client "
-                  f"{client_mb:.0f} MiB, largest child process {child_mb:.0f} MiB")  # fmt: skip
-    print(f"load average after: {os.getloadavg()}")
+        for executor in args.executors.split(","):
+            out = subprocess.run(
+                [sys.executable, __file__, "--one", str(n), executor, "--workers",
+                 str(args.workers), "--batch", str(args.batch)] + (["--fake"] if args.fake else []),
+                check=True, capture_output=True, text=True,
+            )  # fmt: skip
+            res = json.loads(out.stdout.strip().splitlines()[-1])
+            rates[(n, executor)] = res["trials_per_s"]
+            print(json.dumps(res), flush=True)
+        if (n, "local") in rates and (n, "dask-local") in rates:
+            overhead = 100.0 * (rates[(n, "local")] / rates[(n, "dask-local")] - 1.0)
+            if not args.fake:
+                print(f"n={n}: Dask overhead {overhead:+.1f} % (wall time, dask-local vs local)",
+                      flush=True)  # fmt: skip
+    print(f"load average after: {os.getloadavg()}", flush=True)
 
 
 if __name__ == "__main__":

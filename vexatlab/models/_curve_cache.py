@@ -37,6 +37,13 @@ from vexatlab.curves.bezier import pair_from
 #: segment and Bézier parameter u of the last evaluated argument (the warm start).
 STRIDE = 9
 
+# Compile-time constants passed to a compiled function make numba compile one specialisation per
+# value (a module-level int is typed ``Literal[int](k)``): every curve row would get its own copy
+# of the Bézier inversion, twice. The rows are therefore passed as ``np.int64(row)`` (a runtime
+# int64) and "no segment hint" as this numpy scalar, so ``pair_from`` and the miss/cold paths
+# are compiled once each. The arithmetic is the same; only the number of compiled copies changes.
+_NO_SEGMENT = np.int64(-1)
+
 
 def curve_bank(curves) -> np.ndarray:
     """Stack the packed rows of ``curves`` (in the model's row order) into one C-contiguous
@@ -59,7 +66,7 @@ def cached_pair(bank, row, x, cache):
     miss path stays one compiled function, which keeps the kernels' compile time down.
     """
     if cache.shape[0] == 0:
-        return _cold_pair(bank, row, x)
+        return _cold_pair(bank, np.int64(row), x)
     j = STRIDE * row
     # NaN (an unused entry) never compares equal, so the first call always evaluates
     if cache[j] == x:
@@ -68,12 +75,12 @@ def cached_pair(bank, row, x, cache):
     if cache[j + 3] == x:
         cache[j + 6] = 1.0
         return cache[j + 4], cache[j + 5]
-    return _cache_miss(bank, row, x, cache)
+    return _cache_miss(bank, np.int64(row), x, cache)
 
 
 @njit(cache=True, _nrt=False)
 def _cold_pair(bank, row, x):
-    f, d, _, _ = pair_from(bank, row, x, -1, math.nan)
+    f, d, _, _ = pair_from(bank, row, x, _NO_SEGMENT, math.nan)
     return f, d
 
 
@@ -82,7 +89,8 @@ def _cache_miss(bank, row, x, cache):
     """Evaluate ``bank[row]`` at a new argument x from the row's warm start and store it."""
     j = STRIDE * row
     seg_hint = cache[j + 7]
-    f, d, seg, u = pair_from(bank, row, x, int(seg_hint) if seg_hint >= 0.0 else -1, cache[j + 8])
+    f, d, seg, u = pair_from(bank, row, x, int(seg_hint) if seg_hint >= 0.0 else _NO_SEGMENT,
+                             cache[j + 8])  # fmt: skip
     cache[j + 7] = seg
     cache[j + 8] = u
     # replace the least recently used entry: the unperturbed argument stays cached while the
@@ -92,6 +100,14 @@ def _cache_miss(bank, row, x, cache):
     cache[k + 1] = f
     cache[k + 2] = d
     cache[j + 6] = 0.0 if k == j else 1.0
+    return f, d
+
+
+@njit(cache=True)
+def row_pair(c, x):
+    """``curve_eval_pair(c, x)`` of one packed curve ``c`` (a 1-D row): the same cold
+    ``pair_from`` call, through its one compiled (int64 row, int64 hint) specialisation."""
+    f, d, _, _ = pair_from(c.reshape((1, c.shape[0])), np.int64(0), x, _NO_SEGMENT, math.nan)
     return f, d
 
 
@@ -105,5 +121,5 @@ def cached_value(bank, row, x, cache):
 @njit(cache=True, inline="always")
 def curve_value(bank, row, x):
     """``curve_eval(bank[row], x, 0)`` without the row view: the same cold-started arithmetic."""
-    f, _, _, _ = pair_from(bank, row, x, -1, math.nan)
+    f, _, _, _ = pair_from(bank, np.int64(row), x, _NO_SEGMENT, math.nan)
     return f

@@ -665,7 +665,7 @@ class DeGroote2016(Model):
 
         def run(ftn: float) -> np.ndarray:
             y[1] = ftn
-            evaluate(y, a, lp, dlp, c, bank, dy, out, cache, True, 1)
+            evaluate(y, a, lp, dlp, c, bank, dy, out, cache, np.bool_(True), np.int64(1))
             return out
 
         if static:

@@ -686,7 +686,7 @@ class Ehtm(Model):
 
         def outputs(lce: float) -> np.ndarray:
             y[1] = lce
-            evaluate(y, q, lp, dlp, c, bank, dy, out, cache, True, 1)
+            evaluate(y, q, lp, dlp, c, bank, dy, out, cache, np.bool_(True), np.int64(1))
             return out
 
         # the CE cannot be longer than the path less the slack SEE, where F_SEE = 0 and the

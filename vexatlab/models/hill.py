@@ -29,9 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from vexatlab.curves.bezier import curve_eval_pair
 from vexatlab.models import ModelError
-from vexatlab.models._curve_cache import STRIDE, cached_pair, curve_bank
+from vexatlab.models._curve_cache import STRIDE, cached_pair, curve_bank, row_pair
 from vexatlab.models.kinematics import dalpha_dlce, fiber_from_along_tendon, fixed_width_m
 
 CURVE_FL = 0
@@ -153,7 +152,7 @@ def solve_damped_equilibrium(afl, fpe_cos, ft, cosA, beta, fv_row):
     target = ft - fpe_cos
 
     def g(v):
-        f, d = curve_eval_pair(fv_row, v)
+        f, d = row_pair(fv_row, v)
         return (afl * f + beta * v) * cosA - target, (afl * d + beta) * cosA
 
     lo = -1.0
@@ -258,7 +257,7 @@ def hill_evaluate(x, a, lp, dlp, c, bank, dx, out):
 
     ``a`` must already be clamped to [a_min, 1].
     """
-    hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), True, 0)
+    hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), np.bool_(True), np.int64(0))
 
 
 @njit(cache=True, _nrt=False)
@@ -313,7 +312,7 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs, o
             vhat, resid = solve_damped_equilibrium(
                 a * fal, fpe * cosA, ft, cosA, beta, bank[CURVE_FV]
             )
-            fv, kfv = curve_eval_pair(bank[CURVE_FV], vhat)
+            fv, kfv = row_pair(bank[CURVE_FV], vhat)
         dlce = vhat * lo * vmax
         if lce < c[H_LMIN]:
             dlce = 0.0

@@ -291,7 +291,7 @@ def vexat_evaluate(x, a, lp, dlp, c, bank, dx, out):
     out : float64[N_OUTPUTS]
         Receives the outputs of :data:`OUTPUT_NAMES`.
     """
-    vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), True, 0)
+    vexat_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, np.empty(0), np.bool_(True), np.int64(0))
 
 
 @njit(cache=True, _nrt=False)

@@ -58,6 +58,8 @@ from numba import njit
 
 from vexatlab.models.registry import CACHE_SIZE
 from vexatlab.simulation.system import _SQRT_EPS, Problem, system_eval, system_jacobian
+from vexatlab.simulation.system import NO_OUTPUTS as _NO_OUTPUTS
+from vexatlab.simulation.system import OUTPUTS as _OUTPUTS
 
 
 class RosenbrockTableau(NamedTuple):
@@ -370,12 +372,12 @@ def _jacobian(p, t, y, f0, J, ft, yp, fp, out, cache):
     for j in range(n):
         delta = _SQRT_EPS * max(abs(y[j]), 1e-5)
         yp[j] = y[j] + delta
-        system_eval(p, t, yp, fp, out, cache, False)
+        system_eval(p, t, yp, fp, out, cache, _NO_OUTPUTS)
         for i in range(n):
             J[i, j] = (fp[i] - f0[i]) / delta
         yp[j] = y[j]
     dt = _SQRT_EPS * max(abs(t), 1e-3)
-    system_eval(p, t + dt, y, fp, out, cache, False)
+    system_eval(p, t + dt, y, fp, out, cache, _NO_OUTPUTS)
     for i in range(n):
         ft[i] = (fp[i] - f0[i]) / dt
 
@@ -399,14 +401,14 @@ def _ros23_step(p, t, h, y, f0, J, ft, W, piv, k1, k2, k3, f1, f2, ynew, err, tm
     _lu_solve(W, piv, k1)
     for i in range(n):
         tmp[i] = y[i] + 0.5 * h * k1[i]
-    system_eval(p, t + 0.5 * h, tmp, f1, out, cache, False)
+    system_eval(p, t + 0.5 * h, tmp, f1, out, cache, _NO_OUTPUTS)
     for i in range(n):
         k2[i] = f1[i] - k1[i]
     _lu_solve(W, piv, k2)
     for i in range(n):
         k2[i] += k1[i]
         ynew[i] = y[i] + h * k2[i]
-    system_eval(p, t + h, ynew, f2, out, cache, False)
+    system_eval(p, t + h, ynew, f2, out, cache, _NO_OUTPUTS)
     for i in range(n):
         k3[i] = f2[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + hd * ft[i]
     _lu_solve(W, piv, k3)
@@ -442,7 +444,7 @@ def _rosenbrock_step(tab, p, t, h, y, f0, J, ft, W, piv, K, ynew, err, tmp, fs, 
                 for j in range(st):
                     acc += tab.a[st, j] * K[j, i]
                 tmp[i] = acc
-            system_eval(p, t + tab.alpha[st] * h, tmp, fs, out, cache, False)
+            system_eval(p, t + tab.alpha[st] * h, tmp, fs, out, cache, _NO_OUTPUTS)
         for i in range(n):
             rhs = fs[i] + tab.d[st] * h * ft[i]
             for j in range(st):
@@ -561,17 +563,17 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
     max_step = o.max_step_s
     max_steps = o.max_steps
     breaks = p.breaks_s
-    njac_fd = 0
+    njac_fd = np.int64(0)
     err_order = RODAS4.error_order if rodas else ROS23_ERROR_ORDER
-    naccept = 0
-    nreject = 0
-    nrhs = 0
-    njac = 0
+    naccept = np.int64(0)
+    nreject = np.int64(0)
+    nrhs = np.int64(0)
+    njac = np.int64(0)
 
     t = t_out[0]
     for i in range(n):
         y_out[0, i] = y[i]
-    system_eval(p, t, y, f0, out, cache, False)
+    system_eval(p, t, y, f0, out, cache, _NO_OUTPUTS)
     nrhs += 1
     for i in range(n):
         if not np.isfinite(f0[i]):
@@ -579,7 +581,7 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
             return STATUS_NOT_FINITE, t
     nonfinite = False
     h = min(max_step, 1e-5)
-    iout = 1
+    iout = np.int64(1)
     ibrk = 0
     nb = breaks.shape[0]
     while ibrk < nb and breaks[ibrk] <= t:
@@ -649,7 +651,7 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
         t = t_target if hit else t + h_used
         if rodas:
             # the next step's f(t, y), only for accepted steps
-            system_eval(p, t, ynew, f2, out, cache, False)
+            system_eval(p, t, ynew, f2, out, cache, _NO_OUTPUTS)
             nrhs += 1
         if dense:
             # samples inside (t_old, t): continuous extension; a sample at t: the step end
@@ -675,7 +677,7 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
                     # the vector field may jump at a breakpoint: ode23s evaluated it at t_old + h,
                     # which may differ from the breakpoint t in the last bit (RODAS already
                     # evaluated it at t after accepting the step)
-                    system_eval(p, t, y, f0, out, cache, False)
+                    system_eval(p, t, y, f0, out, cache, _NO_OUTPUTS)
                     nrhs += 1
             if iout < m and t >= t_out[iout]:
                 for i in range(n):
@@ -738,7 +740,7 @@ def evaluate_outputs(p, t_out, y_out, table, extra):
     for k in range(m):
         for i in range(n):
             y[i] = y_out[k, i]
-        ac, u, lp, dlp = system_eval(p, t_out[k], y, dy, out, cache, True)
+        ac, u, lp, dlp = system_eval(p, t_out[k], y, dy, out, cache, _OUTPUTS)
         for j in range(p.n_outputs):
             table[k, j] = out[j]
         extra[k, 0] = ac

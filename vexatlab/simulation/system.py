@@ -74,6 +74,12 @@ class Problem(NamedTuple):
 #: Jacobian and the activation row of :func:`system_jacobian`.
 _SQRT_EPS = 1.4901161193847656e-08
 
+#: ``want_outputs`` of :func:`system_eval` as runtime booleans: a literal True/False argument
+#: would make numba compile the vector field, the dispatch and every model twice (one
+#: specialisation per value); the flag is an ordinary branch instead.
+OUTPUTS = np.bool_(True)
+NO_OUTPUTS = np.bool_(False)
+
 EXC_CONSTANT = 0.0
 EXC_STEP = 1.0
 # excitation vector layout: [kind, magnitude, t_on, t_off, baseline]
@@ -154,7 +160,7 @@ def excitation_at(t, ex):
 @njit(cache=True)
 def system_rhs(p, t, y, dy, out):
     """dy/dt of the prescribed-path system ``p`` at time t; model outputs go to ``out``."""
-    return system_eval(p, t, y, dy, out, np.empty(0), True)
+    return system_eval(p, t, y, dy, out, np.empty(0), OUTPUTS)
 
 
 @njit(cache=True, _nrt=False)

@@ -481,13 +481,56 @@ def warm_up() -> None:
     main process before starting worker processes (:func:`vexatlab.study.run_trials`), so that
     on a fresh install the kernels are compiled once rather than by every worker at the same
     time; with a warm cache it takes about a second.
+
+    On more than one core the compile is split in two: a forked helper process compiles the
+    vector field (every model's ``evaluate`` kernel) and the steppers
+    (:func:`vexatlab.simulation.rosenbrock.compile_shared_kernels`) while this process builds
+    the default parameter sets and operating points (the curve and initialisation kernels)
+    and compiles the analytic Jacobian; it then waits for the helper and compiles the
+    integrator, loading the helper's kernels from the cache. ``VEXATLAB_COMPILE_HELPER=0``
+    compiles everything here, one after another (the compiled code is the same).
     """
     from vexatlab.protocols import operating_point
 
+    helper = _start_compile_helper()
     t = np.linspace(0.0, 0.019, 20)
-    for spec in registry.MODELS:
-        for tendon in spec.tendons:
-            p = spec.default_parameters(tendon)
-            op = operating_point(spec.name, p, tendon, 5.0)
-            lp = np.full_like(t, op.path_length_m)
-            simulate(spec.name, p, t, lp, np.zeros_like(t), op.excitation, tendon=tendon)
+    cases = []
+    try:
+        for spec in registry.MODELS:
+            for tendon in spec.tendons:
+                p = spec.default_parameters(tendon)
+                op = operating_point(spec.name, p, tendon, 5.0)
+                cases.append((spec.name, p, tendon, op))
+        if helper is not None:
+            _ros.compile_shared_kernels(("jacobian",))
+    except BaseException:
+        if helper is not None:
+            helper.terminate()
+        raise
+    finally:
+        if helper is not None:
+            helper.join()
+    for name, p, tendon, op in cases:
+        lp = np.full_like(t, op.path_length_m)
+        simulate(name, p, t, lp, np.zeros_like(t), op.excitation, tendon=tendon)
+
+
+def _start_compile_helper():
+    """A started helper process running ``compile_shared_kernels`` (None on one core, without
+    ``fork``, or when ``VEXATLAB_COMPILE_HELPER=0``). Its failure costs only time: whatever it
+    did not compile, the integrator compiles when it is first called."""
+    import multiprocessing
+    import os
+
+    if os.environ.get("VEXATLAB_COMPILE_HELPER", "1") == "0" or (os.cpu_count() or 1) < 2:
+        return None
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return None
+    proc = multiprocessing.get_context("fork").Process(
+        target=_ros.compile_shared_kernels,
+        args=(("vector-field",),),
+        name="vexatlab-compile",
+        daemon=True,
+    )
+    proc.start()
+    return proc

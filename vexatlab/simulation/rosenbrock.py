@@ -747,3 +747,48 @@ def evaluate_outputs(p, t_out, y_out, table, extra):
         extra[k, 1] = u
         extra[k, 2] = lp
         extra[k, 3] = dlp
+
+
+#: The parts of :func:`compile_shared_kernels`, each independent of the other.
+KERNEL_PARTS = ("vector-field", "jacobian")
+
+
+def compile_shared_kernels(parts: tuple[str, ...] = KERNEL_PARTS) -> None:
+    """Compile (or load from numba's on-disk cache) the model-independent kernels by signature.
+
+    ``"vector-field"``: :func:`~vexatlab.simulation.system.system_eval` (with the registry's
+    dispatch, hence every model's ``evaluate`` kernel) and what calls only it -- the two
+    steppers, the finite-difference Jacobian, :func:`evaluate_outputs` and
+    :func:`~vexatlab.simulation.system.system_rhs`; ``"jacobian"``: the analytic
+    :func:`~vexatlab.simulation.system.system_jacobian` (every model's ``jacobian`` kernel).
+    The two parts share no kernel but the curve evaluation, so two processes can compile them
+    at the same time (:func:`vexatlab.simulate.warm_up`); :func:`integrate`, which calls all of
+    them, then finds them in the cache. The signatures are those :func:`solve` and
+    :func:`integrate` use, built from dummy arguments of the right types: nothing is executed.
+    A signature that drifted from the callers' would only cost time (the caller compiles its
+    own), never a wrong result.
+    """
+    from numba import typeof
+    from numba.core import types
+
+    from vexatlab.simulation import system as _sys
+
+    a1 = np.zeros(1)
+    a2 = np.zeros((1, 1))
+    p = typeof(Problem(0, 1, 1.0, 1.0, 0.0, a1, a2, a1, a1, a1, np.zeros(_sys.EXC_SIZE), a1, 1))
+    f, v, m = types.float64, typeof(a1), typeof(a2)
+    piv = typeof(np.zeros(1, dtype=np.int64))
+    tab = typeof(RODAS4)
+    flag = typeof(_NO_OUTPUTS)
+    for part in parts:
+        if part == "vector-field":
+            system_eval.compile((p, f, v, v, v, v, flag))
+            _rosenbrock_step.compile((tab, p, f, f, v, v, m, v, m, piv, m, v, v, v, v, v, v))
+            _ros23_step.compile((p, f, f, v, v, m, v, m, piv, v, v, v, v, v, v, v, v, v, v))
+            _jacobian.compile((p, f, v, v, m, v, v, v, v, v))
+            evaluate_outputs.compile((p, v, m, m, m))
+            _sys.system_rhs.compile((p, f, v, v, v))
+        elif part == "jacobian":
+            _sys.system_jacobian.compile((p, f, v, m, v, v, v, v, v))
+        else:
+            raise ValueError(f"part = {part!r}; allowed: {', '.join(KERNEL_PARTS)}")

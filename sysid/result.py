@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 from dataclasses import dataclass, field
 from typing import Any
@@ -26,13 +27,21 @@ from sysid.vaf import vaf, vaf_gain, vaf_phase
 
 
 def _versions() -> dict[str, str]:
+    """Versions of the libraries behind an analysis (a fresh dict each call)."""
+    return dict(_installed_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _installed_versions() -> tuple[tuple[str, str], ...]:
+    # importlib.metadata parses the installed METADATA files on every call (~9 ms for two
+    # packages, 20 % of an analysis): read them once per process
     out = {"numpy": np.__version__}
     for pkg in ("scipy", "vexatlab"):
         try:
             out[pkg] = importlib.metadata.version(pkg)
         except importlib.metadata.PackageNotFoundError:  # pragma: no cover
             out[pkg] = "unknown"
-    return out
+    return tuple(out.items())
 
 
 def _fft_derivative(v: np.ndarray, fs_hz: float) -> np.ndarray:

@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -768,6 +768,17 @@ def compile_shared_kernels(parts: tuple[str, ...] = KERNEL_PARTS) -> None:
     A signature that drifted from the callers' would only cost time (the caller compiles its
     own), never a wrong result.
     """
+    for part in parts:
+        if part not in KERNEL_PARTS:
+            raise ValueError(f"part = {part!r}; allowed: {', '.join(KERNEL_PARTS)}")
+    for part, kernel, signature in shared_kernel_signatures():
+        if part in parts:
+            kernel.compile(signature)
+
+
+def shared_kernel_signatures() -> list[tuple[str, Any, tuple]]:
+    """``(part, kernel, argument types)`` of every kernel :func:`compile_shared_kernels`
+    compiles, in the order it compiles them (callees first)."""
     from numba import typeof
     from numba.core import types
 
@@ -780,15 +791,13 @@ def compile_shared_kernels(parts: tuple[str, ...] = KERNEL_PARTS) -> None:
     piv = typeof(np.zeros(1, dtype=np.int64))
     tab = typeof(RODAS4)
     flag = typeof(_NO_OUTPUTS)
-    for part in parts:
-        if part == "vector-field":
-            system_eval.compile((p, f, v, v, v, v, flag))
-            _rosenbrock_step.compile((tab, p, f, f, v, v, m, v, m, piv, m, v, v, v, v, v, v))
-            _ros23_step.compile((p, f, f, v, v, m, v, m, piv, v, v, v, v, v, v, v, v, v, v))
-            _jacobian.compile((p, f, v, v, m, v, v, v, v, v))
-            evaluate_outputs.compile((p, v, m, m, m))
-            _sys.system_rhs.compile((p, f, v, v, v))
-        elif part == "jacobian":
-            _sys.system_jacobian.compile((p, f, v, m, v, v, v, v, v))
-        else:
-            raise ValueError(f"part = {part!r}; allowed: {', '.join(KERNEL_PARTS)}")
+    field = "vector-field"
+    return [
+        (field, system_eval, (p, f, v, v, v, v, flag)),
+        (field, _rosenbrock_step, (tab, p, f, f, v, v, m, v, m, piv, m, v, v, v, v, v, v)),
+        (field, _ros23_step, (p, f, f, v, v, m, v, m, piv, v, v, v, v, v, v, v, v, v, v)),
+        (field, _jacobian, (p, f, v, v, m, v, v, v, v, v)),
+        (field, evaluate_outputs, (p, v, m, m, m)),
+        (field, _sys.system_rhs, (p, f, v, v, v)),
+        ("jacobian", _sys.system_jacobian, (p, f, v, m, v, v, v, v, v)),
+    ]

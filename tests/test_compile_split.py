@@ -1,0 +1,65 @@
+"""The cold-compile split of :func:`vexatlab.simulate.warm_up` (issue 16).
+
+The helper process compiles the shared kernels by signature; if those signatures drifted from
+the argument types the integrator really passes, the helper's work would be wasted (never
+wrong: the caller compiles its own). These tests pin the signatures to the real types, and
+check that warm_up gives the same simulation with and without the helper.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numba import typeof
+from numba.core import types
+from numba.core.typing.typeof import Purpose
+
+from vexatlab.models import registry
+from vexatlab.protocols import operating_point
+from vexatlab.simulate import build_problem, simulate, warm_up
+from vexatlab.simulation import rosenbrock as ros
+from vexatlab.simulation import system
+
+
+@pytest.mark.parametrize("model", registry.names())
+def test_helper_signatures_use_the_real_problem_type(model):
+    spec = registry.get(model)
+    tendon = spec.tendons[0]
+    params = spec.default_parameters(tendon)
+    t = np.linspace(0.0, 0.01, 5)
+    exc = np.float64(0.5)
+    problem, _ = build_problem(model, params, t, np.full_like(t, 0.05), np.zeros_like(t),
+                               float(exc), tendon=tendon)  # fmt: skip
+    real = typeof(problem)
+    for _part, _kernel, sig in ros.shared_kernel_signatures():
+        assert real in sig, sig
+    # the tableau is a global of integrate: typed as a constant (read-only arrays)
+    tab = ros.shared_kernel_signatures()[1][2][0]
+    assert tab == typeof(ros.RODAS4, Purpose.constant)
+    # want_outputs is a runtime boolean, not a Literal[bool] (one specialisation, not two)
+    assert ros.shared_kernel_signatures()[0][2][-1] == types.boolean
+    assert typeof(system.NO_OUTPUTS) == typeof(system.OUTPUTS) == types.boolean
+
+
+def test_every_part_is_named_and_an_unknown_part_is_an_error():
+    parts = {part for part, _, _ in ros.shared_kernel_signatures()}
+    assert parts == set(ros.KERNEL_PARTS)
+    with pytest.raises(ValueError, match="allowed: vector-field, jacobian"):
+        ros.compile_shared_kernels(("everything",))
+
+
+@pytest.mark.parametrize("helper", ["0", "1"])
+def test_warm_up_with_and_without_the_helper_gives_the_same_trial(monkeypatch, helper):
+    monkeypatch.setenv("VEXATLAB_COMPILE_HELPER", helper)
+    warm_up()
+    spec = registry.get("hill")
+    p = spec.default_parameters("elastic")
+    op = operating_point("hill", p, "elastic", 5.0)
+    t = np.linspace(0.0, 0.05, 51)
+    lp = op.path_length_m + 1e-4 * np.sin(2 * np.pi * 20 * t)
+    dlp = 1e-4 * 2 * np.pi * 20 * np.cos(2 * np.pi * 20 * t)
+    a = simulate("hill", p, t, lp, dlp, op.excitation, tendon="elastic")
+    # the oracle: the slow scipy Radau path on the same vector field
+    b = simulate("hill", p, t, lp, dlp, op.excitation, tendon="elastic", method="scipy",
+                 rtol=1e-9, atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(a.tendon_force_N, b.tendon_force_N, rtol=1e-4, atol=1e-6)

@@ -4,13 +4,17 @@ Kirsch study, and the one-off numba compile.
 Usage::
 
     python benchmarks/bench_commands.py [--repeats 3] [--what compare,paper,study,compile]
+    python benchmarks/bench_commands.py --what compile,compile-serial   # the two-process split
 
 Each repeat runs the command as a subprocess into a fresh temporary folder (an empty trial
 cache, a warm numba cache: the compile is measured separately). ``compile`` runs a fresh
 interpreter with an empty ``NUMBA_CACHE_DIR`` and times ``vexatlab.simulate.warm_up()``
-(every registered model's kernels), i.e. the one-off cost of a new install. Prints the median
-of the repeats with the core count and the load average before and after, so a busy machine is
-visible in the numbers.
+(every registered model's kernels), i.e. the one-off cost of a new install, with its
+two-process split; ``compile-serial`` the same with ``VEXATLAB_COMPILE_HELPER=0`` (everything in
+one process). Prints the median of the repeats with the core count, the load average before
+each repeat, and the CPU seconds (user + system, the command and its waited-for children) next
+to the wall time: on a shared machine the wall time depends on the other users' load, the CPU
+time much less.
 """
 
 from __future__ import annotations
@@ -30,10 +34,17 @@ COMMANDS: dict[str, list[str]] = {
 }
 
 
-def _wall(args: list[str], env: dict[str, str] | None = None) -> float:
+def _wall(args: list[str], env: dict[str, str] | None = None) -> tuple[float, float]:
+    """(wall s, CPU s of the command and its children)."""
+    before = os.times()
     t0 = time.perf_counter()
     subprocess.run(args, check=True, env=env, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = os.times()
+    cpu = (after.children_user - before.children_user) + (
+        after.children_system - before.children_system
+    )
+    return wall, cpu
 
 
 def main() -> None:
@@ -43,21 +54,28 @@ def main() -> None:
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}, load average before: {os.getloadavg()}")
     for what in args.what.split(","):
-        times = []
+        times, cpus = [], []
         for _ in range(args.repeats):
+            load = os.getloadavg()
             with tempfile.TemporaryDirectory() as tmp:
-                if what == "compile":
+                if what in ("compile", "compile-serial"):
                     env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "numba"))
-                    times.append(_wall([sys.executable, "-c",
-                                        "from vexatlab.simulate import warm_up; warm_up()"],
-                                       env))  # fmt: skip
+                    if what == "compile-serial":
+                        env["VEXATLAB_COMPILE_HELPER"] = "0"
+                    wall, cpu = _wall([sys.executable, "-c",
+                                       "from vexatlab.simulate import warm_up; warm_up()"],
+                                      env)  # fmt: skip
                 else:
                     cmd = [sys.executable, "-m", "vexatlab.cli", *COMMANDS[what],
                            "--out", os.path.join(tmp, "out")]  # fmt: skip
-                    times.append(_wall(cmd))
-            print(f"  {what}: {times[-1]:.1f} s")
+                    wall, cpu = _wall(cmd)
+            times.append(wall)
+            cpus.append(cpu)
+            print(f"  {what}: {wall:.1f} s wall, {cpu:.1f} s CPU "
+                  f"(load before {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})")  # fmt: skip
         print(f"{what}: median {statistics.median(times):.1f} s over {len(times)} runs "
-              f"(min {min(times):.1f}, max {max(times):.1f})")  # fmt: skip
+              f"(min {min(times):.1f}, max {max(times):.1f}); "
+              f"CPU median {statistics.median(cpus):.1f} s")  # fmt: skip
     print(f"load average after: {os.getloadavg()}")
 
 

@@ -63,3 +63,24 @@ def test_warm_up_with_and_without_the_helper_gives_the_same_trial(monkeypatch, h
     b = simulate("hill", p, t, lp, dlp, op.excitation, tendon="elastic", method="scipy",
                  rtol=1e-9, atol=1e-12)  # fmt: skip
     np.testing.assert_allclose(a.tendon_force_N, b.tendon_force_N, rtol=1e-4, atol=1e-6)
+
+
+def _warm_in_daemon(queue):
+    try:
+        warm_up()
+        queue.put("ok")
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent
+        queue.put(repr(exc))
+
+
+def test_warm_up_in_a_daemonic_worker_compiles_without_a_helper():
+    # Dask and process-pool workers are daemonic and may not start children
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_warm_in_daemon, args=(queue,), daemon=True)
+    proc.start()
+    result = queue.get(timeout=600)
+    proc.join()
+    assert result == "ok"

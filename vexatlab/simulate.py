@@ -517,8 +517,9 @@ def warm_up() -> None:
 
 def _start_compile_helper():
     """A started helper process running ``compile_shared_kernels`` (None on one core, without
-    ``fork``, or when ``VEXATLAB_COMPILE_HELPER=0``). Its failure costs only time: whatever it
-    did not compile, the integrator compiles when it is first called."""
+    ``fork``, in a daemonic process -- a Dask or process-pool worker, which may not have
+    children -- when it cannot start, or when ``VEXATLAB_COMPILE_HELPER=0``). Its failure costs
+    only time: whatever it did not compile, the integrator compiles when it is first called."""
     import multiprocessing
     import os
 
@@ -526,11 +527,16 @@ def _start_compile_helper():
         return None
     if "fork" not in multiprocessing.get_all_start_methods():
         return None
+    if multiprocessing.current_process().daemon:
+        return None
     proc = multiprocessing.get_context("fork").Process(
         target=_ros.compile_shared_kernels,
         args=(("vector-field",),),
         name="vexatlab-compile",
         daemon=True,
     )
-    proc.start()
+    try:
+        proc.start()
+    except (OSError, AssertionError):
+        return None
     return proc

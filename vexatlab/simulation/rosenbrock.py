@@ -51,13 +51,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
 
 from vexatlab.models.registry import CACHE_SIZE
 from vexatlab.simulation.system import _SQRT_EPS, Problem, system_eval, system_jacobian
+from vexatlab.simulation.system import NO_OUTPUTS as _NO_OUTPUTS
+from vexatlab.simulation.system import OUTPUTS as _OUTPUTS
 
 
 class RosenbrockTableau(NamedTuple):
@@ -370,12 +372,12 @@ def _jacobian(p, t, y, f0, J, ft, yp, fp, out, cache):
     for j in range(n):
         delta = _SQRT_EPS * max(abs(y[j]), 1e-5)
         yp[j] = y[j] + delta
-        system_eval(p, t, yp, fp, out, cache, False)
+        system_eval(p, t, yp, fp, out, cache, _NO_OUTPUTS)
         for i in range(n):
             J[i, j] = (fp[i] - f0[i]) / delta
         yp[j] = y[j]
     dt = _SQRT_EPS * max(abs(t), 1e-3)
-    system_eval(p, t + dt, y, fp, out, cache, False)
+    system_eval(p, t + dt, y, fp, out, cache, _NO_OUTPUTS)
     for i in range(n):
         ft[i] = (fp[i] - f0[i]) / dt
 
@@ -399,14 +401,14 @@ def _ros23_step(p, t, h, y, f0, J, ft, W, piv, k1, k2, k3, f1, f2, ynew, err, tm
     _lu_solve(W, piv, k1)
     for i in range(n):
         tmp[i] = y[i] + 0.5 * h * k1[i]
-    system_eval(p, t + 0.5 * h, tmp, f1, out, cache, False)
+    system_eval(p, t + 0.5 * h, tmp, f1, out, cache, _NO_OUTPUTS)
     for i in range(n):
         k2[i] = f1[i] - k1[i]
     _lu_solve(W, piv, k2)
     for i in range(n):
         k2[i] += k1[i]
         ynew[i] = y[i] + h * k2[i]
-    system_eval(p, t + h, ynew, f2, out, cache, False)
+    system_eval(p, t + h, ynew, f2, out, cache, _NO_OUTPUTS)
     for i in range(n):
         k3[i] = f2[i] - _E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + hd * ft[i]
     _lu_solve(W, piv, k3)
@@ -442,7 +444,7 @@ def _rosenbrock_step(tab, p, t, h, y, f0, J, ft, W, piv, K, ynew, err, tmp, fs, 
                 for j in range(st):
                     acc += tab.a[st, j] * K[j, i]
                 tmp[i] = acc
-            system_eval(p, t + tab.alpha[st] * h, tmp, fs, out, cache, False)
+            system_eval(p, t + tab.alpha[st] * h, tmp, fs, out, cache, _NO_OUTPUTS)
         for i in range(n):
             rhs = fs[i] + tab.d[st] * h * ft[i]
             for j in range(st):
@@ -561,17 +563,17 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
     max_step = o.max_step_s
     max_steps = o.max_steps
     breaks = p.breaks_s
-    njac_fd = 0
+    njac_fd = np.int64(0)
     err_order = RODAS4.error_order if rodas else ROS23_ERROR_ORDER
-    naccept = 0
-    nreject = 0
-    nrhs = 0
-    njac = 0
+    naccept = np.int64(0)
+    nreject = np.int64(0)
+    nrhs = np.int64(0)
+    njac = np.int64(0)
 
     t = t_out[0]
     for i in range(n):
         y_out[0, i] = y[i]
-    system_eval(p, t, y, f0, out, cache, False)
+    system_eval(p, t, y, f0, out, cache, _NO_OUTPUTS)
     nrhs += 1
     for i in range(n):
         if not np.isfinite(f0[i]):
@@ -579,7 +581,7 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
             return STATUS_NOT_FINITE, t
     nonfinite = False
     h = min(max_step, 1e-5)
-    iout = 1
+    iout = np.int64(1)
     ibrk = 0
     nb = breaks.shape[0]
     while ibrk < nb and breaks[ibrk] <= t:
@@ -649,7 +651,7 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
         t = t_target if hit else t + h_used
         if rodas:
             # the next step's f(t, y), only for accepted steps
-            system_eval(p, t, ynew, f2, out, cache, False)
+            system_eval(p, t, ynew, f2, out, cache, _NO_OUTPUTS)
             nrhs += 1
         if dense:
             # samples inside (t_old, t): continuous extension; a sample at t: the step end
@@ -675,7 +677,7 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
                     # the vector field may jump at a breakpoint: ode23s evaluated it at t_old + h,
                     # which may differ from the breakpoint t in the last bit (RODAS already
                     # evaluated it at t after accepting the step)
-                    system_eval(p, t, y, f0, out, cache, False)
+                    system_eval(p, t, y, f0, out, cache, _NO_OUTPUTS)
                     nrhs += 1
             if iout < m and t >= t_out[iout]:
                 for i in range(n):
@@ -738,10 +740,64 @@ def evaluate_outputs(p, t_out, y_out, table, extra):
     for k in range(m):
         for i in range(n):
             y[i] = y_out[k, i]
-        ac, u, lp, dlp = system_eval(p, t_out[k], y, dy, out, cache, True)
+        ac, u, lp, dlp = system_eval(p, t_out[k], y, dy, out, cache, _OUTPUTS)
         for j in range(p.n_outputs):
             table[k, j] = out[j]
         extra[k, 0] = ac
         extra[k, 1] = u
         extra[k, 2] = lp
         extra[k, 3] = dlp
+
+
+#: The parts of :func:`compile_shared_kernels`, each independent of the other.
+KERNEL_PARTS = ("vector-field", "jacobian")
+
+
+def compile_shared_kernels(parts: tuple[str, ...] = KERNEL_PARTS) -> None:
+    """Compile (or load from numba's on-disk cache) the model-independent kernels by signature.
+
+    ``"vector-field"``: :func:`~vexatlab.simulation.system.system_eval` (with the registry's
+    dispatch, hence every model's ``evaluate`` kernel) and what calls only it -- the two
+    steppers, the finite-difference Jacobian, :func:`evaluate_outputs` and
+    :func:`~vexatlab.simulation.system.system_rhs`; ``"jacobian"``: the analytic
+    :func:`~vexatlab.simulation.system.system_jacobian` (every model's ``jacobian`` kernel).
+    The two parts share no kernel but the curve evaluation, so two processes can compile them
+    at the same time (:func:`vexatlab.simulate.warm_up`); :func:`integrate`, which calls all of
+    them, then finds them in the cache. The signatures are those :func:`solve` and
+    :func:`integrate` use, built from dummy arguments of the right types: nothing is executed.
+    A signature that drifted from the callers' would only cost time (the caller compiles its
+    own), never a wrong result.
+    """
+    for part in parts:
+        if part not in KERNEL_PARTS:
+            raise ValueError(f"part = {part!r}; allowed: {', '.join(KERNEL_PARTS)}")
+    for part, kernel, signature in shared_kernel_signatures():
+        if part in parts:
+            kernel.compile(signature)
+
+
+def shared_kernel_signatures() -> list[tuple[str, Any, tuple]]:
+    """``(part, kernel, argument types)`` of every kernel :func:`compile_shared_kernels`
+    compiles, in the order it compiles them (callees first)."""
+    from numba import typeof
+    from numba.core import types
+
+    from vexatlab.simulation import system as _sys
+
+    a1 = np.zeros(1)
+    a2 = np.zeros((1, 1))
+    p = typeof(Problem(0, 1, 1.0, 1.0, 0.0, a1, a2, a1, a1, a1, np.zeros(_sys.EXC_SIZE), a1, 1))
+    f, v, m = types.float64, typeof(a1), typeof(a2)
+    piv = typeof(np.zeros(1, dtype=np.int64))
+    tab = typeof(RODAS4)
+    flag = typeof(_NO_OUTPUTS)
+    field = "vector-field"
+    return [
+        (field, system_eval, (p, f, v, v, v, v, flag)),
+        (field, _rosenbrock_step, (tab, p, f, f, v, v, m, v, m, piv, m, v, v, v, v, v, v)),
+        (field, _ros23_step, (p, f, f, v, v, m, v, m, piv, v, v, v, v, v, v, v, v, v, v)),
+        (field, _jacobian, (p, f, v, v, m, v, v, v, v, v)),
+        (field, evaluate_outputs, (p, v, m, m, m)),
+        (field, _sys.system_rhs, (p, f, v, v, v)),
+        ("jacobian", _sys.system_jacobian, (p, f, v, m, v, v, v, v, v)),
+    ]

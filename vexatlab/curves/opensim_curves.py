@@ -46,6 +46,7 @@ from vexatlab.curves.bezier import BezierCurve
 
 __all__ = [
     "MIN_NONZERO_DAMPING",
+    "OPENSIM_CURVE_NAMES",
     "ActiveForceLengthCurve",
     "FiberForceLengthCurve",
     "ForceVelocityCurve",
@@ -55,6 +56,15 @@ __all__ = [
     "scale_curviness",
 ]
 
+#: The curves an OpenSim Millard muscle has, by the keys of ``MuscleParameters.curves`` (its
+#: other keys, the titin, ECM, calibrated and compressive curves, are the VEXAT model's).
+OPENSIM_CURVE_NAMES = (
+    "active_force_length",
+    "force_velocity",
+    "force_velocity_inverse",
+    "fiber_force_length",
+    "tendon_force_length",
+)
 #: Below this fibre damping OpenSim's Millard muscle switches to the undamped model
 #: (``MIN_NONZERO_DAMPING_COEFFICIENT``, Millard2012EquilibriumMuscle.cpp l. 33).
 MIN_NONZERO_DAMPING = 0.001

@@ -47,12 +47,12 @@ def tabulate_curves(p: MuscleParameters, n_points: int = 401) -> pd.DataFrame:
 
     Each curve is sampled at ``n_points`` points over its knot domain and 10 % beyond (into
     the linear extrapolation) on each side. For an OpenSim muscle (a set with an ``[opensim]``
-    table) only the curves it has (:data:`vexatlab.params.opensim.OPENSIM_CURVE_NAMES`).
+    table) only the curves it has (:data:`vexatlab.curves.opensim_curves.OPENSIM_CURVE_NAMES`).
     """
     frames = []
     names = list(p.curves)
     if getattr(p, "opensim", None) is not None:
-        from vexatlab.params.opensim import OPENSIM_CURVE_NAMES
+        from vexatlab.curves.opensim_curves import OPENSIM_CURVE_NAMES
 
         names = list(OPENSIM_CURVE_NAMES)  # an OpenSim muscle's own curves only
     for name in names:

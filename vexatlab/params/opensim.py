@@ -37,6 +37,7 @@ from typing import Any
 from vexatlab.curves.bezier import BezierCurve
 from vexatlab.curves.opensim_curves import (
     MIN_NONZERO_DAMPING,
+    OPENSIM_CURVE_NAMES,
     ActiveForceLengthCurve,
     FiberForceLengthCurve,
     ForceVelocityCurve,
@@ -45,16 +46,6 @@ from vexatlab.curves.opensim_curves import (
 )
 
 __all__ = ["CURVE_TABLES", "OPENSIM_CURVE_NAMES", "OpenSimMillard"]
-
-#: The curves an OpenSim Millard muscle has (the other keys of ``MuscleParameters.curves``,
-#: titin, ECM, calibrated and compressive curves, are the VEXAT model's and unused here).
-OPENSIM_CURVE_NAMES = (
-    "active_force_length",
-    "force_velocity",
-    "force_velocity_inverse",
-    "fiber_force_length",
-    "tendon_force_length",
-)
 
 #: TOML sub-table (OpenSim's property name) -> (attribute, class)
 CURVE_TABLES = {

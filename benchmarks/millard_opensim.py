@@ -108,26 +108,19 @@ def opensim_half(spec: dict) -> dict:
 # ---- vexatlab half -----------------------------------------------------------------------------
 
 
-def _static(params, a: float, lp: float) -> float:
-    from vexatlab.models import degroote2016 as D
-    from vexatlab.models import hill as H
-    from vexatlab.models import registry
-    from vexatlab.params import MuscleParameters
+def _static(params, a: float, lp: float) -> tuple[float, float]:
+    """(tendon force [N], fibre length [m]) of vexatlab's static equilibrium: the first sample
+    of a trial held at the path length (``simulate`` starts from ``Model.initial_state``)."""
+    import numpy as np
 
-    if isinstance(params, MuscleParameters):
-        spec, tendon = registry.get("hill"), params.tendon
-        packed = spec.pack(params, tendon)
-        x = spec.initial_state(params, packed, a, lp, 0.0, tendon)
-        system = H.HillSystem(packed.constants, packed.curves, tendon == "elastic",
-                              packed.n_states)  # fmt: skip
-        beta = float(packed.constants[H.H_BETA])
-        _, o = H.hill_derivative(params, x, a, lp, 0.0, tendon=tendon, fiber_damping=beta,
-                                 system=system)  # fmt: skip
-    else:
-        packed = D.MODEL.pack(params, "elastic")
-        x = D.MODEL.initial_state(params, packed, a, lp, 0.0, "elastic")
-        _, o = D.outputs_at(params, "elastic", a, x, lp, 0.0)
-    return float(o["tendon_force_N"])
+    from vexatlab.models import registry
+    from vexatlab.simulate import simulate
+
+    t = np.array([0.0, 1e-3])
+    model = registry.model_of(params)
+    sim = simulate(model, params, t, np.full(2, lp), np.zeros(2), excitation=a,
+                   tendon=getattr(params, "tendon", "elastic"))  # fmt: skip
+    return float(sim.tendon_force_N[0]), float(sim.outputs["fiber_length_m"][0])
 
 
 def _points(params) -> list[tuple[float, float]]:
@@ -220,7 +213,7 @@ def main() -> None:
 
     results: dict = {"opensim_version": theirs["version"], "static": {}}
     for key, (_path, _name, params) in files.items():
-        ours = [_static(params, a, lp) for a, lp in spec["files"][key]["points"]]
+        ours = [_static(params, a, lp)[0] for a, lp in spec["files"][key]["points"]]
         ref = np.asarray(theirs["static"][key])
         rel = np.abs(np.asarray(ours) - ref) / np.maximum(np.abs(ref), 1e-12)
         results["static"][key] = {"max_relative_difference": float(rel.max()), "n": len(ours)}

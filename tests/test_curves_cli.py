@@ -175,3 +175,14 @@ def test_curves_of_the_ehtm(tmp_path):
     assert np.interp(-1.0, fv["x"], fv["value"]) == pytest.approx(0.0, abs=2e-3)  # v_max
     fl = table[table["curve"] == "active_force_length"]
     assert fl["value"].max() == pytest.approx(1.0, abs=1e-4)
+
+
+def test_curves_model_must_match_the_set(tmp_path):
+    """`--model hill` with a VEXAT preset is an error, not the VEXAT set's curves."""
+    res = CliRunner().invoke(main, ["curves", "--model", "hill", "--out", str(tmp_path / "c")])
+    assert res.exit_code == 2 and "the parameter set is for 'vexat'" in res.output
+    src = tmp_path / "h.toml"
+    cat_soleus(model="hill").to_toml(src)
+    res = CliRunner().invoke(main, ["curves", "--model", "hill", "--params", str(src),
+                                    "--out", str(tmp_path / "c")])  # fmt: skip
+    assert res.exit_code == 0, res.output

@@ -27,21 +27,18 @@ STATIC = json.loads((HERE / "opensim_static.json").read_text())["muscles"]
 
 
 def _static(params, a: float, lp: float) -> tuple[float, float]:
-    """(tendon force [N], fibre length [m]) of vexatlab's static equilibrium."""
-    if isinstance(params, MuscleParameters):
-        spec, tendon = registry.get("hill"), params.tendon
-        packed = spec.pack(params, tendon)
-        x = spec.initial_state(params, packed, a, lp, 0.0, tendon)
-        system = H.HillSystem(packed.constants, packed.curves, tendon == "elastic",
-                              packed.n_states)  # fmt: skip
-        beta = float(packed.constants[H.H_BETA])
-        _, out = H.hill_derivative(params, x, a, lp, 0.0, tendon=tendon, fiber_damping=beta,
-                                   system=system)  # fmt: skip
-    else:
-        packed = D.MODEL.pack(params, "elastic")
-        x = D.MODEL.initial_state(params, packed, a, lp, 0.0, "elastic")
-        _, out = D.outputs_at(params, "elastic", a, x, lp, 0.0)
-    return out["tendon_force_N"], out["fiber_length_m"]
+    """(tendon force [N], fibre length [m]) of vexatlab's static equilibrium: the first sample
+    of a trial held at the path length (``simulate`` starts from ``Model.initial_state``)."""
+    import numpy as np
+
+    from vexatlab.models import registry
+    from vexatlab.simulate import simulate
+
+    t = np.array([0.0, 1e-3])
+    model = registry.model_of(params)
+    sim = simulate(model, params, t, np.full(2, lp), np.zeros(2), excitation=a,
+                   tendon=getattr(params, "tendon", "elastic"))  # fmt: skip
+    return float(sim.tendon_force_N[0]), float(sim.outputs["fiber_length_m"][0])
 
 
 @pytest.mark.parametrize("name", sorted(STATIC))

@@ -86,6 +86,13 @@ def command(
         preset = preset or "cat-soleus-elastic"
         p = by_name(preset)
         source = {"preset": preset}
+    if model is not None and p.model != model:
+        # a muscle-schema model named with a set of another: never tabulate the other's curves
+        raise click.BadParameter(
+            f"--model {model!r}, but the parameter set is for {p.model!r} (use --params with a "
+            f"{model} set, e.g. from 'vexatlab muscle new --model {model}')",
+            param_hint="--model",
+        )
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -128,6 +135,7 @@ def _model_curves(model: str, preset, params_file, out_dir: Path, n_points: int)
     import pandas as pd
 
     from vexatlab._io import atomic_write_bytes, atomic_write_text
+    from vexatlab.curves.plot import curve_functions_figure_png
     from vexatlab.models import registry
     from vexatlab.provenance import versions
 
@@ -171,7 +179,8 @@ def _model_curves(model: str, preset, params_file, out_dir: Path, n_points: int)
         raise click.BadParameter(f"cannot create {str(out_dir)!r}: {exc.strerror}",
                                  param_hint="--out") from None  # fmt: skip
     atomic_write_text(out_dir / "curves.csv", table.to_csv(index=False, float_format="%.17g"))
-    atomic_write_bytes(out_dir / "curves.png", _figure_png(spec.title, functions, table))
+    atomic_write_bytes(out_dir / "curves.png", curve_functions_figure_png(spec.title, functions,
+                                                                          table))  # fmt: skip
     params.to_toml(out_dir / "params.toml")
     manifest = {
         "command": "vexatlab curves",
@@ -194,27 +203,3 @@ def _model_curves(model: str, preset, params_file, out_dir: Path, n_points: int)
                       json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")  # fmt: skip
     click.echo(f"wrote {out_dir / 'curves.csv'} ({len(table)} rows), {out_dir / 'curves.png'}")
 
-
-def _figure_png(title: str, functions, table) -> bytes:
-    import io
-
-    import matplotlib
-    import numpy as np
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(functions), figsize=(3.2 * len(functions), 3.0))
-    for ax, fn in zip(np.atleast_1d(axes), functions, strict=True):
-        part = table[table["curve"] == fn.name]
-        ax.plot(part["x"], part["value"], color="C0", label=fn.name.replace("_", " "))
-        ax.axvspan(*fn.domain, color="0.93", zorder=0, label="domain")
-        ax.set_xlabel(fn.x_label)
-        ax.set_ylabel(fn.value_label)
-        ax.legend(fontsize=7, loc="best")
-    fig.suptitle(f"{title}: normalised curves")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    return buf.getvalue()

@@ -133,3 +133,26 @@ def _opensim_figure_png(p: MuscleParameters, dpi: int) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
+
+
+def curve_functions_figure_png(title: str, functions, table, dpi: int = 120) -> bytes:
+    """PNG bytes of one panel per closed-form curve (``Model.curve_functions``), drawn from
+    ``table`` (columns curve, x, value), with each curve's domain shaded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(3.2 * len(functions), 3.0), layout="constrained")
+    axes = fig.subplots(1, len(functions))
+    for ax, fn in zip(np.atleast_1d(axes), functions, strict=True):
+        part = table[table["curve"] == fn.name]
+        ax.plot(part["x"], part["value"], color="C0", label=fn.name.replace("_", " "))
+        ax.axvspan(*fn.domain, color="0.93", zorder=0, label="domain")
+        ax.set_xlabel(fn.x_label)
+        ax.set_ylabel(fn.value_label)
+        ax.legend(fontsize=7, loc="best")
+    fig.suptitle(f"{title}: normalised curves")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()

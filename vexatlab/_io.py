@@ -85,6 +85,54 @@ def json_text(obj: Any) -> str:
     return json.dumps(json_safe(obj), indent=2, allow_nan=False, ensure_ascii=False) + "\n"
 
 
+def csv_text(df: Any, float_format: str = "%.10g") -> str:
+    """``df.to_csv(index=False, float_format=float_format, lineterminator="\\n")``, fast.
+
+    pandas formats every float through a Python call of its own (with a missing-value test
+    each), which made writing the experiments' simulation tables (10^7 numbers) the slowest
+    part of a run. A frame of only float, integer and bool columns is formatted here one row
+    at a time with one ``%`` template, giving the same text (tested against pandas); any
+    other frame goes to pandas.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+    float_format : str
+        printf-style format of the float cells (NaN is written as an empty cell, as pandas
+        does).
+
+    Returns
+    -------
+    str
+    """
+    header = df.head(0).to_csv(index=False, lineterminator="\n")
+    if len(df) == 0 or df.columns.nlevels != 1 or not df.columns.is_unique:
+        return df.to_csv(index=False, float_format=float_format, lineterminator="\n")
+    columns: list[list[Any]] = []
+    formats: list[str] = []
+    for name in df.columns:
+        values = df[name].to_numpy()
+        kind = values.dtype.kind
+        if kind == "f":
+            cells = values.tolist()
+            if np.isnan(values).any():
+                cells = ["" if v != v else float_format % v for v in cells]
+                formats.append("%s")
+            else:
+                formats.append(float_format)
+            columns.append(cells)
+        elif kind in "iu":
+            formats.append("%d")
+            columns.append(values.tolist())
+        elif kind == "b":
+            formats.append("%s")
+            columns.append(values.tolist())
+        else:
+            return df.to_csv(index=False, float_format=float_format, lineterminator="\n")
+    row = ",".join(formats)
+    return header + "\n".join([row % cells for cells in zip(*columns, strict=True)]) + "\n"
+
+
 def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     """Write :func:`json_text` of ``obj`` atomically."""
     return atomic_write_text(path, json_text(obj))

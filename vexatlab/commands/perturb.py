@@ -122,6 +122,7 @@ def command(
     import perturbations
     from vexatlab._io import atomic_write_bytes as _atomic_write_bytes
     from vexatlab._io import atomic_write_text as _atomic_write_text
+    from vexatlab._io import csv_text
 
     if n_samples > MAX_SAMPLES:
         n_values = n_samples * (1 + 2 * len(amplitudes_mm) * len(bandwidths_hz))
@@ -155,7 +156,7 @@ def command(
     except OSError as exc:
         _fail(ctx, f"--out: cannot create directory {out_dir!r} ({exc.strerror})")
     df = ws.to_dataframe()
-    _atomic_write_text(out / "waveforms.csv", df.to_csv(index=False, float_format="%.12g"))
+    _atomic_write_text(out / "waveforms.csv", csv_text(df, "%.12g"))
     manifest = {
         "command": "vexatlab perturb",
         "options": {

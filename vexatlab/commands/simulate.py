@@ -30,7 +30,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from vexatlab._io import atomic_write_bytes, json_text
+from vexatlab._io import atomic_write_bytes, csv_text, json_text
 from vexatlab.provenance import versions
 
 
@@ -394,7 +394,7 @@ def _run(opts: dict) -> None:
     df = result.to_dataframe()
     # the length change ℓ^P − ℓ^P_0: the sysid input without a DC offset
     df.insert(df.columns.get_loc("path_length_m") + 1, "length_change_m", df["path_length_m"] - lp0)
-    _atomic_write(out / "trial.csv", df.to_csv(index=False, float_format="%.12g"))
+    _atomic_write(out / "trial.csv", csv_text(df, "%.12g"))
     f = result.tendon_force_N
     reached = float(f[0])
     manifest = {

@@ -48,7 +48,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from vexatlab import protocols
-from vexatlab._io import json_text, output_lock
+from vexatlab._io import csv_text, json_text, output_lock
 from vexatlab.models import registry
 from vexatlab.params import MuscleParameters
 from vexatlab.provenance import versions
@@ -193,7 +193,7 @@ def parse_list(text: str | Sequence[str], allowed: Sequence[str], what: str) -> 
 
 def write_csv(df: pd.DataFrame, path: Path) -> Path:
     """Write a table atomically (no index, 10 significant digits)."""
-    atomic_write_text(path, df.to_csv(index=False, float_format="%.10g", lineterminator="\n"))
+    atomic_write_text(path, csv_text(df))
     return path
 
 

@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 
 from reports.kirsch_data import KirschData
-from vexatlab._io import json_text, output_lock
+from vexatlab._io import csv_text, json_text, output_lock
 from vexatlab.experiments import kirsch1994 as k94
 from vexatlab.provenance import versions
 from vexatlab.refdata import reference_data_record
@@ -46,7 +46,7 @@ QUICK_FORCES_N = (3.5, 8.5)
 
 
 def _write_csv(df: pd.DataFrame, path: Path) -> None:
-    atomic_write_text(path, df.to_csv(index=False, float_format="%.10g", lineterminator="\n"))
+    atomic_write_text(path, csv_text(df))
 
 
 def run_study(

@@ -5,9 +5,11 @@ from __future__ import annotations
 import json
 import shutil
 
+import pandas as pd
 from click.testing import CliRunner
 
 from vexatlab.cli import main
+from vexatlab.experiments import paper as paper_module
 
 
 def test_paper_parts_share_one_report(tmp_path, kirsch_quick_dir):
@@ -36,3 +38,56 @@ def test_paper_unknown_part_is_an_error_before_any_work(tmp_path):
     res = CliRunner().invoke(main, ["paper", "--only", "kirsch1994,table9", "--out", str(out)])
     assert res.exit_code == 2 and "table9" in res.output and "allowed" in res.output
     assert not out.exists()
+
+
+def test_paper_parts_at_once_equal_one_after_another(tmp_path):
+    """--jobs 2 runs two parts at the same time (forked): the same numbers as one by one, no
+    simulation tables unless asked for, and the choice in paper.json."""
+    args = ["paper", "--only", "leonard-2010,force-velocity", "--quick", "--no-progress"]
+    one, two = tmp_path / "one", tmp_path / "two"
+    res1 = CliRunner().invoke(main, [*args, "--jobs", "1", "--out", str(one)])
+    res2 = CliRunner().invoke(main, [*args, "--jobs", "2", "--out", str(two),
+                                     "--simulation-tables"])  # fmt: skip
+    assert res1.exit_code == 0, res1.output
+    assert res2.exit_code == 0, res2.output
+    for part in ("leonard-2010", "force-velocity"):
+        # every column but the trials' wall times, exactly
+        first, second = (pd.read_csv(d / part / "metrics.csv").drop(columns="wall_s")
+                         for d in (one, two))  # fmt: skip
+        pd.testing.assert_frame_equal(first, second, check_exact=True)
+        assert not (one / part / "simulations").exists()
+        assert any((two / part / "simulations").glob("*.csv"))
+        manifest = json.loads((one / part / "manifest.json").read_text())
+        assert manifest["options"]["simulation_tables"] is False
+    rec1 = json.loads((one / "paper.json").read_text())
+    rec2 = json.loads((two / "paper.json").read_text())
+    assert rec1["options"]["parts_at_once"] == 1 and rec2["options"]["parts_at_once"] == 2
+    assert rec2["options"]["simulation_tables"] is True
+    assert list(rec2["parts"]) == ["leonard-2010", "force-velocity"]
+    # a rerun without tables removes the tables of the earlier run (nothing older than the
+    # manifest stays behind)
+    res3 = CliRunner().invoke(main, [*args, "--jobs", "1", "--out", str(two)])
+    assert res3.exit_code == 0, res3.output
+    assert not (two / "force-velocity" / "simulations").exists()
+
+
+_run_part = paper_module.run_part
+
+
+def _failing_run_part(part, *args, **kwargs):
+    if part == "leonard-2010":
+        raise RuntimeError("a part that fails")
+    return _run_part(part, *args, **kwargs)
+
+
+def test_a_failing_part_is_recorded_and_the_others_complete(tmp_path, monkeypatch):
+    monkeypatch.setattr(paper_module, "run_part", _failing_run_part)  # inherited by the fork
+    out = tmp_path / "paper"
+    res = CliRunner().invoke(main, ["paper", "--only", "leonard-2010,force-velocity", "--quick",
+                                    "--jobs", "2", "--no-progress", "--out", str(out)])  # fmt: skip
+    assert res.exit_code != 0
+    assert "a part that fails" in res.output
+    record = json.loads((out / "paper.json").read_text())
+    assert "a part that fails" in record["parts"]["leonard-2010"]["error"]
+    assert record["parts"]["force-velocity"]["counts"]["ok"] > 0
+    assert (out / "force-velocity" / "metrics.csv").is_file()

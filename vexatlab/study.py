@@ -188,7 +188,9 @@ class TrialCache:
         # arrays first: a row on disk promises that its arrays are complete
         if result.arrays:
             buf = io.BytesIO()
-            np.savez_compressed(buf, **result.arrays)
+            # uncompressed: with deflate, saving and loading 100 traces took 2.2 s instead of
+            # 0.66 s, for files 2.5x smaller
+            np.savez(buf, **result.arrays)
             atomic_write_bytes(self.arrays_path(tid), buf.getvalue())
         atomic_write_text(self.row_path(tid), json.dumps(result.row, sort_keys=True, default=float))
 

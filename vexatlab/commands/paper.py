@@ -21,8 +21,11 @@ from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
 @reference_data_option
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes [default: all cores; capped at them].")
+@click.option("--simulation-tables", is_flag=True,
+              help="Also write each experiment's simulations/<name>.csv (the simulator's table "
+              "of every trial, ~190 MB; the traces stay in each part's cache either way).")
 @click.option("--progress/--no-progress", default=True, show_default=True)
-def command(out_dir, only, quick, reference_data, jobs, progress) -> None:
+def command(out_dir, only, quick, reference_data, jobs, simulation_tables, progress) -> None:
     """The whole paper: the Kirsch study (Tables 4/5, Figs 5-8, 16), Herzog & Leonard 2002
     (Figs 9, 17, 18), Leonard et al. 2010 (Fig. 10), force-length and force-velocity (Figs 11,
     12) and the App. B fitting chain, into OUT with one report.html (each part a section)."""
@@ -40,6 +43,7 @@ def command(out_dir, only, quick, reference_data, jobs, progress) -> None:
             out_dir, only=parts, quick=quick, jobs=resolve_jobs(jobs),
             reference_data=reference_data, progress=progress,
             command=" ".join(["vexatlab", *sys.argv[1:]]), echo=lambda m: click.echo(m, err=True),
+            simulation_tables=simulation_tables,
         )  # fmt: skip
     except ReferenceDataError as exc:
         raise reference_data_error(exc, reference_data) from None
@@ -49,7 +53,8 @@ def command(out_dir, only, quick, reference_data, jobs, progress) -> None:
         total["total"] += int(c.get("total", 0))
         total["failed"] += int(c.get("failed", 0))
         detail = f", {c.get('total', 0)} trials, {c.get('failed', 0)} failed" if c else ""
-        click.echo(f"  {part}: {rec['wall_s']:.1f} s{detail}")
+        wall = f"{rec['wall_s']:.1f} s" if rec.get("wall_s") is not None else "failed"
+        click.echo(f"  {part}: {wall}{detail}")
     where = f"{out_dir}/report.html" if record["report"] else str(out_dir)
     click.echo(f"paper: {len(record['parts'])} parts in {record['wall_s']:.1f} s -> {where}")
     exit_if_trials_failed(total, "trials")

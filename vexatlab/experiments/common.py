@@ -30,6 +30,7 @@ force and impedance. eLife 12:RP88344, §3.2-3.4, Appendix G and H.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import functools
 import html
@@ -297,6 +298,18 @@ def write_simulation_tables(ctx: ExperimentContext) -> list[Path]:
     return paths
 
 
+def remove_simulation_tables(ctx: ExperimentContext) -> list[Path]:
+    """Remove the ``simulations/<name>.csv`` of this run's trials that an earlier run wrote
+    (none are written this time); returns no files."""
+    folder = ctx.out_dir / SIMULATIONS_DIR
+    if folder.is_dir():
+        for row in ctx.rows:
+            (folder / f"{row['name']}.csv").unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            folder.rmdir()  # only if nothing else is in it
+    return []
+
+
 def _fmt(value: Any) -> str:
     if isinstance(value, float | np.floating):
         if not np.isfinite(value):
@@ -354,8 +367,14 @@ def run_experiment(
     progress: bool = True,
     options: Mapping[str, Any] | None = None,
     command: str = "",
+    simulation_tables: bool = True,
 ) -> dict[str, Any]:
     """Run (or resume) one experiment into ``out_dir`` and write every output.
+
+    ``simulation_tables`` False skips ``simulations/<name>.csv`` (the simulator's full table
+    of every trial, ~10^7 numbers for Herzog & Leonard, whose formatting cost more than the
+    experiment's figures) and removes such tables left by an earlier run in ``out_dir``, so
+    that no table older than the manifest remains; the traces stay in the cache.
 
     Trials are cached in ``out_dir/cache``; a rerun computes only what is missing. A failing
     simulation is recorded (``status = "failed"``, ``error``) and the rest completes. The
@@ -406,7 +425,7 @@ def run_experiment(
             reference=reference,
             options=opts | {"models": list(models), "tendons": list(tendons)},
         )
-        files = write_simulation_tables(ctx)
+        files = write_simulation_tables(ctx) if simulation_tables else remove_simulation_tables(ctx)
         fin: Finalized = experiment.finalize(ctx)
         metrics = fin.metrics.copy()
         for col in ("status", "error"):
@@ -429,7 +448,7 @@ def run_experiment(
             "command": command,
             "experiment": experiment.NAME,
             "title": experiment.TITLE,
-            "options": ctx.options | {"jobs": int(jobs)},
+            "options": ctx.options | {"jobs": int(jobs), "simulation_tables": simulation_tables},
             "reference_data": reference_record,
             "protocol": experiment.protocol(ctx.options),
             "protocol_version": PROTOCOL_VERSION,

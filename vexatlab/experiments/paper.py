@@ -13,6 +13,7 @@ from __future__ import annotations
 import datetime as _dt
 import html
 import importlib
+import io
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -91,6 +92,7 @@ def run_paper(
     progress: bool = True,
     command: str = "",
     echo: Callable[[str], None] = print,
+    simulation_tables: bool = False,
 ) -> dict[str, Any]:
     """Run the chosen parts into ``out_dir`` and build its one ``report.html``.
 
@@ -103,7 +105,8 @@ def run_paper(
     quick : bool, default False
         The reduced variant of every part (smoke test).
     jobs : int, default 1
-        Worker processes of each part.
+        Worker processes of each part, and the number of parts run at the same time
+        (two parts at once keep two cores busy through their single-threaded outputs).
     reference_data : path-like, optional
         Folder laid out like the bundled reference data (default: the bundled data).
     progress : bool, default True
@@ -112,56 +115,38 @@ def run_paper(
         The command line, for the manifests.
     echo : callable
         Where the one-line progress of the parts goes.
+    simulation_tables : bool, default False
+        Also write every experiment's ``simulations/<name>.csv`` (the simulator's table of
+        each trial, as ``vexatlab experiment`` does): ~190 MB of CSV whose formatting was a
+        sixth of the paper's CPU time. The paper's figures and metrics do not need them, and
+        the traces stay in each part's cache.
 
     Returns
     -------
     dict
         ``paper.json``'s content: per part its folder, wall time [s] and trial counts.
     """
-    from vexatlab.experiments import common
-    from vexatlab.experiments.kirsch1994_study import run_study
-    from vexatlab.fitting.chain import fit_all
-
     parts = check_parts(only)
     out = Path(out_dir)
     started = time.perf_counter()
+    at_once = min(len(parts), max(1, int(jobs)))
     record: dict[str, Any] = {
         "command": command,
         "parts": {},
         "started_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        "options": {"only": parts, "quick": quick, "jobs": jobs,
+        "options": {"only": parts, "quick": quick, "jobs": jobs, "parts_at_once": at_once,
+                    "simulation_tables": simulation_tables,
                     "reference_data": str(reference_data) if reference_data else "bundled"},
     }  # fmt: skip
+    errors: list[BaseException] = []
     with output_lock(out, name=".vexatlab-paper.lock"):
-        for i, part in enumerate(parts, start=1):
-            echo(f"paper: [{i}/{len(parts)}] {part}")
-            t0 = time.perf_counter()
-            folder = out / PARTS[part]
-            counts: dict[str, int] = {}
-            if part in EXPERIMENT_MODULES:
-                options: dict[str, Any] = {"quick": quick}
-                if part == "herzog-leonard-2002":
-                    options |= {"speeds": [3, 9, 27], "trials": [1, 2, 3],
-                                "rt_prestretch": "reference"}  # fmt: skip
-                tendons = ["rigid"] if part == "leonard-2010" else list(common.TENDONS)
-                manifest = common.run_experiment(
-                    importlib.import_module(EXPERIMENT_MODULES[part]), folder,
-                    models=list(common.MODELS), tendons=tendons, reference_data=reference_data,
-                    jobs=jobs, progress=progress, options=options, command=command,
-                )  # fmt: skip
-                counts = manifest["counts"]
-            elif part == "fit":
-                summary = fit_all(reference_data, folder, echo=lambda _msg: None)
-                atomic_write_text(folder / "section.html", fit_section(summary, folder))
-            else:
-                manifest = run_study(out, quick=quick, jobs=jobs, reference_data=reference_data,
-                                     progress=progress, command=command)  # fmt: skip
-                counts = manifest["counts"]
-            record["parts"][part] = {
-                "folder": PARTS[part],
-                "wall_s": time.perf_counter() - t0,
-                "counts": counts,
-            }
+        args = (out, quick, jobs, reference_data, command, simulation_tables)
+        if at_once == 1:
+            for i, part in enumerate(parts, start=1):
+                echo(f"paper: [{i}/{len(parts)}] {part}")
+                record["parts"][part] = run_part(part, *args, progress=progress)
+        else:
+            record["parts"] = _run_parts_at_once(parts, args, at_once, progress, echo, errors)
         if (out / "trials.csv").is_file():
             import reports
 
@@ -175,4 +160,112 @@ def run_paper(
         record["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         record["versions"] = versions()
         atomic_write_text(out / PAPER_FILE, json_text(record))
+    if errors:
+        raise errors[0]
     return record
+
+
+#: The parts' relative cost (wall time of each alone, warm): the costliest start first, so
+#: that the ones running at the same time finish together.
+PART_COST: dict[str, float] = {
+    "kirsch1994": 28.0,
+    "herzog-leonard-2002": 22.0,
+    "force-length": 13.0,
+    "force-velocity": 9.0,
+    "fit": 8.5,
+    "leonard-2010": 3.3,
+}
+
+
+def run_part(
+    part: str,
+    out: Path,
+    quick: bool,
+    jobs: int,
+    reference_data: str | Path | None,
+    command: str,
+    simulation_tables: bool = False,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Run one part of the paper into its folder of ``out``; its record for ``paper.json``
+    (folder, wall time [s], trial counts)."""
+    from vexatlab.experiments import common
+    from vexatlab.experiments.kirsch1994_study import run_study
+    from vexatlab.fitting.chain import fit_all
+
+    t0 = time.perf_counter()
+    folder = out / PARTS[part]
+    counts: dict[str, int] = {}
+    if part in EXPERIMENT_MODULES:
+        options: dict[str, Any] = {"quick": quick}
+        if part == "herzog-leonard-2002":
+            options |= {"speeds": [3, 9, 27], "trials": [1, 2, 3], "rt_prestretch": "reference"}
+        tendons = ["rigid"] if part == "leonard-2010" else list(common.TENDONS)
+        manifest = common.run_experiment(
+            importlib.import_module(EXPERIMENT_MODULES[part]), folder,
+            models=list(common.MODELS), tendons=tendons, reference_data=reference_data,
+            jobs=jobs, progress=progress, options=options, command=command,
+            simulation_tables=simulation_tables,
+        )  # fmt: skip
+        counts = manifest["counts"]
+    elif part == "fit":
+        summary = fit_all(reference_data, folder, echo=lambda _msg: None)
+        atomic_write_text(folder / "section.html", fit_section(summary, folder))
+    else:
+        manifest = run_study(out, quick=quick, jobs=jobs, reference_data=reference_data,
+                             progress=progress, command=command)  # fmt: skip
+        counts = manifest["counts"]
+    return {"folder": PARTS[part], "wall_s": time.perf_counter() - t0, "counts": counts}
+
+
+def _run_parts_at_once(
+    parts: Sequence[str],
+    args: tuple,
+    at_once: int,
+    progress: bool,
+    echo: Callable[[str], None],
+    errors: list[BaseException],
+) -> dict[str, Any]:
+    """Run ``parts`` in ``at_once`` forked processes, the costliest first.
+
+    Much of a part's time outside its trials is single-threaded Python (its tables, figures
+    and report section), so running two parts at once keeps both cores busy where running
+    them one after another left one idle. Each part still runs its trials on its own pool of
+    ``jobs`` workers. The kernels are compiled (or loaded) here first, so the parts fork with
+    them instead of compiling at the same time. A part that fails is recorded with its error
+    and the others complete; :func:`run_paper` raises the first error afterwards.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    import click
+
+    from vexatlab.simulate import warm_up
+
+    warm_up()
+    # what every part imports, imported once here: the forked parts share it instead of each
+    # importing it again
+    for name in ("matplotlib.pyplot", "scipy.optimize", "scipy.signal", "reports",
+                 "vexatlab.fitting.chain", "vexatlab.experiments.kirsch1994_study",
+                 *EXPERIMENT_MODULES.values()):  # fmt: skip
+        importlib.import_module(name)
+    order = sorted(parts, key=lambda p: -PART_COST.get(p, 0.0))
+    records: dict[str, Any] = {}
+    context = multiprocessing.get_context("fork")
+    bar = click.progressbar(length=len(parts), label=f"paper ({at_once} parts at a time)",
+                            show_pos=True, file=None if progress else io.StringIO())  # fmt: skip
+    with bar, ProcessPoolExecutor(max_workers=at_once, mp_context=context) as pool:
+        futures = {pool.submit(run_part, p, *args): p for p in order}
+        for fut in as_completed(futures):
+            part = futures[fut]
+            try:
+                records[part] = fut.result()
+            except Exception as exc:  # noqa: BLE001 - one failing part must not stop the others
+                errors.append(exc)
+                records[part] = {"folder": PARTS[part], "wall_s": None, "counts": {},
+                                 "error": f"{type(exc).__name__}: {exc}"}  # fmt: skip
+                echo(f"paper: {part} failed: {type(exc).__name__}: {exc}")
+            bar.update(1)
+            if not progress:
+                echo(f"paper: {part} done")
+    return {p: records[p] for p in parts}

@@ -35,7 +35,7 @@ import functools
 import hashlib
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -429,6 +429,23 @@ def reference_vexat_initial_state(
         step *= 0.5
     r = vexat_candidate(best, a, lp, 0.0, c, bank, x)
     return x.copy(), float(r * c[_vx.C_FISO])
+
+
+def preload(specs: Iterable[Mapping[str, Any]]) -> None:
+    """Import what a trial imports and build the specs' waveforms in this process.
+
+    Called before a pool of worker processes forks (``run_trials(warm_up=...)``): the workers
+    then inherit both, where each of them would otherwise import ``sysid`` (about 2 s) and
+    build the same waveforms again.
+    """
+    import sysid  # noqa: F401
+
+    keys = {(int(s["seed"]), str(s["variant"]), float(s["amplitude_mm"]),
+             float(s["bandwidth_hz"])) for s in specs}  # fmt: skip
+    if len(keys) > waveforms.cache_info().maxsize:
+        return  # a seed ensemble: the workers' caches could not hold them all either
+    for seed, variant, amp, bw in sorted(keys):
+        waveforms(seed, variant, (amp,), (bw,))
 
 
 def run_trial(spec: Mapping[str, Any]) -> TrialResult:

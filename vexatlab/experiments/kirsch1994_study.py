@@ -121,7 +121,7 @@ def run_study(
             progress=progress,
             label="kirsch1994",
             stop_after=stop_after,
-            warm_up=warm_up,
+            warm_up=lambda: (warm_up(), k94.preload(specs)),
         )
         return write_outputs(
             out_dir,

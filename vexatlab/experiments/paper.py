@@ -245,7 +245,8 @@ def _run_parts_at_once(
     warm_up()
     # what every part imports, imported once here: the forked parts share it instead of each
     # importing it again
-    for name in ("matplotlib.pyplot", "scipy.optimize", "scipy.signal", "reports",
+    for name in ("matplotlib.pyplot", "scipy.optimize", "scipy.signal", "reports", "sysid",
+                 "perturbations",
                  "vexatlab.fitting.chain", "vexatlab.experiments.kirsch1994_study",
                  *EXPERIMENT_MODULES.values()):  # fmt: skip
         importlib.import_module(name)

@@ -187,9 +187,12 @@ def fit_shift_norm(x: np.ndarray, y: np.ndarray, curve, bound: float = 0.2) -> f
     if ok.sum() < 2:
         return float("nan")
     x, y = x[ok], y[ok]
+    # a Bézier curve through the simulator's compiled kernel: ~600 cost evaluations took
+    # 0.6 s through the numpy cross-check implementation, 3 ms here (shifts agree to 1e-14)
+    f = getattr(curve, "evaluate_compiled", curve)
 
     def cost(d: float) -> float:
-        return float(np.sum((y - curve(x - d)) ** 2))
+        return float(np.sum((y - f(x - d)) ** 2))
 
     grid = np.linspace(-bound, bound, 81)
     d0 = grid[int(np.argmin([cost(d) for d in grid]))]

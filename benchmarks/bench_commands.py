@@ -1,5 +1,6 @@
 """Wall time of whole commands, as a user runs them: `vexatlab compare`, `vexatlab paper`, the
-Kirsch study, and the one-off numba compile.
+Kirsch study, and the one-off numba compile (``paper``: also each part's own wall time, from
+``paper.json``; two parts run at a time, so these overlap).
 
 Usage::
 
@@ -20,6 +21,7 @@ time much less.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import subprocess
@@ -69,6 +71,13 @@ def main() -> None:
                     cmd = [sys.executable, "-m", "vexatlab.cli", *COMMANDS[what],
                            "--out", os.path.join(tmp, "out")]  # fmt: skip
                     wall, cpu = _wall(cmd)
+                    record = os.path.join(tmp, "out", "paper.json")
+                    if what == "paper" and os.path.isfile(record):
+                        with open(record) as fh:
+                            parts = json.load(fh)["parts"]
+                        # parts run two at a time: their walls overlap and add up to more
+                        print("    per part: " + ", ".join(
+                            f"{k} {v['wall_s']:.1f} s" for k, v in parts.items()))  # fmt: skip
             times.append(wall)
             cpus.append(cpu)
             print(f"  {what}: {wall:.1f} s wall, {cpu:.1f} s CPU "

@@ -314,3 +314,72 @@ def test_repeated_grid_values_are_an_error(tmp_path):
     path = _spec(tmp_path, SPRING.replace("[5.0, 10.0]", "[5.0, 5.0]"))
     with pytest.raises(sw.SweepError, match="distinct values"):
         sw.load_spec(path)
+
+
+def _synthetic_batches(tmp_path, n_batches, per_batch=1):
+    """A random-sample spring-damper sweep of ``n_batches * per_batch`` points, its rows
+    written straight to a batch cache (no trial runs): the spec and the batch ids."""
+    from vexatlab.study import BatchCache
+
+    n = n_batches * per_batch
+    text = SPRING.replace('method = "grid"', f'method = "random"\nn = {n}')
+    text = text.replace("relative_step = 0.05", "relative_step = 0.0")
+    text = text.replace(", n = 3}", "}")
+    text = text.replace("{values = [5.0, 10.0]}", "{min = 5.0, max = 10.0}")
+    spec = sw.load_spec(_spec(tmp_path, text))
+    cache, bids, i = BatchCache(tmp_path / "cache"), [], 0
+    for b in range(n_batches):
+        rows = []
+        for _ in range(per_batch):
+            k, d = 1000.0 + i, 5.0 + i / n
+            rows.append({"kind": "point", "point": i, "parameter": "", "status": "ok",
+                         "error": "", "trial_id": f"t{i}", "wall_s": 0.0,
+                         "overrides": {"stiffness_N_per_m": k, "damping_Ns_per_m": d},
+                         "stiffness_N_per_m": k, "damping_Ns_per_m": d, "vaf_percent": 99.0,
+                         "norm_stiffness_per_mm": k / 5e3, "norm_damping_s_per_mm": d / 5e3,
+                         "band_lo_hz": 4.0, "band_hi_hz": 90.0, "nominal_force_N": 5.0,
+                         "activation": 0.2})  # fmt: skip
+            i += 1
+        bid = f"b{b:06d}"
+        cache.store(bid, [r["trial_id"] for r in rows], rows)
+        bids.append(bid)
+    return spec, bids
+
+
+def test_streamed_assembly_keeps_every_kth_point(tmp_path, monkeypatch):
+    """The figure's rows (every k-th point) are the same however many batches' frames were
+    merged on the way (PLOTTED_FRAMES)."""
+    monkeypatch.setattr(sw, "MAX_PLOTTED_POINTS", 12)
+    monkeypatch.setattr(sw, "PLOTTED_FRAMES", 4)
+    spec, bids = _synthetic_batches(tmp_path, 23, per_batch=3)  # 69 points: every 6th
+    _, extra = sw.write_results_streamed(tmp_path, bids, spec, echo=lambda _m: None)
+    results = pd.read_csv(tmp_path / "results.csv")
+    assert len(results) == 69 and extra["n_points"] == 69
+    shown = list(extra["plotted"]["param.stiffness_N_per_m"])
+    assert shown == [1000.0 + i for i in range(0, 69, 6)]
+
+
+def test_streamed_assembly_memory_does_not_grow_with_the_batches(tmp_path, monkeypatch):
+    """The client's Python memory while assembling the results is bounded: 6x the batches
+    (the same number of plotted points and Parquet rows a group) costs < 0.8 MB more at its
+    peak. It kept one small pandas frame a batch (~17 KB each: +1.7 MB here) until the
+    frames were merged every PLOTTED_FRAMES batches."""
+    import gc
+    import tracemalloc
+
+    monkeypatch.setattr(sw, "MAX_PLOTTED_POINTS", 20)
+    monkeypatch.setattr(sw, "PARQUET_ROW_GROUP", 20)
+    monkeypatch.setattr(sw, "PLOTTED_FRAMES", 8)
+    peaks = []
+    for n_batches in (20, 120):
+        spec, bids = _synthetic_batches(tmp_path / str(n_batches), n_batches)
+        sw.write_results_streamed(tmp_path / str(n_batches), bids[:2], spec, echo=lambda _m: None)
+        gc.collect()
+        tracemalloc.start()
+        try:
+            sw.write_results_streamed(tmp_path / str(n_batches), bids, spec,
+                                      echo=lambda _m: None)  # fmt: skip
+            peaks.append(tracemalloc.get_traced_memory()[1])
+        finally:
+            tracemalloc.stop()
+    assert peaks[1] - peaks[0] < 0.8e6, peaks

@@ -394,6 +394,10 @@ DASK_BATCH = 20
 #: Most sweep points drawn in ``sweep_outputs.png`` (every k-th point beyond that): the figure
 #: of a 10^6-trial sweep must not hold every point in memory.
 MAX_PLOTTED_POINTS = 10_000
+#: Batches' plotted rows held as separate frames before they are merged into one: a small
+#: pandas frame costs ~17 KB of objects whatever its rows, so one kept per batch made the
+#: client grow with the number of batches (~0.85 KB a trial at 20 trials a batch).
+PLOTTED_FRAMES = 64
 #: Rows per Parquet row group of ``results.parquet`` (buffered, then written): big enough to
 #: read fast, small enough (~5 MB) that the client's memory stays bounded.
 PARQUET_ROW_GROUP = 20_000
@@ -607,6 +611,8 @@ def write_results_streamed(
     import os
     import tempfile
 
+    import pandas as pd
+
     from vexatlab.study import iter_batch_rows
 
     try:
@@ -654,6 +660,8 @@ def write_results_streamed(
                         flush_row_group()
                 pts = df[df["kind"] == "point"]
                 plotted.append(pts.loc[pts["point"] % every == 0, plot_columns])
+                if len(plotted) >= PLOTTED_FRAMES:
+                    plotted[:] = [pd.concat(plotted, ignore_index=True)]
                 sens_rows += [r for r in rows if r.get("kind") != "point"]
             csv.flush()
             os.fsync(csv.fileno())
@@ -670,8 +678,6 @@ def write_results_streamed(
             writer.close()
         for tmp in tmps:
             tmp.unlink(missing_ok=True)
-    import pandas as pd
-
     shown = pd.concat(plotted, ignore_index=True) if plotted else \
         results_table([], spec, base)[plot_columns]  # fmt: skip
     return targets, {"plotted": shown, "sensitivity_rows": sens_rows, "n_points": n_pts}

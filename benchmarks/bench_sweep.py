@@ -10,10 +10,14 @@ stiffness and damping, 1.6 mm / 90 Hz at 5 N, no sensitivity trials) runs into a
 once with ``--executor local`` and once with ``--executor dask-local`` (numba's cache warm).
 Every run is its own Python process, so its peak RSS (``ru_maxrss``) is its own: the client's
 (for ``dask-local`` it includes the scheduler, which runs in the client process), and the
-largest worker's (``local``: the largest pool process, ``RUSAGE_CHILDREN``; ``dask-local``:
-each worker's own ``ru_maxrss``, asked for before the cluster closes). Two sizes show whether
-the memory grows with the number of trials. The load average (the machine is shared) is
-printed before and after each run.
+largest worker's: each worker's own ``ru_maxrss`` (``local``: written by every pool process
+after each of its trials, :func:`measured_trial`; ``dask-local``: asked for before the cluster
+closes). ``children_peak_rss_MiB`` (``local``) is the client's ``RUSAGE_CHILDREN``, the largest
+of *every* child it waited for: the pool's workers but also the compile helper that
+:func:`vexatlab.simulate.warm_up` forks, whose RSS counts the client's pages at the fork, so it
+is not a worker's figure. A forked worker's RSS also counts the client's pages it shares. Two
+sizes show whether the memory grows with the number of trials. The load average (the machine
+is shared) is printed before and after each run.
 
 ``--fake`` swaps the simulation for a trial that costs nothing (:func:`fake_trial`), to
 measure the memory of the client and the workers at 10^4-10^5 trials in minutes::
@@ -68,6 +72,24 @@ def fake_trial(spec):
     return TrialResult(row=row)
 
 
+#: Folder where each local pool worker writes its own peak RSS (:func:`measured_trial`).
+PEAK_DIR_ENV = "BENCH_SWEEP_PEAK_DIR"
+#: The trial :func:`measured_trial` runs (set by :func:`one_run` before the pool forks).
+_TRIAL = None
+
+
+def measured_trial(spec):
+    """The sweep's trial (or :func:`fake_trial`), then this process's own peak RSS
+    (``ru_maxrss``, KiB) to ``$BENCH_SWEEP_PEAK_DIR/<pid>``: each local pool worker's own peak.
+    The client's ``RUSAGE_CHILDREN`` cannot tell a worker from the other children it forked."""
+    result = _TRIAL(spec)
+    peak_dir = os.environ.get(PEAK_DIR_ENV)
+    if peak_dir:
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        Path(peak_dir, str(os.getpid())).write_text(str(peak))
+    return result
+
+
 def one_run(n: int, executor: str, workers: int, batch: int, fake: bool = False) -> dict:
     """One sweep of ``n`` trials in this process; its wall time, rate and peak memory
     (``fake``: with :func:`fake_trial` in place of the simulation)."""
@@ -75,10 +97,15 @@ def one_run(n: int, executor: str, workers: int, batch: int, fake: bool = False)
     from vexatlab.experiments.sweep import run_sweep
     from vexatlab.simulate import warm_up
 
-    if fake:
-        sw.sweep_trial = fake_trial  # run_sweep looks the trial function up when it runs
+    global _TRIAL
+
+    _TRIAL = fake_trial if fake else sw.sweep_trial
+    sw.sweep_trial = measured_trial  # run_sweep looks the trial function up when it runs
     warm_up()  # numba's cache loaded (compiled on the first run ever), outside the timing
     with tempfile.TemporaryDirectory() as tmp:
+        peak_dir = Path(tmp) / "worker-peaks"
+        peak_dir.mkdir()
+        os.environ[PEAK_DIR_ENV] = str(peak_dir)  # the pool's workers fork with it
         spec = Path(tmp) / "sweep.toml"
         spec.write_text(SPEC.format(n=n))
         load_before = os.getloadavg()
@@ -90,16 +117,20 @@ def one_run(n: int, executor: str, workers: int, batch: int, fake: bool = False)
         wall_s = time.perf_counter() - t0
         cpu1 = os.times()
         cache_files = len(list((Path(tmp) / "out" / "cache" / "batches").iterdir()))
-    workers_mib = m.get("worker_peak_rss_MiB")
-    worker_mib = max(workers_mib.values()) if workers_mib else \
-        resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # fmt: skip
+        # dask-local: the manifest's; local: each pool worker's own (measured_trial)
+        workers_mib = m.get("worker_peak_rss_MiB") or {
+            f.name: int(f.read_text()) / 1024 for f in peak_dir.iterdir()}  # fmt: skip
+    worker_mib = max(workers_mib.values()) if workers_mib else float("nan")
     return {
         "trials": n, "executor": executor, "workers": workers, "batch": batch, "fake": fake,
         "wall_s": round(wall_s, 1), "trials_per_s": round(n / wall_s, 3),
         "ok": m["counts"]["ok"], "cache_files": cache_files,
         "client_cpu_s": round(cpu1.user + cpu1.system - cpu0.user - cpu0.system, 1),
         "client_peak_rss_MiB": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024),
-        "worker_peak_rss_MiB": round(worker_mib),
+        "worker_peak_rss_MiB": round(worker_mib) if workers_mib else None,
+        "workers_peak_rss_MiB": sorted(round(v) for v in workers_mib.values()),
+        "children_peak_rss_MiB": round(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+                                       / 1024),  # every waited-for child, not only workers
         "load_before": [round(x, 2) for x in load_before],
         "load_after": [round(x, 2) for x in os.getloadavg()],
     }  # fmt: skip

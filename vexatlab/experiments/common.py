@@ -199,11 +199,16 @@ def write_csv(df: pd.DataFrame, path: Path) -> Path:
 
 
 def save_figure(fig: Any, path: Path) -> Path:
-    """Save a matplotlib figure as PNG (150 dpi) atomically and close it."""
+    """Save a matplotlib figure as PNG (150 dpi) atomically and close it.
+
+    The figure must be laid out already (``tight_layout`` or ``layout="constrained"``, as
+    every experiment figure is): ``bbox_inches="tight"`` would draw it once more only to crop
+    its margins, ~40 % of the time of saving it.
+    """
     import matplotlib.pyplot as plt
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=FIGURE_DPI, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=FIGURE_DPI)
     plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
     return path

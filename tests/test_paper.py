@@ -87,6 +87,7 @@ def test_a_failing_part_is_recorded_and_the_others_complete(tmp_path, monkeypatc
                                     "--jobs", "2", "--no-progress", "--out", str(out)])  # fmt: skip
     assert res.exit_code != 0
     assert "a part that fails" in res.output
+    assert "leonard-2010 done" not in res.output and "force-velocity done" in res.output
     record = json.loads((out / "paper.json").read_text())
     assert "a part that fails" in record["parts"]["leonard-2010"]["error"]
     assert record["parts"]["force-velocity"]["counts"]["ok"] > 0

@@ -105,8 +105,8 @@ def run_paper(
     quick : bool, default False
         The reduced variant of every part (smoke test).
     jobs : int, default 1
-        Worker processes of each part, and the number of parts run at the same time
-        (two parts at once keep two cores busy through their single-threaded outputs).
+        Worker processes of each part; more than 1 also runs :data:`PARTS_AT_ONCE` parts at
+        the same time (1: one part after another, in this process).
     reference_data : path-like, optional
         Folder laid out like the bundled reference data (default: the bundled data).
     progress : bool, default True
@@ -129,7 +129,7 @@ def run_paper(
     parts = check_parts(only)
     out = Path(out_dir)
     started = time.perf_counter()
-    at_once = min(len(parts), max(1, int(jobs)))
+    at_once = min(len(parts), PARTS_AT_ONCE if int(jobs) > 1 else 1)
     record: dict[str, Any] = {
         "command": command,
         "parts": {},
@@ -165,15 +165,21 @@ def run_paper(
     return record
 
 
-#: The parts' relative cost (wall time of each alone, warm): the costliest start first, so
-#: that the ones running at the same time finish together.
+#: Parts run at the same time when ``jobs`` > 1: two keep two cores busy through the parts'
+#: single-threaded outputs; more would multiply the processes (each part has its own pool of
+#: ``jobs`` workers) for no gain on the CPU time, which is the floor.
+PARTS_AT_ONCE = 2
+
+#: The parts' relative cost (each part's wall time [s] in a warm two-at-a-time run on 2 cores,
+#: benchmarks/bench_commands.py): the costliest start first, so that the two processes finish
+#: close together.
 PART_COST: dict[str, float] = {
-    "kirsch1994": 28.0,
-    "herzog-leonard-2002": 22.0,
-    "force-length": 13.0,
-    "force-velocity": 9.0,
-    "fit": 8.5,
-    "leonard-2010": 3.3,
+    "kirsch1994": 32.9,
+    "herzog-leonard-2002": 14.5,
+    "fit": 9.1,
+    "force-length": 9.1,
+    "force-velocity": 6.1,
+    "leonard-2010": 2.3,
 }
 
 
@@ -266,7 +272,8 @@ def _run_parts_at_once(
                 records[part] = {"folder": PARTS[part], "wall_s": None, "counts": {},
                                  "error": f"{type(exc).__name__}: {exc}"}  # fmt: skip
                 echo(f"paper: {part} failed: {type(exc).__name__}: {exc}")
+            else:
+                if not progress:
+                    echo(f"paper: {part} done ({records[part]['wall_s']:.1f} s)")
             bar.update(1)
-            if not progress:
-                echo(f"paper: {part} done")
     return {p: records[p] for p in parts}

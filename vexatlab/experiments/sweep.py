@@ -403,8 +403,14 @@ PLOTTED_FRAMES = 64
 PARQUET_ROW_GROUP = 20_000
 #: Dask settings of the sweep's clusters (see docs/scaling.md for what each one costs): the
 #: worker's statistical profiler samples the task thread every 10 ms, which a CPU-bound
-#: Python/numba trial pays for in GIL hand-offs; it is off.
-DASK_CONFIG = {"distributed.worker.profile.enabled": False}
+#: Python/numba trial pays for in GIL hand-offs; it is off. The scheduler keeps the last
+#: ``low-level-log-length`` entries of each developer log topic ("all", "scheduler", one per
+#: client), and ``dask-local`` runs it in this process: at Dask's default of 1000 the client
+#: grew from 390 to 501 MiB between 10^4 and 10^5 trials (batches of 100), at 50 it stays flat.
+DASK_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.low-level-log-length": 50,
+}
 
 
 def _warm_worker() -> bool:

@@ -92,3 +92,6 @@ def test_a_failing_part_is_recorded_and_the_others_complete(tmp_path, monkeypatc
     assert "a part that fails" in record["parts"]["leonard-2010"]["error"]
     assert record["parts"]["force-velocity"]["counts"]["ok"] > 0
     assert (out / "force-velocity" / "metrics.csv").is_file()
+    # no report from a run with a failed part (it could show an earlier run's results)
+    assert record["report"] is None and not (out / "report.html").exists()
+    assert "no report.html" in res.output

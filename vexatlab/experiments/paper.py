@@ -147,7 +147,14 @@ def run_paper(
                 record["parts"][part] = run_part(part, *args, progress=progress)
         else:
             record["parts"] = _run_parts_at_once(parts, args, at_once, progress, echo, errors)
-        if (out / "trials.csv").is_file():
+        if errors:
+            # a failed part leaves its folder (and maybe the study's trials.csv) from an earlier
+            # run: a report built now would show those as this run's results
+            record["report"] = None
+            (out / "report.html").unlink(missing_ok=True)
+            failed = ", ".join(p for p, r in record["parts"].items() if r.get("error"))
+            echo(f"paper: no report.html, since {failed} failed (rerun to resume)")
+        elif (out / "trials.csv").is_file():
             import reports
 
             # every part's section.html, whichever ran last

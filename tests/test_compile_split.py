@@ -31,8 +31,9 @@ def test_helper_signatures_use_the_real_problem_type(model):
     problem, _ = build_problem(model, params, t, np.full_like(t, 0.05), np.zeros_like(t),
                                float(exc), tendon=tendon)  # fmt: skip
     real = typeof(problem)
-    for _part, _kernel, sig in ros.shared_kernel_signatures():
-        assert real in sig, sig
+    for part, _kernel, sig in ros.shared_kernel_signatures():
+        if part != "step-control":
+            assert real in sig, sig
     # the tableau is a global of integrate: typed as a constant (read-only arrays)
     tab = ros.shared_kernel_signatures()[1][2][0]
     assert tab == typeof(ros.RODAS4, Purpose.constant)
@@ -44,8 +45,49 @@ def test_helper_signatures_use_the_real_problem_type(model):
 def test_every_part_is_named_and_an_unknown_part_is_an_error():
     parts = {part for part, _, _ in ros.shared_kernel_signatures()}
     assert parts == set(ros.KERNEL_PARTS)
-    with pytest.raises(ValueError, match="allowed: vector-field, jacobian"):
+    with pytest.raises(
+        ValueError, match="allowed: vector-field, steppers, outputs, jacobian, step-control"
+    ):
         ros.compile_shared_kernels(("everything",))
+
+
+_REAL_SIGNATURES = """
+import numpy as np
+from vexatlab.models import registry
+from vexatlab.protocols import operating_point
+from vexatlab.simulate import build_problem, simulate
+from vexatlab.simulation import rosenbrock as ros, system
+
+t = np.linspace(0.0, 0.019, 20)
+p = registry.get("vexat").default_parameters("elastic")
+op = operating_point("vexat", p, "elastic", 5.0)
+lp = np.full_like(t, op.path_length_m)
+# one Problem type serves every model (the registry dispatches inside the kernels)
+simulate("vexat", p, t, lp, np.zeros_like(t), op.excitation, tendon="elastic")
+problem, packed = build_problem("vexat", p, t, lp, np.zeros_like(t), 0.5, tendon="elastic")
+system.system_rhs(problem, 0.0, np.zeros(packed.n_states + 1), np.empty(packed.n_states + 1),
+                  np.empty(problem.n_outputs))
+for part, kernel, sig in ros.shared_kernel_signatures():
+    print(part, kernel.__name__, tuple(sig) in [tuple(s) for s in kernel.signatures])
+"""
+
+
+def test_every_pinned_signature_is_one_the_simulator_really_compiles(tmp_path):
+    # a fresh interpreter with an empty numba cache that never calls compile_shared_kernels:
+    # the kernels get the signatures simulate and integrate really pass, and each pinned one
+    # must be among them. (With a warm cache the integrator is loaded whole and its callees
+    # record no signature, so the cache must be empty: this costs one full compile, ~1 min.)
+    import os
+    import subprocess
+    import sys
+
+    env = os.environ | {"NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}
+    done = subprocess.run([sys.executable, "-c", _REAL_SIGNATURES], capture_output=True,
+                          text=True, check=True, env=env)  # fmt: skip
+    rows = [line.split() for line in done.stdout.split("\n") if line.strip()]
+    assert len(rows) == len(ros.shared_kernel_signatures())
+    drifted = [f"{part} {name}" for part, name, ok in rows if ok != "True"]
+    assert not drifted, drifted
 
 
 @pytest.mark.parametrize("helper", ["0", "1"])

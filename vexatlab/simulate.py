@@ -311,19 +311,9 @@ def simulate(
         model, params, time_s, path_length_m, path_velocity_m_per_s,
         0.0 if callable_exc else excitation, tendon=tendon, model_options=options,
     )  # fmt: skip
-    t = problem.input_time_s
-    lp, dlp = problem.path_length_m, problem.path_velocity_m_per_s
-    u0 = float(excitation(float(t[0]))) if callable_exc else float(
-        _sys.excitation_at(float(t[0]), problem.excitation))  # fmt: skip
     has_activation = packed.has_activation_state
-    a0 = min(max(u0, problem.min_activation), 1.0)
-    if initial_state is None:
-        x0 = spec.initial_state(params, packed, a0, float(lp[0]), float(dlp[0]), tendon)
-    else:
-        x0 = np.asarray(initial_state, dtype=float).reshape(-1)
-        if x0.shape != (packed.n_states,):
-            raise ModelError(f"initial_state has shape {x0.shape}; expected ({packed.n_states},)")
-    y0 = np.concatenate([[a0], x0]) if has_activation else np.asarray(x0, dtype=float)
+    y0 = _initial_value(spec, params, problem, packed, tendon, excitation, initial_state)
+    t = problem.input_time_s
     state_names = spec.state_names(tendon)
     wall0 = time.perf_counter()
     if y0.size == 0 or (method == "compiled" and _at_rest(problem, y0)):
@@ -416,6 +406,28 @@ def simulate(
     )
 
 
+def _initial_value(spec, params, problem, packed, tendon, excitation, initial_state) -> np.ndarray:
+    """The state y(t₀) of a trial: [a₀, model states] with activation dynamics, else the model
+    states; a₀ is the excitation at t₀ clamped to [a_min, 1], and the model states are
+    ``initial_state`` or else the model's equilibrium at t₀."""
+    t0 = float(problem.input_time_s[0])
+    if callable(excitation) and not isinstance(excitation, StepExcitation):
+        u0 = float(excitation(t0))
+    else:
+        u0 = float(_sys.excitation_at(t0, problem.excitation))
+    a0 = min(max(u0, problem.min_activation), 1.0)
+    if initial_state is None:
+        x0 = spec.initial_state(
+            params, packed, a0, float(problem.path_length_m[0]),
+            float(problem.path_velocity_m_per_s[0]), tendon,
+        )  # fmt: skip
+    else:
+        x0 = np.asarray(initial_state, dtype=float).reshape(-1)
+        if x0.shape != (packed.n_states,):
+            raise ModelError(f"initial_state has shape {x0.shape}; expected ({packed.n_states},)")
+    return np.concatenate([[a0], x0]) if packed.has_activation_state else np.asarray(x0, float)
+
+
 def _at_rest(problem, y0: np.ndarray) -> bool:
     """Whether the activation is the only state, the excitation is constant and ȧ(t₀) = 0."""
     if not (problem.offset == 1 and y0.size == 1 and problem.breaks_s.size == 0):
@@ -489,17 +501,19 @@ def warm_up() -> None:
     on a fresh install the kernels are compiled once rather than by every worker at the same
     time; with a warm cache it takes about a second.
 
-    On more than one core the compile is split in two: a forked helper process compiles the
-    vector field (every model's ``evaluate`` kernel) and the steppers
-    (:func:`vexatlab.simulation.rosenbrock.compile_shared_kernels`) while this process builds
-    the default parameter sets and operating points (the curve and initialisation kernels)
-    and compiles the analytic Jacobian; it then waits for the helper and compiles the
-    integrator, loading the helper's kernels from the cache. ``VEXATLAB_COMPILE_HELPER=0``
-    compiles everything here, one after another (the compiled code is the same).
+    On more than one core the compile is split in two
+    (:func:`vexatlab.simulation.rosenbrock.compile_shared_kernels` names the parts): a forked
+    helper process compiles the vector field (every model's ``evaluate`` kernel) and then the
+    steppers, while this process builds the default parameter sets and operating points (the
+    curve kernels), compiles the analytic Jacobian and the step control, finds every trial's
+    initial state (the models' initialisation kernels) and, once the helper has the vector
+    field in the cache, the output kernels. It then waits for the helper and compiles the
+    integrator, which finds all of these in the cache. ``VEXATLAB_COMPILE_HELPER=0`` compiles
+    everything here, one after another (the compiled code is the same).
     """
     from vexatlab.protocols import operating_point
 
-    helper = _start_compile_helper()
+    helper, vector_field_ready = _start_compile_helper()
     t = np.linspace(0.0, 0.019, 20)
     cases = []
     try:
@@ -509,7 +523,18 @@ def warm_up() -> None:
                 op = operating_point(spec.name, p, tendon, 5.0)
                 cases.append((spec.name, p, tendon, op))
         if helper is not None:
-            _ros.compile_shared_kernels(("jacobian",))
+            _ros.compile_shared_kernels(("jacobian", "step-control"))
+            for name, p, tendon, op in cases:
+                problem, packed = build_problem(name, p, t, np.full_like(t, op.path_length_m),
+                                                np.zeros_like(t), op.excitation, tendon=tendon)
+                _initial_value(registry.get(name), p, problem, packed, tendon, op.excitation,
+                               None)  # fmt: skip
+            # the output kernels call the vector field: compiled here before the helper has
+            # it in the cache, they would compile it a second time
+            while not vector_field_ready.wait(0.1):
+                if not helper.is_alive():
+                    break
+            _ros.compile_shared_kernels(("outputs",))
     except BaseException:
         if helper is not None:
             helper.terminate()
@@ -522,28 +547,39 @@ def warm_up() -> None:
         simulate(name, p, t, lp, np.zeros_like(t), op.excitation, tendon=tendon)
 
 
+def _compile_vector_field_and_steppers(vector_field_ready) -> None:
+    """The helper's share of :func:`warm_up`: the vector field, then (``vector_field_ready``
+    set: it is in the cache) the steppers."""
+    _ros.compile_shared_kernels(("vector-field",))
+    vector_field_ready.set()
+    _ros.compile_shared_kernels(("steppers",))
+
+
 def _start_compile_helper():
-    """A started helper process running ``compile_shared_kernels`` (None on one core, without
-    ``fork``, in a daemonic process -- a Dask or process-pool worker, which may not have
-    children -- when it cannot start, or when ``VEXATLAB_COMPILE_HELPER=0``). Its failure costs
-    only time: whatever it did not compile, the integrator compiles when it is first called."""
+    """A started helper process running :func:`_compile_vector_field_and_steppers` and its
+    event, or (None, None) on one core, without ``fork``, in a daemonic process -- a Dask or
+    process-pool worker, which may not have children -- when it cannot start, or when
+    ``VEXATLAB_COMPILE_HELPER=0``. Its failure costs only time: whatever it did not compile,
+    the integrator compiles when it is first called."""
     import multiprocessing
     import os
 
     if os.environ.get("VEXATLAB_COMPILE_HELPER", "1") == "0" or (os.cpu_count() or 1) < 2:
-        return None
+        return None, None
     if "fork" not in multiprocessing.get_all_start_methods():
-        return None
+        return None, None
     if multiprocessing.current_process().daemon:
-        return None
-    proc = multiprocessing.get_context("fork").Process(
-        target=_ros.compile_shared_kernels,
-        args=(("vector-field",),),
+        return None, None
+    ctx = multiprocessing.get_context("fork")
+    vector_field_ready = ctx.Event()
+    proc = ctx.Process(
+        target=_compile_vector_field_and_steppers,
+        args=(vector_field_ready,),
         name="vexatlab-compile",
         daemon=True,
     )
     try:
         proc.start()
     except (OSError, AssertionError):
-        return None
-    return proc
+        return None, None
+    return proc, vector_field_ready

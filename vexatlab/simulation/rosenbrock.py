@@ -749,24 +749,32 @@ def evaluate_outputs(p, t_out, y_out, table, extra):
         extra[k, 3] = dlp
 
 
-#: The parts of :func:`compile_shared_kernels`, each independent of the other.
-KERNEL_PARTS = ("vector-field", "jacobian")
+#: The parts of :func:`compile_shared_kernels`: "steppers" and "outputs" call the vector field
+#: (compile them after "vector-field", or they compile it again); the others are independent.
+KERNEL_PARTS = ("vector-field", "steppers", "outputs", "jacobian", "step-control")
 
 
 def compile_shared_kernels(parts: tuple[str, ...] = KERNEL_PARTS) -> None:
     """Compile (or load from numba's on-disk cache) the model-independent kernels by signature.
 
-    ``"vector-field"``: :func:`~vexatlab.simulation.system.system_eval` (with the registry's
-    dispatch, hence every model's ``evaluate`` kernel) and what calls only it -- the two
-    steppers, the finite-difference Jacobian, :func:`evaluate_outputs` and
-    :func:`~vexatlab.simulation.system.system_rhs`; ``"jacobian"``: the analytic
-    :func:`~vexatlab.simulation.system.system_jacobian` (every model's ``jacobian`` kernel).
-    The two parts share no kernel but the curve evaluation, so two processes can compile them
-    at the same time (:func:`vexatlab.simulate.warm_up`); :func:`integrate`, which calls all of
-    them, then finds them in the cache. The signatures are those :func:`solve` and
-    :func:`integrate` use, built from dummy arguments of the right types: nothing is executed.
-    A signature that drifted from the callers' would only cost time (the caller compiles its
-    own), never a wrong result.
+    The parts (:data:`KERNEL_PARTS`):
+
+    * ``"vector-field"``: :func:`~vexatlab.simulation.system.system_eval` (with the registry's
+      dispatch, hence every model's ``evaluate`` kernel);
+    * ``"steppers"``: the two steppers and the finite-difference Jacobian, which call it;
+    * ``"outputs"``: :func:`evaluate_outputs` and :func:`~vexatlab.simulation.system.system_rhs`,
+      which call it too (:func:`vexatlab.simulate.simulate` uses them, the integrator does not);
+    * ``"jacobian"``: the analytic :func:`~vexatlab.simulation.system.system_jacobian` (every
+      model's ``jacobian`` kernel);
+    * ``"step-control"``: the integrator's own small kernels (error norm, step proposal,
+      continuous extensions, work counters).
+
+    "jacobian" and "step-control" share no kernel with the vector field but the curve
+    evaluation, so two processes can compile them at the same time
+    (:func:`vexatlab.simulate.warm_up`); :func:`integrate`, which calls them all, then finds
+    them in the cache. The signatures are those :func:`solve` and :func:`integrate` use, built
+    from dummy arguments of the right types: nothing is executed. A signature that drifted from
+    the callers' would only cost time (the caller compiles its own), never a wrong result.
     """
     for part in parts:
         if part not in KERNEL_PARTS:
@@ -791,13 +799,20 @@ def shared_kernel_signatures() -> list[tuple[str, Any, tuple]]:
     piv = typeof(np.zeros(1, dtype=np.int64))
     tab = typeof(RODAS4)
     flag = typeof(_NO_OUTPUTS)
-    field = "vector-field"
+    i64, counters = types.int64, piv
+    field, steppers, outputs = "vector-field", "steppers", "outputs"
+    control = "step-control"
     return [
         (field, system_eval, (p, f, v, v, v, v, flag)),
-        (field, _rosenbrock_step, (tab, p, f, f, v, v, m, v, m, piv, m, v, v, v, v, v, v)),
-        (field, _ros23_step, (p, f, f, v, v, m, v, m, piv, v, v, v, v, v, v, v, v, v, v)),
-        (field, _jacobian, (p, f, v, v, m, v, v, v, v, v)),
-        (field, evaluate_outputs, (p, v, m, m, m)),
-        (field, _sys.system_rhs, (p, f, v, v, v)),
+        (steppers, _rosenbrock_step, (tab, p, f, f, v, v, m, v, m, piv, m, v, v, v, v, v, v)),
+        (steppers, _ros23_step, (p, f, f, v, v, m, v, m, piv, v, v, v, v, v, v, v, v, v, v)),
+        (steppers, _jacobian, (p, f, v, v, m, v, v, v, v, v)),
+        (outputs, evaluate_outputs, (p, v, m, m, m)),
+        (outputs, _sys.system_rhs, (p, f, v, v, v)),
         ("jacobian", _sys.system_jacobian, (p, f, v, m, v, v, v, v, v)),
+        (control, _error_norm, (v, v, v, f, f, types.boolean)),
+        (control, _propose_step, (f, f, f)),
+        (control, _rosenbrock_dense, (tab, v, v, m, f, m, i64)),
+        (control, _ros23_dense, (v, f, v, v, f, m, i64)),
+        (control, _finish, (counters, i64, i64, i64, i64, i64, v, v)),
     ]

@@ -12,9 +12,18 @@ from vexatlab.cli import main
 from vexatlab.experiments import paper as paper_module
 
 
-def test_paper_parts_share_one_report(tmp_path, kirsch_quick_dir):
+def test_paper_parts_share_one_report(tmp_path, kirsch_quick_dir, monkeypatch):
+    import reports
+
     out = tmp_path / "paper"
     shutil.copytree(kirsch_quick_dir, out)  # the quick study, cached: the part resumes
+    # without its report the study's outputs are rewritten, not reused; the paper, not the
+    # study part, builds the one report.html
+    (out / "report.html").unlink()
+    builds = []
+    build_report = reports.build_report
+    monkeypatch.setattr(reports, "build_report",
+                        lambda *a, **k: builds.append(a) or build_report(*a, **k))  # fmt: skip
     res = CliRunner().invoke(main, ["paper", "--only", "leonard-2010,kirsch1994,fit", "--quick",
                                     "--jobs", "1", "--no-progress", "--out", str(out)])  # fmt: skip
     assert res.exit_code == 0, res.output
@@ -31,6 +40,8 @@ def test_paper_parts_share_one_report(tmp_path, kirsch_quick_dir):
     assert html.index('id="answer"') < html.index("Appendix B") < html.index("Leonard, Joumaa")
     assert 'src="fit/' in html and 'src="leonard-2010/' in html  # links rebased into the parts
     assert "paper: 3 parts" in res.output
+    assert len(builds) == 1
+    assert json.loads((out / "manifest.json").read_text())["outputs_reused"] is False
 
 
 def test_paper_unknown_part_is_an_error_before_any_work(tmp_path):

@@ -67,6 +67,7 @@ def run_study(
     command: str = "",
     params_files: Mapping[str, str] | None = None,
     seeds: Sequence[int] | None = None,
+    build_report: bool = True,
 ) -> dict[str, Any]:
     """Run (or resume) the study into ``out_dir`` and write every output; return the manifest.
 
@@ -78,6 +79,8 @@ def run_study(
     The Kirsch et al. (1994) data the figures overlay are read first, from ``reference_data``
     (a folder laid out like the bundled one) or, by default, the bundled data; the manifest's
     ``reference_data`` says which (:func:`vexatlab.refdata.reference_data_record`).
+    ``build_report=False`` leaves ``report.html`` to the caller (``vexatlab paper`` builds one
+    report for all its parts at the end; building the study's own first cost ~1.6 s).
 
     Raises
     ------
@@ -147,6 +150,7 @@ def run_study(
             started=started,
             started_utc=started_utc,
             command=command,
+            build_report=build_report,
         )
 
 
@@ -161,11 +165,14 @@ def write_outputs(
     started: float,
     started_utc: str,
     command: str,
+    build_report: bool = True,
 ) -> dict[str, Any]:
     """Write waveforms, trials, summary, tables, figures, report and manifest from trial rows.
 
     ``kirsch`` is the parsed Kirsch et al. (1994) data the figures overlay and
     ``reference_record`` its provenance (written to the manifest as ``reference_data``).
+    ``build_report=False``: no ``report.html`` (the caller builds it; the manifest still lists
+    it, so outputs are only reused where it exists).
     """
     import reports
 
@@ -238,7 +245,8 @@ def write_outputs(
     manifest["wall_s"] = time.perf_counter() - started
     manifest["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     atomic_write_text(out_dir / "manifest.json", json_text(manifest))
-    reports.build_report(out_dir, rebuild_outputs=False)
+    if build_report:
+        reports.build_report(out_dir, rebuild_outputs=False)
     return manifest
 
 

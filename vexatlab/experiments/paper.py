@@ -225,8 +225,9 @@ def run_part(
         summary = fit_all(reference_data, folder, echo=lambda _msg: None)
         atomic_write_text(folder / "section.html", fit_section(summary, folder))
     else:
+        # run_paper builds the one report.html (every part's section) at the end
         manifest = run_study(out, quick=quick, jobs=jobs, reference_data=reference_data,
-                             progress=progress, command=command)  # fmt: skip
+                             progress=progress, command=command, build_report=False)  # fmt: skip
         counts = manifest["counts"]
     return {"folder": PARTS[part], "wall_s": time.perf_counter() - t0, "counts": counts}
 

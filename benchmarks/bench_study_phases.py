@@ -52,7 +52,7 @@ timed(reports, "build_report", "report.html")
 seen["imports"] = time.perf_counter() - T0
 sys.argv = ["vexatlab", "study", "kirsch1994", "--out", sys.argv[1], "--no-progress"]
 try:
-    main(standalone_mode=False)
+    main()  # exits non-zero after a failed trial: the benchmark then fails (check=True)
 finally:
     seen["in-process total"] = time.perf_counter() - T0
     for k, v in seen.items():

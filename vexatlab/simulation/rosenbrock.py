@@ -799,9 +799,8 @@ def shared_kernel_signatures() -> list[tuple[str, Any, tuple]]:
     piv = typeof(np.zeros(1, dtype=np.int64))
     tab = typeof(RODAS4)
     flag = typeof(_NO_OUTPUTS)
-    i64, counters = types.int64, piv
-    field, steppers, outputs = "vector-field", "steppers", "outputs"
-    control = "step-control"
+    i64 = types.int64
+    field, steppers, outputs, control = "vector-field", "steppers", "outputs", "step-control"
     return [
         (field, system_eval, (p, f, v, v, v, v, flag)),
         (steppers, _rosenbrock_step, (tab, p, f, f, v, v, m, v, m, piv, m, v, v, v, v, v, v)),
@@ -814,5 +813,5 @@ def shared_kernel_signatures() -> list[tuple[str, Any, tuple]]:
         (control, _propose_step, (f, f, f)),
         (control, _rosenbrock_dense, (tab, v, v, m, f, m, i64)),
         (control, _ros23_dense, (v, f, v, v, f, m, i64)),
-        (control, _finish, (counters, i64, i64, i64, i64, i64, v, v)),
+        (control, _finish, (piv, i64, i64, i64, i64, i64, v, v)),
     ]

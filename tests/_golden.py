@@ -27,6 +27,12 @@ import pandas as pd
 GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 QUICK_SUMMARY_CSV = GOLDEN_DIR / "kirsch_quick_summary.csv"
 QUICK_TRIALS_CSV = GOLDEN_DIR / "kirsch_quick_trials.csv"
+PAPER_VARIANT_SUMMARY_CSV = GOLDEN_DIR / "kirsch_paper_variant_summary.csv"
+PAPER_VARIANT_TRIALS_CSV = GOLDEN_DIR / "kirsch_paper_variant_trials.csv"
+#: the paper-text variant's golden study: VEXAT and Hill, both tendons, one force (5.5 N), the
+#: nine waveforms, plus the Fig-3 trials (5 N, 1.6 mm, 15 and 90 Hz): 44 trials
+PAPER_VARIANT_ARGS = ("--variant", "paper", "--models", "vexat,hill", "--tendons",
+                      "elastic,rigid", "--forces-n", "5.5")  # fmt: skip
 
 #: trials.csv columns that are not results (wall time) or not numbers of the model (the
 #: content hash of the specification, which names the cache file)
@@ -60,11 +66,22 @@ def trajectory_path(model: str, tendon: str) -> Path:
 
 def run_quick_study(out_dir: Path, jobs: int = 2) -> Path:
     """Run ``vexatlab study kirsch1994 --out OUT --quick`` (through the CLI) and return OUT."""
+    return run_study_cli(out_dir, ("--quick",), jobs=jobs)
+
+
+def run_paper_variant_study(out_dir: Path, jobs: int = 2) -> Path:
+    """Run ``vexatlab study kirsch1994 --out OUT`` with :data:`PAPER_VARIANT_ARGS` (the
+    paper-text variant on VEXAT and Hill) through the CLI and return OUT."""
+    return run_study_cli(out_dir, PAPER_VARIANT_ARGS, jobs=jobs)
+
+
+def run_study_cli(out_dir: Path, options: Sequence[str], jobs: int = 2) -> Path:
+    """Run ``vexatlab study kirsch1994 OPTIONS --out OUT`` (through the CLI) and return OUT."""
     from click.testing import CliRunner
 
     from vexatlab.cli import main
 
-    args = ["study", "kirsch1994", "--quick", "--out", str(out_dir), "--jobs", str(jobs),
+    args = ["study", "kirsch1994", *options, "--out", str(out_dir), "--jobs", str(jobs),
             "--no-progress"]  # fmt: skip
     result = CliRunner().invoke(main, args)
     if result.exit_code != 0:

@@ -5,6 +5,7 @@ Usage (from the repository root, in the project's virtual environment)::
     python tests/golden/make_goldens.py            # everything
     python tests/golden/make_goldens.py quick      # the --quick Kirsch study only
     python tests/golden/make_goldens.py trajectories
+    python tests/golden/make_goldens.py paper-variant   # the paper-text variant's study
 
 What is written
 ---------------
@@ -12,6 +13,11 @@ kirsch_quick_summary.csv, kirsch_quick_trials.csv
     ``summary.csv`` and ``trials.csv`` (without ``wall_s``) of
     ``vexatlab study kirsch1994 --out D --quick`` (seed 0, reference variant; the quick set is
     2 forces x 9 waveforms x 2 models with the elastic tendon, plus the 4 Fig-3 trials).
+kirsch_paper_variant_summary.csv, kirsch_paper_variant_trials.csv
+    The same two files of ``vexatlab study kirsch1994 --variant paper --models vexat,hill
+    --tendons elastic,rigid --forces-n 5.5 --out D`` (seed 0; 36 Fig-12 trials and the 8
+    Fig-3 trials): they pin the paper-text variant's settings (waveform, time grid,
+    derivative, band rule, objective, initialiser) on the muscle models.
 kirsch_trajectory_<model>_<tendon>.npz
     One full 1.6 mm / 90 Hz Kirsch trial (5.5 N target, Fig-12 fit) per model and tendon,
     run through the study's own trial function: inputs, activation, tendon force, every
@@ -41,13 +47,24 @@ from tests import _golden as g  # noqa: E402
 
 def make_quick(jobs: int = 2) -> None:
     """The --quick study's summary.csv and trials.csv."""
+    _make_study(g.run_quick_study, g.QUICK_SUMMARY_CSV, g.QUICK_TRIALS_CSV, jobs)
+
+
+def make_paper_variant(jobs: int = 2) -> None:
+    """The paper-text variant study's summary.csv and trials.csv."""
+    _make_study(g.run_paper_variant_study, g.PAPER_VARIANT_SUMMARY_CSV,
+                g.PAPER_VARIANT_TRIALS_CSV, jobs)  # fmt: skip
+
+
+def _make_study(run, summary_csv: Path, trials_csv: Path, jobs: int) -> None:
+    """Run one golden study (``run(out_dir, jobs=...)``); copy its summary.csv and trials.csv."""
     with tempfile.TemporaryDirectory() as tmp:
-        out = g.run_quick_study(Path(tmp) / "quick", jobs=jobs)
-        shutil.copyfile(out / "summary.csv", g.QUICK_SUMMARY_CSV)
+        out = run(Path(tmp) / "study", jobs=jobs)
+        shutil.copyfile(out / "summary.csv", summary_csv)
         trials = g.read_study_csv(out / "trials.csv").drop(columns=["wall_s"])
         # the study writes %.10g floats: the golden keeps exactly the digits the product wrote
-        trials.to_csv(g.QUICK_TRIALS_CSV, index=False, float_format="%.10g", lineterminator="\n")
-    print(f"wrote {g.QUICK_SUMMARY_CSV.name}, {g.QUICK_TRIALS_CSV.name}")
+        trials.to_csv(trials_csv, index=False, float_format="%.10g", lineterminator="\n")
+    print(f"wrote {summary_csv.name}, {trials_csv.name}")
 
 
 def make_trajectories() -> None:
@@ -64,15 +81,18 @@ def make_trajectories() -> None:
 
 def main(argv: list[str]) -> None:
     """Regenerate the goldens named in ``argv`` (default: all)."""
-    what = set(argv) or {"quick", "trajectories"}
-    unknown = what - {"quick", "trajectories"}
+    sets = ("quick", "trajectories", "paper-variant")
+    what = set(argv) or set(sets)
+    unknown = what - set(sets)
     if unknown:
-        raise SystemExit(f"unknown golden set(s) {sorted(unknown)}; allowed: quick, trajectories")
+        raise SystemExit(f"unknown golden set(s) {sorted(unknown)}; allowed: {', '.join(sets)}")
     g.GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     if "quick" in what:
         make_quick()
     if "trajectories" in what:
         make_trajectories()
+    if "paper-variant" in what:
+        make_paper_variant()
 
 
 if __name__ == "__main__":

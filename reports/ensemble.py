@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+from decimal import Decimal, InvalidOperation
 from pathlib import Path
 
 import numpy as np
@@ -86,13 +87,99 @@ def per_seed_cells(trials: pd.DataFrame) -> dict[tuple, np.ndarray]:
     return {k: np.asarray(v) for k, v in out.items()}
 
 
+#: ``ensemble_verdict`` of a cell whose paper value lies in the widened interval, outside it,
+#: or that cannot be compared (the paper prints no single number, or no seed has a value)
+INSIDE = "inside"
+OUTSIDE = "outside"
+NOT_COMPARABLE = "not comparable"
+BY_BLOCK_FILE = "paper_ensemble_by_block.csv"
+OUTSIDE_FILE = "paper_ensemble_outside.csv"
+BY_BLOCK_COLUMNS = (
+    "table", "tendon", "block", "model", "n_cells", "n_comparable", "n_inside", "n_outside",
+    "n_not_comparable",
+)  # fmt: skip
+OUTSIDE_COLUMNS = (
+    "table", "tendon", "block", "model", "amplitude_mm", "bandwidth_hz", "paper_text",
+    "paper_value", "ours_text", "ensemble_n_seeds", "ensemble_q025", "ensemble_q975",
+    "paper_half_unit", "ensemble_lo_widened", "ensemble_hi_widened", "paper_quantile",
+)  # fmt: skip
+
+
+def _printed(text: str) -> tuple[Decimal, Decimal] | None:
+    """(value, half a unit of its last digit) of a number as printed; None if not one."""
+    try:
+        value = Decimal(str(text).strip())
+    except InvalidOperation:
+        return None
+    if not value.is_finite():
+        return None
+    return value, Decimal(5).scaleb(value.as_tuple().exponent - 1)
+
+
+def printed_half_unit(text: str) -> float:
+    """Half a unit of the last digit of a number as printed: its printing precision.
+
+    A printed value stands for every number that rounds to it, ``[p - h, p + h]``.
+
+    Parameters
+    ----------
+    text : str
+        The number as printed, e.g. ``"0.0039"`` (h = 5e-05), ``"64"`` (h = 0.5),
+        ``"0.00"`` (h = 0.005).
+
+    Returns
+    -------
+    float
+        ``h``, or NaN if ``text`` is not one plain decimal number (a blank cell, a band
+        ``"4-15"``, a range ``"78-99%"``).
+    """
+    printed = _printed(text)
+    return float(printed[1]) if printed else math.nan
+
+
+def paper_verdict(paper_text: str, q025: float, q975: float) -> tuple[str, float, float, float]:
+    """Whether a printed paper value is inside our ensemble's 2.5-97.5 % interval widened by
+    the paper's printing precision.
+
+    The paper's value ``p`` (printed with ``h`` = :func:`printed_half_unit`) is inside when
+    ``q025 - h <= p <= q975 + h``: some number that prints as ``p`` lies in our interval. The
+    comparison is exact (decimal arithmetic on the printed text and the binary floats).
+
+    Parameters
+    ----------
+    paper_text : str
+        The paper's cell as printed.
+    q025, q975 : float
+        Our ensemble's 2.5 % and 97.5 % quantiles of the cell.
+
+    Returns
+    -------
+    verdict : str
+        :data:`INSIDE`, :data:`OUTSIDE` or :data:`NOT_COMPARABLE` (``paper_text`` is not one
+        number, or the interval is not finite).
+    half_unit, lo, hi : float
+        ``h`` and the widened interval (NaN when not comparable).
+    """
+    printed = _printed(paper_text)
+    half_unit = float(printed[1]) if printed else math.nan
+    if printed is None or not (math.isfinite(q025) and math.isfinite(q975)):
+        return NOT_COMPARABLE, half_unit, math.nan, math.nan
+    p, half = printed
+    lo, hi = Decimal(float(q025)) - half, Decimal(float(q975)) + half
+    return (INSIDE if lo <= p <= hi else OUTSIDE), half_unit, float(lo), float(hi)
+
+
 def paper_in_ensemble(comparison: pd.DataFrame, trials: pd.DataFrame) -> pd.DataFrame:
     """``paper_comparison`` with the paper value's place in our ensemble (blocks A-C).
 
     Adds ``ensemble_n_seeds``, ``ensemble_mean``, ``ensemble_sd``, ``ensemble_q025``,
     ``ensemble_q975``, ``paper_quantile`` (the fraction of our seeds whose cell is below the
-    paper's value; ties count half) and ``within_ensemble_95`` (the paper's value inside our
-    2.5-97.5 % range). Block D (the band, printed as integers) gets NaN / False.
+    paper's value; ties count half), ``paper_half_unit`` (half a unit of the paper's last
+    printed digit, :func:`printed_half_unit`), ``ensemble_lo_widened`` /
+    ``ensemble_hi_widened`` (the 2.5-97.5 % range widened by it), ``ensemble_verdict``
+    (:func:`paper_verdict`: inside, outside or not comparable) and ``within_ensemble_95``
+    (True inside, False outside, empty when not comparable). Not comparable: block D (bands,
+    printed as ``lo-hi``), a blank paper cell, or no seed with a finite value.
     """
     cells = per_seed_cells(trials)
     quantity_of = {b: q for q, b in BLOCK_OF.items()}
@@ -102,21 +189,67 @@ def paper_in_ensemble(comparison: pd.DataFrame, trials: pd.DataFrame) -> pd.Data
         v = cells.get((r.tendon, r.model, float(r.amplitude_mm), float(r.bandwidth_hz), q))
         v = v[np.isfinite(v)] if v is not None else np.empty(0)
         paper = float(r.paper_value)
-        if q is None or v.size == 0 or not math.isfinite(paper):
-            extra.append({"ensemble_n_seeds": int(v.size), "ensemble_mean": math.nan,
-                          "ensemble_sd": math.nan, "ensemble_q025": math.nan,
-                          "ensemble_q975": math.nan, "paper_quantile": math.nan,
-                          "within_ensemble_95": False})  # fmt: skip
-            continue
-        lo, hi = np.quantile(v, [0.025, 0.975])
-        extra.append({
-            "ensemble_n_seeds": int(v.size), "ensemble_mean": float(v.mean()),
-            "ensemble_sd": float(v.std(ddof=1)) if v.size > 1 else math.nan,
-            "ensemble_q025": float(lo), "ensemble_q975": float(hi),
-            "paper_quantile": float((np.sum(v < paper) + 0.5 * np.sum(v == paper)) / v.size),
-            "within_ensemble_95": bool(lo <= paper <= hi),
-        })  # fmt: skip
-    return pd.concat([comparison.reset_index(drop=True), pd.DataFrame(extra)], axis=1)
+        row: dict[str, object] = {
+            "ensemble_n_seeds": int(v.size), "ensemble_mean": math.nan, "ensemble_sd": math.nan,
+            "ensemble_q025": math.nan, "ensemble_q975": math.nan, "paper_quantile": math.nan,
+        }  # fmt: skip
+        text = str(r.paper_text) if q is not None else ""
+        if q is not None and v.size and math.isfinite(paper):
+            lo, hi = np.quantile(v, [0.025, 0.975])
+            row |= {
+                "ensemble_mean": float(v.mean()),
+                "ensemble_sd": float(v.std(ddof=1)) if v.size > 1 else math.nan,
+                "ensemble_q025": float(lo), "ensemble_q975": float(hi),
+                "paper_quantile": float((np.sum(v < paper) + 0.5 * np.sum(v == paper)) / v.size),
+            }  # fmt: skip
+        verdict, half, lo_w, hi_w = paper_verdict(text, row["ensemble_q025"],
+                                                  row["ensemble_q975"])  # fmt: skip
+        row |= {"paper_half_unit": half, "ensemble_lo_widened": lo_w,
+                "ensemble_hi_widened": hi_w, "ensemble_verdict": verdict}  # fmt: skip
+        extra.append(row)
+    out = pd.concat([comparison.reset_index(drop=True), pd.DataFrame(extra)], axis=1)
+    within = out["ensemble_verdict"].map({INSIDE: True, OUTSIDE: False})
+    out["within_ensemble_95"] = within.astype("boolean")
+    return out
+
+
+def agreement_by_block(ensemble_comparison: pd.DataFrame) -> pd.DataFrame:
+    """How many of the paper's cells lie inside our ensemble, per block of Tables 4 and 5.
+
+    Parameters
+    ----------
+    ensemble_comparison : pandas.DataFrame
+        :func:`paper_in_ensemble`'s table.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`BY_BLOCK_COLUMNS`: one row per (table, tendon, block, model) and a last
+        row ``table = "all"`` with the totals; ``n_comparable = n_inside + n_outside`` and
+        ``n_cells = n_comparable + n_not_comparable``.
+    """
+    keys = ["table", "tendon", "block", "model"]
+
+    def counts(group: pd.DataFrame) -> dict[str, int]:
+        verdict = group["ensemble_verdict"]
+        inside, outside = int((verdict == INSIDE).sum()), int((verdict == OUTSIDE).sum())
+        missing = int((verdict == NOT_COMPARABLE).sum())
+        return {"n_cells": len(group), "n_comparable": inside + outside, "n_inside": inside,
+                "n_outside": outside, "n_not_comparable": missing}  # fmt: skip
+
+    rows = [
+        dict(zip(keys, key, strict=True)) | counts(group)
+        for key, group in ensemble_comparison.groupby(keys, sort=True)
+    ]
+    rows.append(dict.fromkeys(keys, "all") | counts(ensemble_comparison))
+    return pd.DataFrame(rows, columns=list(BY_BLOCK_COLUMNS))
+
+
+def cells_outside(ensemble_comparison: pd.DataFrame) -> pd.DataFrame:
+    """The cells whose paper value lies outside our widened ensemble interval (columns
+    :data:`OUTSIDE_COLUMNS`), in table order."""
+    out = ensemble_comparison[ensemble_comparison["ensemble_verdict"] == OUTSIDE]
+    return out[list(OUTSIDE_COLUMNS)].reset_index(drop=True)
 
 
 def is_ensemble(trials: pd.DataFrame) -> bool:
@@ -136,15 +269,19 @@ def write_ensemble(
     spread: pd.DataFrame | None = None,
 ) -> list[Path]:
     """Write ``ensemble_summary.csv`` (``spread``, default :func:`ensemble_summary` of
-    ``trials``) and rewrite ``paper_comparison.csv`` with each paper value's place in the
-    ensemble (:func:`paper_in_ensemble`)."""
+    ``trials``), rewrite ``paper_comparison.csv`` with each paper value's place in the
+    ensemble (:func:`paper_in_ensemble`), and write its count per block
+    (:data:`BY_BLOCK_FILE`, :func:`agreement_by_block`) and the cells outside
+    (:data:`OUTSIDE_FILE`, :func:`cells_outside`)."""
     from reports.tables import paper_comparison
 
     out = Path(out_dir)
     if spread is None:
         spread = ensemble_summary(trials)
+    placed = paper_in_ensemble(paper_comparison(summary), trials)
     return [
         atomic_write_csv(out / ENSEMBLE_FILE, spread),
-        atomic_write_csv(out / "paper_comparison.csv",
-                         paper_in_ensemble(paper_comparison(summary), trials)),
-    ]  # fmt: skip
+        atomic_write_csv(out / "paper_comparison.csv", placed),
+        atomic_write_csv(out / BY_BLOCK_FILE, agreement_by_block(placed)),
+        atomic_write_csv(out / OUTSIDE_FILE, cells_outside(placed)),
+    ]

@@ -181,6 +181,37 @@ def _comparison_context(comparison: pd.DataFrame) -> dict[str, Any]:
     }
 
 
+def _ensemble_context(placed: pd.DataFrame | None, seeds: int | None) -> dict[str, Any] | None:
+    """The paper's cells against the seed ensemble (:func:`reports.ensemble.paper_in_ensemble`):
+    the totals, the count per block and the cells outside; None for a one-seed study."""
+    if placed is None:
+        return None
+    by_block = ens.agreement_by_block(placed)
+    total = by_block.iloc[-1]
+    blocks = [
+        [str(r.table), r.tendon, r.block, fk.model_label(r.model),
+         f"{r.n_inside} / {r.n_comparable}", str(r.n_not_comparable)]
+        for r in by_block.iloc[:-1].itertuples(index=False)
+    ]  # fmt: skip
+    outside = [
+        [str(r.table), fk.model_label(r.model), r.block, f"{r.amplitude_mm:g}",
+         f"{r.bandwidth_hz:g}", r.paper_text, _fmt(r.ensemble_q025), _fmt(r.ensemble_q975),
+         f"{_fmt(r.ensemble_lo_widened)} \u2013 {_fmt(r.ensemble_hi_widened)}"]
+        for r in ens.cells_outside(placed).itertuples(index=False)
+    ]  # fmt: skip
+    return {
+        "seeds": seeds, "inside": int(total["n_inside"]), "comparable": int(total["n_comparable"]),
+        "not_comparable": int(total["n_not_comparable"]), "total": int(total["n_cells"]),
+        "block_columns": ["table", "tendon", "block", "model", "inside / comparable",
+                          "not comparable"],
+        "blocks": blocks,
+        "outside_columns": ["table", "model", "block", "amplitude_mm", "bandwidth_hz", "paper",
+                            "q2.5 %", "q97.5 %", "widened interval"],
+        "outside": outside,
+        "by_block_file": ens.BY_BLOCK_FILE, "outside_file": ens.OUTSIDE_FILE,
+    }  # fmt: skip
+
+
 def _timing_rows(trials: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     columns = ["tendon", "model", "fit", "n_trials", "total_wall_s", "mean_wall_s", "max_wall_s"]
     rows = []
@@ -300,6 +331,7 @@ def build_report(
     ranking = rk.rank_models(summary)
     spread = ens.ensemble_summary(trials) if ens.is_ensemble(trials) else None
     seeds = ens.n_seeds(trials) if spread is not None else None
+    placed = ens.paper_in_ensemble(comparison, trials) if spread is not None else None
     failed = trials[trials["status"] != "ok"].sort_values("trial_id", kind="mergesort")
     timing_columns, timing_rows = _timing_rows(trials)
     counts = manifest.get("counts") or {
@@ -326,6 +358,7 @@ def build_report(
         "table_files": [f for f in [*TABLE_FILES, "summary.csv"] if (study / f).is_file()],
         "comparison_file": (study / COMPARISON_FILE).is_file(),
         **_comparison_context(comparison),
+        "ensemble_agreement": _ensemble_context(placed, seeds),
         "headline": rk.headline(ranking, label=fk.model_label),
         "ranking_columns": ["tendon", "rank", "model", "cells", "K/F error %", "β/F error %",
                             "score %", "mean VAF %"],

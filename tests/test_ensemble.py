@@ -69,6 +69,90 @@ def test_paper_position_in_the_ensemble():
     assert ensemble_summary(trials)["n_seeds"].max() == 4
 
 
+def _seed_trials(norm_damping_s_per_mm) -> pd.DataFrame:
+    """Elastic VEXAT trials of the 0.4 mm / 90 Hz cell, one per seed, with the given β/F
+    (F = 5 N, so B = β/F × 1000 × 5)."""
+    rows = []
+    for seed, beta in enumerate(norm_damping_s_per_mm):
+        rows.append({"trial_id": f"t{seed}", "seed": seed, "model": "vexat", "tendon": "elastic",
+                     "fit": "fig12", "amplitude_mm": 0.4, "bandwidth_hz": 90.0,
+                     "target_force_N": 5.0, "nominal_force_N": 5.0, "activation": 0.1,
+                     "stiffness_N_per_m": 1400.0, "damping_Ns_per_m": 5000.0 * beta,
+                     "vaf": 0.9, "band_lo_hz": 4.0, "band_hi_hz": 90.0, "status": "ok",
+                     "error": "", "wall_s": 0.1})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _cell(out: pd.DataFrame, block: str) -> pd.Series:
+    return out[(out["block"] == block) & (out["model"] == "vexat") & (out["tendon"] == "elastic")
+               & (out["amplitude_mm"] == 0.4) & (out["bandwidth_hz"] == 90)].iloc[0]  # fmt: skip
+
+
+@pytest.mark.parametrize("text, half", [("0.0039", 5e-5), ("64", 0.5), ("0.00", 0.005),
+                                        ("1.02", 0.005), ("0.0125", 5e-5)])  # fmt: skip
+def test_printed_half_unit_follows_the_printed_digits(text, half):
+    from reports.ensemble import printed_half_unit
+
+    assert printed_half_unit(text) == pytest.approx(half, rel=1e-12)
+
+
+@pytest.mark.parametrize("text", ["", "4-15", "78-99%", "nan"])
+def test_a_cell_without_a_number_is_not_comparable(text):
+    from reports.ensemble import NOT_COMPARABLE, paper_verdict, printed_half_unit
+
+    assert np.isnan(printed_half_unit(text))
+    assert paper_verdict(text, 1.0, 2.0)[0] == NOT_COMPARABLE
+
+
+def test_paper_verdict_widens_by_the_printing_precision():
+    from reports.ensemble import INSIDE, OUTSIDE, paper_verdict
+
+    # issue 24: printed 0.0039 by the paper and by us, 20-seed range 0.003918-0.003934
+    verdict, half, lo, hi = paper_verdict("0.0039", 0.003918, 0.003934)
+    assert verdict == INSIDE and half == pytest.approx(5e-5)
+    assert (lo, hi) == pytest.approx((0.003868, 0.003984), rel=1e-12)
+    assert paper_verdict("0.0039", 0.003951, 0.00400)[0] == OUTSIDE  # 0.0039 + h < 0.003951
+    assert paper_verdict("0.0039", 0.00380, 0.003849)[0] == OUTSIDE
+    # the widening follows the digits printed, not the value: "0.39" has h = 0.005
+    assert paper_verdict("0.39", 0.3918, 0.3934)[0] == INSIDE
+    assert paper_verdict("0.390", 0.3918, 0.3934)[0] == OUTSIDE
+    # the boundary is exact: 64 printed stands for [63.5, 64.5]
+    assert paper_verdict("64", 64.5, 70.0)[0] == INSIDE
+    assert paper_verdict("64", 64.50000000001, 70.0)[0] == OUTSIDE
+
+
+def test_paper_in_ensemble_a_printed_match_is_inside_and_bands_are_not_counted():
+    """The synthetic table of issue 24: the paper's β/F 0.0039 (elastic VEXAT, 0.4 mm, 90 Hz)
+    against 20 seeds between 0.003918 and 0.003934 is inside; the band cells (block D) and the
+    cells no seed ran are neither inside nor outside."""
+    from reports.ensemble import INSIDE, NOT_COMPARABLE, agreement_by_block, cells_outside
+
+    trials = _seed_trials(np.linspace(0.003918, 0.003934, 20))
+    comparison = paper_comparison(summarise(trials.drop(columns="seed")))
+    out = paper_in_ensemble(comparison, trials)
+    cell = _cell(out, "B")
+    assert cell["paper_text"] == "0.0039" and cell["ensemble_n_seeds"] == 20
+    assert 0.003918 <= cell["ensemble_q025"] < cell["ensemble_q975"] <= 0.003934
+    assert cell["ensemble_verdict"] == INSIDE and cell["within_ensemble_95"] == True  # noqa: E712
+    band = _cell(out, "D")
+    assert band["ensemble_verdict"] == NOT_COMPARABLE and pd.isna(band["within_ensemble_95"])
+    # only the A, B and C cells of the one cell that ran can be compared
+    assert (out["ensemble_verdict"] != NOT_COMPARABLE).sum() == 3
+    assert out["within_ensemble_95"].notna().sum() == 3
+    by_block = agreement_by_block(out)
+    total = by_block.iloc[-1]
+    assert total["table"] == "all" and total["n_cells"] == len(out) == 144
+    assert total["n_comparable"] == 3 and total["n_not_comparable"] == 141
+    assert total["n_inside"] + total["n_outside"] == 3
+    assert (by_block[by_block["block"] == "D"]["n_comparable"] == 0).all()
+    b_row = by_block[(by_block["table"] == 4) & (by_block["block"] == "B")
+                     & (by_block["model"] == "vexat")].iloc[0]  # fmt: skip
+    assert (b_row["n_cells"], b_row["n_comparable"], b_row["n_inside"]) == (9, 1, 1)
+    named = cells_outside(out)
+    assert len(named) == total["n_outside"]
+    assert not ((named["block"] == "B") & (named["model"] == "vexat")).any()
+
+
 @pytest.mark.parametrize("args, message", [
     (["--seeds", "0:2", "--seed", "3"], "not both"),
     (["--seeds", "2:1"], "start:stop"), (["--seeds", "0,0"], "distinct"),
@@ -154,6 +238,30 @@ def test_tables_print_mean_and_sd_over_the_seeds(synthetic_ensemble):
     # the paper comparison still compares the means (its texts are the mean alone)
     comparison = pd.read_csv(synthetic_ensemble / "paper_comparison.csv")
     assert not comparison["ours_text"].astype(str).str.contains("\u00b1").any()
+
+
+def test_the_ensemble_agreement_is_written_per_block_with_the_cells_outside(synthetic_ensemble):
+    from reports.ensemble import BY_BLOCK_FILE, OUTSIDE_FILE
+
+    placed = pd.read_csv(synthetic_ensemble / "paper_comparison.csv")
+    by_block = pd.read_csv(synthetic_ensemble / BY_BLOCK_FILE)
+    outside = pd.read_csv(synthetic_ensemble / OUTSIDE_FILE)
+    verdict = placed["ensemble_verdict"]
+    assert set(verdict) <= {"inside", "outside", "not comparable"}
+    # band cells are never counted; within_ensemble_95 is empty for them
+    assert (verdict[placed["block"] == "D"] == "not comparable").all()
+    assert placed.loc[placed["block"] == "D", "within_ensemble_95"].isna().all()
+    assert (placed["within_ensemble_95"].dropna() == (verdict[verdict != "not comparable"]
+                                                      == "inside")).all()  # fmt: skip
+    total = by_block.iloc[-1]
+    assert total["table"] == "all"
+    assert total["n_inside"] == (verdict == "inside").sum()
+    assert total["n_comparable"] == (verdict != "not comparable").sum() > 0
+    assert by_block.iloc[:-1]["n_cells"].sum() == len(placed)
+    assert len(outside) == total["n_outside"] == (verdict == "outside").sum()
+    html = (synthetic_ensemble / "report.html").read_text()
+    assert (f"{total['n_inside']} of {total['n_comparable']} comparable cells inside" in html
+            and 'id="ensemble-agreement"' in html and BY_BLOCK_FILE in html)  # fmt: skip
 
 
 def test_one_seed_tables_have_no_spread(tmp_path):

@@ -6,13 +6,17 @@ stiffness and damping of the cat soleus normalised by the force (the paper's Kir
 (:func:`reports.summarise`). The ranking compares the two, cell by cell, and scores a model by
 the mean of its mean relative errors of K/F and β/F; the VAF (how much of the force a
 spring-damper explains) is reported beside it, not scored, because Kirsch et al. report only
-its range (78-99 %).
+its range (78-99 %). Reference models (known-answer models such as the spring-damper, whose
+K and B are constants it was given) are scored the same way but listed apart, after the ranked
+muscle models, with no rank: how close a constant fits Kirsch's cells says nothing about a
+muscle model.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Collection
 from pathlib import Path
 
 import numpy as np
@@ -23,22 +27,33 @@ from reports._io import atomic_write_csv
 RANKING_FILE = "ranking.csv"
 
 RANKING_COLUMNS = (
-    "tendon", "rank", "model", "n_cells",
+    "tendon", "rank", "model", "model_kind", "n_cells",
     "mean_abs_rel_error_stiffness_percent", "mean_abs_rel_error_damping_percent",
     "score_percent", "mae_norm_stiffness_per_mm", "mae_norm_damping_s_per_mm",
-    "mean_vaf_percent",
+    "mean_vaf_percent", "score_definition",
 )  # fmt: skip
+MUSCLE = "muscle"
+REFERENCE = "reference"
+#: what ``score_percent`` is (written in every row of ranking.csv and under every ranking)
+SCORE_DEFINITION = (
+    "score = mean of the mean |model - Kirsch| / Kirsch of K/F and of beta/F over the "
+    "amplitude x bandwidth cells (%, lower is closer to the cat soleus; VAF not scored); "
+    "reference models are not ranked"
+)
 
 _KEYS = ["tendon", "amplitude_mm", "bandwidth_hz"]
 
 
-def rank_models(summary: pd.DataFrame) -> pd.DataFrame:
+def rank_models(summary: pd.DataFrame, reference_models: Collection[str] = ()) -> pd.DataFrame:
     """Rank every model of ``summary`` by its distance to Kirsch et al.'s cells, per tendon.
 
     Parameters
     ----------
     summary : pandas.DataFrame
         ``summary.csv`` rows, including the ``model == "kirsch"`` rows.
+    reference_models : collection of str, optional
+        The reference (known-answer) models among them (the registry's ``is_reference``):
+        scored, but listed after the muscle models without a rank.
 
     Returns
     -------
@@ -48,7 +63,9 @@ def rank_models(summary: pd.DataFrame) -> pd.DataFrame:
         finite value: ``mae_*`` in the table's units (1/mm, s/mm), ``mean_abs_rel_error_*`` in
         percent of Kirsch's value; ``score_percent`` is the mean of the two relative errors and
         ``rank`` orders it within a tendon (1 = closest; models without a comparable cell last,
-        with NaN score).
+        with NaN score). ``model_kind`` is ``"muscle"`` or ``"reference"``; reference rows
+        follow the muscle rows of their tendon with an empty ``rank`` (pandas ``Int64``).
+        ``score_definition`` is :data:`SCORE_DEFINITION`.
     """
     kirsch = summary[summary["model"] == "kirsch"].set_index(_KEYS)
     rows = []
@@ -64,7 +81,9 @@ def rank_models(summary: pd.DataFrame) -> pd.DataFrame:
             finite &= np.isfinite(ours) & np.isfinite(theirs) & (theirs != 0)
             errors[q] = (ours, theirs)
         n = int(finite.sum())
-        row: dict[str, object] = {"tendon": tendon, "model": model, "n_cells": n}
+        kind = REFERENCE if model in reference_models else MUSCLE
+        row: dict[str, object] = {"tendon": tendon, "model": model, "model_kind": kind,
+                                  "n_cells": n}  # fmt: skip
         for q, short in (("norm_stiffness_per_mm", "stiffness"),
                          ("norm_damping_s_per_mm", "damping")):  # fmt: skip
             ours, theirs = errors[q][0][finite], errors[q][1][finite]
@@ -77,13 +96,17 @@ def rank_models(summary: pd.DataFrame) -> pd.DataFrame:
         )
         vaf = cells["vaf_percent"].to_numpy(float)
         row["mean_vaf_percent"] = float(np.nanmean(vaf)) if np.isfinite(vaf).any() else math.nan
+        row["score_definition"] = SCORE_DEFINITION
         rows.append(row)
     out = pd.DataFrame(rows, columns=[c for c in RANKING_COLUMNS if c != "rank"])
     ranked = []
     for _, group in out.groupby("tendon", sort=True):
-        group = group.sort_values(["score_percent", "model"], na_position="last", kind="mergesort")
-        group.insert(1, "rank", range(1, len(group) + 1))
-        ranked.append(group)
+        for kind in (MUSCLE, REFERENCE):
+            part = group[group["model_kind"] == kind].sort_values(
+                ["score_percent", "model"], na_position="last", kind="mergesort"
+            )
+            ranks = range(1, len(part) + 1) if kind == MUSCLE else [pd.NA] * len(part)
+            ranked.append(part.assign(rank=pd.array(ranks, dtype="Int64")))
     if not ranked:
         return pd.DataFrame(columns=list(RANKING_COLUMNS))
     return pd.concat(ranked, ignore_index=True)[list(RANKING_COLUMNS)]
@@ -95,7 +118,8 @@ def write_ranking(ranking: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
 
 
 def headline(ranking: pd.DataFrame, label=lambda model: model) -> list[str]:
-    """One sentence per tendon: the closest model and by how much.
+    """One sentence per tendon: the closest muscle model and by how much; then one per
+    reference model (not ranked).
 
     Parameters
     ----------
@@ -105,7 +129,8 @@ def headline(ranking: pd.DataFrame, label=lambda model: model) -> list[str]:
         Model name -> the name to print.
     """
     lines = []
-    for tendon, group in ranking.groupby("tendon", sort=True):
+    kinds = ranking["model_kind"] if "model_kind" in ranking else pd.Series(MUSCLE, ranking.index)
+    for tendon, group in ranking[kinds != REFERENCE].groupby("tendon", sort=True):
         best = group.iloc[0]
         if not math.isfinite(float(best["score_percent"])):
             continue
@@ -121,6 +146,13 @@ def headline(ranking: pd.DataFrame, label=lambda model: model) -> list[str]:
             b_err = second["mean_abs_rel_error_damping_percent"]
             text += f"; next {label(second['model'])} (K/F {k_err:.0f} %, β/F {b_err:.0f} %)"
         lines.append(text + ".")
+    for r in ranking[kinds == REFERENCE].itertuples(index=False):
+        if math.isfinite(float(r.score_percent)):
+            lines.append(
+                f"{r.tendon.capitalize()} tendon: reference model {label(r.model)} (a known "
+                f"answer, not ranked): K/F off by {r.mean_abs_rel_error_stiffness_percent:.0f} "
+                f"%, β/F by {r.mean_abs_rel_error_damping_percent:.0f} %."
+            )
     return lines
 
 

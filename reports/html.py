@@ -19,6 +19,7 @@ import json
 import math
 import os
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -74,7 +75,8 @@ TABLE_FILES: list[str] = [
     f"{stem}.{ext}" for stem in tb.TABLE_STEM.values() for ext in ("csv", "html", "tex")
 ]
 #: manifest keys shown in their own report sections (the rest is listed under "Protocol").
-NOT_PROTOCOL = frozenset({"options", "presets", "versions", "counts", "files", "command"})
+NOT_PROTOCOL = frozenset({"options", "presets", "versions", "counts", "files", "command",
+                          "reference_models"})  # fmt: skip
 _LINK = re.compile(r"""(?P<attr>\b(?:src|href))=(?P<q>["'])(?P<url>[^"']*)(?P=q)""", re.I)
 
 
@@ -136,6 +138,34 @@ def _read_manifest(study: Path) -> dict[str, Any]:
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: not valid JSON ({exc})") from exc
     return data if isinstance(data, dict) else {}
+
+
+RANKING_TABLE_COLUMNS = ("tendon", "rank", "model", "cells", "K/F error %", "β/F error %",
+                         "score %", "mean VAF %")  # fmt: skip
+
+
+def _reference_models(manifest: dict[str, Any]) -> list[str]:
+    """The manifest's ``reference_models`` (the study's known-answer models), or none."""
+    names = manifest.get("reference_models") or []
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"manifest.json: reference_models = {names!r}; expected a list of names")
+    return names
+
+
+def _ranking_rows(ranking: pd.DataFrame) -> list[list[str]]:
+    """The ranking table of the report: muscle models by rank, then the reference models
+    (rank "-", not ranked)."""
+    rows = []
+    for r in ranking.itertuples(index=False):
+        reference = r.model_kind == rk.REFERENCE
+        rows.append([
+            r.tendon, "\u2013" if reference else str(r.rank),
+            fk.model_label(r.model) + (" (reference, not ranked)" if reference else ""),
+            str(r.n_cells), _fmt(r.mean_abs_rel_error_stiffness_percent, "%.1f"),
+            _fmt(r.mean_abs_rel_error_damping_percent, "%.1f"), _fmt(r.score_percent, "%.1f"),
+            _fmt(r.mean_vaf_percent, "%.1f"),
+        ])  # fmt: skip
+    return rows
 
 
 def _comparison_context(comparison: pd.DataFrame) -> dict[str, Any]:
@@ -236,6 +266,7 @@ def write_study_outputs(
     summary: pd.DataFrame | None = None,
     kirsch: KirschData | None = None,
     trials: pd.DataFrame | None = None,
+    reference_models: Sequence[str] | None = None,
 ) -> list[Path]:
     """Write Tables 4/5, ``paper_comparison.csv`` and the figures of a study directory.
 
@@ -250,6 +281,10 @@ def write_study_outputs(
         (None: no overlay).
     trials : pandas.DataFrame, optional
         ``trials.csv`` contents; default read from ``study_dir/trials.csv``.
+    reference_models : sequence of str, optional
+        The reference (known-answer) models, listed apart from the ranking
+        (:func:`reports.comparison.rank_models`); default the manifest's
+        ``reference_models`` (none if it has no such entry).
 
     Returns
     -------
@@ -264,7 +299,10 @@ def write_study_outputs(
     # a seed ensemble: the tables print mean ± SD and Figs 7/8 draw the spread over the seeds
     spread = ens.ensemble_summary(trials) if ens.is_ensemble(trials) else None
     tables = tb.write_paper_tables(summary, study, spread)
-    tables.append(rk.write_ranking(rk.rank_models(summary), study / rk.RANKING_FILE))
+    if reference_models is None:
+        reference_models = _reference_models(_read_manifest(study))
+    ranking = rk.rank_models(summary, reference_models)
+    tables.append(rk.write_ranking(ranking, study / rk.RANKING_FILE))
     tables.extend(rk.write_comparison(trials, summary, study))
     if spread is not None:
         tables.extend(ens.write_ensemble(trials, summary, study, spread))
@@ -287,6 +325,7 @@ def build_report(
     kirsch: KirschData | None = None,
     sections: list[Section] | None = None,
     rebuild_outputs: bool = True,
+    reference_models: Sequence[str] | None = None,
 ) -> Path:
     """Rebuild ``summary.csv``, Tables 4/5, the paper comparison, the figures and
     ``report.html`` of a study directory from ``trials.csv`` (and traces, waveforms,
@@ -304,6 +343,9 @@ def build_report(
     rebuild_outputs : bool, default True
         Rewrite ``summary.csv``, the tables and the figures first (:func:`write_study_outputs`).
         False: only render ``report.html`` (for a caller that has just written them).
+    reference_models : sequence of str, optional
+        The reference (known-answer) models, listed apart from the ranking; default the
+        manifest's ``reference_models`` (none if it has no such entry).
 
     Returns
     -------
@@ -326,9 +368,12 @@ def build_report(
     summary = summarise(trials)
     if rebuild_outputs:
         write_summary(summary, study / "summary.csv")
-        write_study_outputs(study, summary, kirsch, trials=trials)
+        write_study_outputs(study, summary, kirsch, trials=trials,
+                            reference_models=reference_models)  # fmt: skip
     comparison = tb.paper_comparison(summary)
-    ranking = rk.rank_models(summary)
+    if reference_models is None:
+        reference_models = _reference_models(manifest)
+    ranking = rk.rank_models(summary, reference_models)
     spread = ens.ensemble_summary(trials) if ens.is_ensemble(trials) else None
     seeds = ens.n_seeds(trials) if spread is not None else None
     placed = ens.paper_in_ensemble(comparison, trials) if spread is not None else None
@@ -360,15 +405,8 @@ def build_report(
         **_comparison_context(comparison),
         "ensemble_agreement": _ensemble_context(placed, seeds),
         "headline": rk.headline(ranking, label=fk.model_label),
-        "ranking_columns": ["tendon", "rank", "model", "cells", "K/F error %", "β/F error %",
-                            "score %", "mean VAF %"],
-        "ranking_rows": [
-            [r.tendon, str(r.rank), fk.model_label(r.model), str(r.n_cells),
-             _fmt(r.mean_abs_rel_error_stiffness_percent, "%.1f"),
-             _fmt(r.mean_abs_rel_error_damping_percent, "%.1f"), _fmt(r.score_percent, "%.1f"),
-             _fmt(r.mean_vaf_percent, "%.1f")]
-            for r in ranking.itertuples(index=False)
-        ],  # fmt: skip
+        "ranking_columns": RANKING_TABLE_COLUMNS,
+        "ranking_rows": _ranking_rows(ranking),
         "ranking_file": (study / rk.RANKING_FILE).is_file(),
         "figures": [
             {

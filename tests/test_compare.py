@@ -50,6 +50,36 @@ def test_ranking_by_hand():
     assert "next OFF (K/F 10 %, β/F 20 %)" in lines[0]
 
 
+def test_reference_models_are_listed_apart_and_not_ranked():
+    """Issue 24: the spring-damper (a constant-K reference) ranked 2nd on the rigid tendon,
+    above De Groote and Hill. A reference model is scored, listed after the muscle models with
+    no rank, and never named the closest; every row says what the score is."""
+    from reports.comparison import SCORE_DEFINITION
+
+    summary = _summary({"reference": (1.0, 1.0), "off": (1.1, 0.8), "far": (2.0, 1.0)})
+    ranking = rank_models(summary, reference_models=["reference"])
+    assert list(ranking.columns) == list(RANKING_COLUMNS)
+    for _tendon, group in ranking.groupby("tendon"):
+        assert list(group["model"]) == ["off", "far", "reference"]
+        assert list(group["model_kind"]) == ["muscle", "muscle", "reference"]
+        assert list(group["rank"].iloc[:2]) == [1, 2] and pd.isna(group["rank"].iloc[2])
+        assert group["score_percent"].tolist() == pytest.approx([15.0, 50.0, 0.0], abs=1e-9)
+    assert (ranking["score_definition"] == SCORE_DEFINITION).all()
+    assert "K/F" in SCORE_DEFINITION and "beta/F" in SCORE_DEFINITION
+    lines = headline(ranking, label=str.upper)
+    assert lines[0].startswith("Elastic tendon: OFF is closest") and "next FAR" in lines[0]
+    assert not any("REFERENCE is closest" in line or "next REFERENCE" in line for line in lines)
+    assert "Rigid tendon: reference model REFERENCE (a known answer, not ranked)" in lines[-1]
+    # without reference models every model is ranked, as before
+    assert list(rank_models(summary)["rank"].iloc[:3]) == [1, 2, 3]
+
+
+def test_the_registry_marks_the_spring_damper_as_the_reference_model():
+    from vexatlab.models import registry
+
+    assert [n for n in registry.names() if registry.get(n).is_reference] == ["spring-damper"]
+
+
 def test_a_model_without_comparable_cells_ranks_last_with_nan():
     summary = _summary({"good": (1.2, 1.2), "broken": (1.0, 1.0)})
     summary.loc[summary["model"] == "broken", "norm_stiffness_per_mm"] = np.nan
@@ -104,7 +134,20 @@ def test_compare_runs_a_users_file_and_recovers_its_impedance(tmp_path, spring_f
     assert manifest["options"]["params_files"] == {"spring-damper": str(spring_file.resolve())}
     html = (out / "report.html").read_text()
     assert html.index('id="answer"') < html.index('id="tables"') < html.index("<h3>Protocol</h3>")
-    assert "Spring-damper" in res.output and "closest to the cat soleus" in res.output
+    # the spring-damper is the reference model: reported, but not ranked as a muscle model
+    assert manifest["reference_models"] == ["spring-damper"]
+    ranking = pd.read_csv(out / "ranking.csv")
+    assert list(ranking["model_kind"]) == ["reference"] and ranking["rank"].isna().all()
+    assert "reference model Spring-damper (a known answer, not ranked)" in res.output
+    assert "closest to the cat soleus" not in res.output and "Ranking: score = " in res.output
+    assert "spring-damper (reference, not ranked)" in html
+    # a study written before manifests named the reference models: `report` asks the registry
+    del manifest["reference_models"]
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    (out / "ranking.csv").unlink()
+    res = CliRunner().invoke(main, ["report", str(out)])
+    assert res.exit_code == 0, res.output
+    assert list(pd.read_csv(out / "ranking.csv")["model_kind"]) == ["reference"]
 
 
 @pytest.mark.parametrize(

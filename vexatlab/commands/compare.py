@@ -86,7 +86,7 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
     """
     import pandas as pd
 
-    from reports.comparison import headline
+    from reports.comparison import SCORE_DEFINITION, headline
     from vexatlab.experiments import kirsch1994 as k94
     from vexatlab.experiments.kirsch1994_study import QUICK_FORCES_N, run_study
     from vexatlab.models import registry
@@ -116,6 +116,7 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
         raise reference_data_error(exc, reference_data) from None
     for line in headline(pd.read_csv(out_dir / "ranking.csv"), label=registry.title):
         click.echo(line)
+    click.echo(f"Ranking: {SCORE_DEFINITION}.")
     c = manifest["counts"]
     click.echo(
         f"compare ({protocol}): {len(models_l)} models, {c['total']} trials ({c['cached']} from "

@@ -26,6 +26,16 @@ def _manifest(study_dir: Path) -> dict[str, Any]:
     return manifest if isinstance(manifest, dict) else {}
 
 
+def _reference_models(manifest: dict[str, Any]) -> list[str] | None:
+    """The known-answer models the ranking lists apart: the manifest's, or for a study
+    written before manifests recorded them, every registered model with ``is_reference``."""
+    if "reference_models" in manifest:
+        return None  # build_report reads (and checks) the manifest's list
+    from vexatlab.models import registry
+
+    return [name for name in registry.names() if registry.get(name).is_reference]
+
+
 def _recorded_folder(manifest: dict[str, Any]) -> Path | None:
     """The reference-data folder the study was run with (None: the bundled data)."""
     record = manifest.get("reference_data")
@@ -83,7 +93,8 @@ def command(study_dir: Path, reference_data: Path | None) -> None:
     before = manifest_path.read_bytes() if manifest_path.is_file() else None
     _record_reference_data(study_dir, manifest, record)
     try:
-        path = build_report(study_dir, kirsch=kirsch)
+        path = build_report(study_dir, kirsch=kirsch,
+                            reference_models=_reference_models(manifest))  # fmt: skip
     except BaseException as exc:
         if before is not None:
             atomic_write_bytes(manifest_path, before)

@@ -15,6 +15,7 @@ import pandas as pd
 from reports.kirsch_data import KirschData
 from vexatlab._io import csv_text, json_text, output_lock
 from vexatlab.experiments import kirsch1994 as k94
+from vexatlab.models import registry
 from vexatlab.provenance import versions
 from vexatlab.refdata import reference_data_record
 from vexatlab.refdata.kirsch1994 import read_kirsch1994
@@ -227,6 +228,8 @@ def write_outputs(
             )
             for m in options["models"]
         },
+        # the known-answer models the report lists apart from the ranked muscle models
+        "reference_models": [m for m in options["models"] if registry.get(m).is_reference],
         "protocol": k94.protocol(options),
         "reference_data": reference_record,
         "versions": versions(),

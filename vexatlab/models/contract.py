@@ -173,6 +173,9 @@ class Model(abc.ABC):
         Named parameter sets besides :meth:`default_parameters` (name → factory; ``vexatlab
         simulate --preset NAME``); empty for VEXAT and Hill, whose cat soleus fits are chosen
         by the simulate command's ``--preset fig12|fig3``.
+    is_reference : bool
+        A reference (known-answer) model, e.g. the spring-damper: rankings list it apart from
+        the muscle models, unranked (default False).
     """
 
     name: ClassVar[str]
@@ -187,6 +190,7 @@ class Model(abc.ABC):
     cache_size: ClassVar[int] = 0
     options: ClassVar[Mapping[str, float]] = {}
     presets: ClassVar[Mapping[str, Callable[[], Any]]] = {}
+    is_reference: ClassVar[bool] = False
 
     def curve_functions(self, params: Any) -> tuple[CurveFunction, ...]:
         """The model's normalised curves for ``vexatlab curves`` (empty: it has none to show;

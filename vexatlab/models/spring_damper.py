@@ -119,6 +119,7 @@ class SpringDamper(Model):
     has_activation_dynamics = False
     has_analytic_jacobian = True
     output_names = OUTPUT_NAMES
+    is_reference = True  # a known answer: listed apart from the muscle models in rankings
 
     def state_names(self, tendon: str) -> tuple[str, ...]:
         return ()

@@ -36,3 +36,32 @@ def suicidal_trial(spec):
         marker.write_text("died once")
         os._exit(1)
     return TrialResult(row={"y": spec["x"] ** 2})
+
+
+def sleepy_trial(spec):
+    """Sleeps ``spec["sleep_s"]`` seconds (a trial still running when its run is killed)."""
+    import time
+
+    time.sleep(spec["sleep_s"])
+    return TrialResult(row={"y": spec["x"]})
+
+
+def sleepy_part(
+    part, out, quick, jobs, reference_data, command, simulation_tables=False, progress=False
+):
+    """Stands in for :func:`vexatlab.experiments.paper.run_part`: holds the part's folder lock,
+    as a part does, while ``jobs`` workers run trials of ``VEXATLAB_TEST_SLEEP_S`` seconds."""
+    import os
+    import time
+
+    from vexatlab._io import output_lock
+    from vexatlab.experiments.paper import PARTS
+    from vexatlab.study import run_trials
+
+    t0 = time.perf_counter()
+    folder = out / PARTS[part]
+    sleep_s = float(os.environ.get("VEXATLAB_TEST_SLEEP_S", "0"))
+    with output_lock(folder):
+        specs = [{"x": float(i), "sleep_s": sleep_s, "part": part} for i in range(jobs)]
+        _, counts = run_trials(specs, sleepy_trial, folder / "cache", jobs=jobs, progress=False)
+    return {"folder": PARTS[part], "wall_s": time.perf_counter() - t0, "counts": counts}

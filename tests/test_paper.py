@@ -6,6 +6,7 @@ import json
 import shutil
 
 import pandas as pd
+import pytest
 from click.testing import CliRunner
 
 from vexatlab.cli import main
@@ -106,3 +107,103 @@ def test_a_failing_part_is_recorded_and_the_others_complete(tmp_path, monkeypatc
     # no report from a run with a failed part (it could show an earlier run's results)
     assert record["report"] is None and not (out / "report.html").exists()
     assert "no report.html" in res.output
+
+
+# ---- a killed paper leaves no process behind (issue 24) --------------------------------------
+
+#: Runs ``vexatlab paper`` with every part replaced by tests._toy_trials.sleepy_part (two parts
+#: at once, each with two trial workers) and the kernels' warm-up skipped: the paper's process
+#: tree in a few seconds, without its CPU time.
+_SLEEPY_PAPER = """
+import sys
+sys.path.insert(0, {root!r})
+import vexatlab.simulate
+from vexatlab.experiments import paper
+from tests._toy_trials import sleepy_part
+paper.run_part = sleepy_part
+vexatlab.simulate.warm_up = lambda: None
+from vexatlab.cli import main
+main(sys.argv[1:], prog_name="vexatlab")
+"""
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every live descendant of ``pid`` (Linux /proc)."""
+    from pathlib import Path
+
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            kids = [int(c) for c in Path(f"/proc/{p}/task/{p}/children").read_text().split()]
+        except OSError:
+            continue
+        out += kids
+        todo += kids
+    return out
+
+
+def _alive(pids):
+    from pathlib import Path
+
+    alive = []
+    for p in pids:
+        try:
+            status = Path(f"/proc/{p}/status").read_text()
+        except OSError:
+            continue
+        if "zombie" not in status.lower():
+            alive.append(p)
+    return alive
+
+
+@pytest.mark.parametrize("sig", ["SIGKILL", "SIGTERM"])
+def test_a_killed_paper_leaves_no_part_running_and_the_rerun_runs(tmp_path, sig):
+    """The reported defect: after kill -9 (or kill) of `vexatlab paper`, its part processes
+    ran on (alive 98 s later) holding the folder lock, and the rerun was refused."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from vexatlab.commands._runs import available_cores
+
+    if not Path("/proc/self/task").is_dir():
+        pytest.skip("needs Linux /proc to see the process tree")
+    if available_cores() < 2:
+        pytest.skip("parts run in their own processes only with --jobs >= 2")
+    root = str(Path(__file__).resolve().parents[1])
+    script = _SLEEPY_PAPER.format(root=root)
+    out = tmp_path / "paper"
+    args = [sys.executable, "-c", script, "paper", "--only", "leonard-2010,force-length",
+            "--jobs", "2", "--no-progress", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(args, env=os.environ | {"VEXATLAB_TEST_SLEEP_S": "120"},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    tree: list[int] = []
+    try:
+        deadline = time.monotonic() + 120
+        # two parts, each with two trial workers
+        while time.monotonic() < deadline and len(tree) < 6:
+            time.sleep(0.2)
+            tree = _descendants(proc.pid)
+        assert len(tree) >= 6, f"the paper started {len(tree)} processes, not 2 parts + 4"
+        time.sleep(1.0)  # the workers are in their trials
+        os.kill(proc.pid, getattr(signal, sig))
+        proc.wait(timeout=30)
+        t0 = time.monotonic()
+        alive = _alive(tree)
+        while alive and time.monotonic() - t0 < 10.0:
+            time.sleep(0.1)
+            alive = _alive(tree)
+        assert not alive, f"{len(alive)} of {len(tree)} processes alive 10 s after {sig}"
+        # the rerun is not refused by a lock: it runs (quickly, this time) and exits 0
+        rerun = subprocess.run(args, env=os.environ | {"VEXATLAB_TEST_SLEEP_S": "0"},
+                               capture_output=True, text=True, timeout=120)  # fmt: skip
+        assert rerun.returncode == 0, rerun.stderr
+        assert "another vexatlab run" not in rerun.stderr
+    finally:
+        proc.kill()
+        for p in _alive(tree):
+            os.kill(p, signal.SIGKILL)

@@ -142,3 +142,89 @@ def test_failed_trial_is_retried_on_the_next_run(tmp_path):
 
 def _dispatch(spec):
     return flaky_trial(spec) if "ready" in spec else toy_trial(spec)
+
+
+# ---- worker processes end with their parent (issue 24) ---------------------------------------
+
+#: Process A starts process B, which watches A with the thread used where Linux's
+#: PR_SET_PDEATHSIG is not available; A prints B's pid and sleeps.
+_WATCHED_CHILD = """
+import subprocess, sys, time
+child = ("from vexatlab._io import watch_parent; import os, time; "
+         "watch_parent(os.getppid(), 0.1); time.sleep(60)")
+b = subprocess.Popen([sys.executable, "-c", child])
+print(b.pid, flush=True)
+time.sleep(60)
+"""
+
+
+def test_the_parent_watch_ends_a_child_whose_parent_was_killed():
+    """Where the kernel cannot signal a parent's death, the watch thread ends the orphan."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    a = subprocess.Popen([sys.executable, "-c", _WATCHED_CHILD], stdout=subprocess.PIPE,
+                         text=True)  # fmt: skip
+    b = int(a.stdout.readline())
+    try:
+        time.sleep(1.0)
+        assert _pid_alive(b), "the child did not start watching"
+        os.kill(a.pid, signal.SIGKILL)
+        a.wait()
+        t0 = time.monotonic()
+        while _pid_alive(b) and time.monotonic() - t0 < 5.0:
+            time.sleep(0.05)
+        assert not _pid_alive(b), "the child outlived its killed parent by 5 s"
+    finally:
+        if _pid_alive(b):
+            os.kill(b, signal.SIGKILL)
+
+
+def _pid_alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie (ended, not yet reaped by its new parent) is not alive
+        with open(f"/proc/{pid}/status") as fh:
+            return "zombie" not in fh.read().lower()
+    except OSError:
+        return True
+
+
+def test_pool_workers_end_with_their_parent(tmp_path):
+    """A pool from study.process_pool: kill -9 its parent and the workers end."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    script = ("import os, sys, time\n"
+              f"sys.path.insert(0, {str(Path(__file__).resolve().parents[1])!r})\n"
+              "from vexatlab.study import process_pool\n"
+              "pool = process_pool(2)\n"
+              "pids = [pool.submit(os.getpid).result() for _ in range(4)]\n"
+              "futs = [pool.submit(time.sleep, 60) for _ in range(2)]\n"
+              "print(' '.join(map(str, sorted(set(pids)))), flush=True)\n"
+              "time.sleep(60)\n")  # fmt: skip
+    a = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    workers = [int(p) for p in a.stdout.readline().split()]
+    try:
+        assert workers and all(_pid_alive(p) for p in workers)
+        os.kill(a.pid, signal.SIGKILL)
+        a.wait()
+        t0 = time.monotonic()
+        while any(_pid_alive(p) for p in workers) and time.monotonic() - t0 < 5.0:
+            time.sleep(0.05)
+        assert not any(_pid_alive(p) for p in workers), "workers outlived their parent by 5 s"
+    finally:
+        for p in workers:
+            if _pid_alive(p):
+                os.kill(p, signal.SIGKILL)

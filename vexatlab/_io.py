@@ -188,3 +188,46 @@ def output_lock(folder: str | os.PathLike[str], name: str = ".vexatlab.lock") ->
         yield folder
     finally:
         os.close(fd)
+
+
+def die_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:
+    """End this (child) process when ``parent_pid``, its parent, ends, however that ends.
+
+    A child forked while its parent held an :func:`output_lock` shares the lock (``flock``
+    belongs to the open file, which the child inherits), so a child that outlives a killed
+    parent keeps the folder locked and the rerun is refused. On Linux, ``PR_SET_PDEATHSIG``
+    has the kernel send this process SIGTERM when the parent dies (SIGKILL included); where
+    that is not available, a daemon thread checks every ``poll_s`` seconds whether the parent
+    is still this process's parent. Call it first thing in the child (a pool's initializer).
+    If the parent is already gone, this process ends at once.
+    """
+    import signal
+    import sys
+
+    armed = False
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(1, int(signal.SIGTERM), 0, 0, 0) == 0  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            armed = False
+    if os.getppid() != parent_pid:  # the parent died before this took effect
+        os._exit(1)
+    if not armed:
+        watch_parent(parent_pid, poll_s)
+
+
+def watch_parent(parent_pid: int, poll_s: float = 0.5) -> None:
+    """Start a daemon thread that ends this process (``os._exit(1)``) once its parent is no
+    longer ``parent_pid`` (the parent ended and this process was re-parented)."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="vexatlab-parent-watch", daemon=True).start()

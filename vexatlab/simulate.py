@@ -547,9 +547,13 @@ def warm_up() -> None:
         simulate(name, p, t, lp, np.zeros_like(t), op.excitation, tendon=tendon)
 
 
-def _compile_vector_field_and_steppers(vector_field_ready) -> None:
+def _compile_vector_field_and_steppers(vector_field_ready, parent_pid: int) -> None:
     """The helper's share of :func:`warm_up`: the vector field, then (``vector_field_ready``
-    set: it is in the cache) the steppers."""
+    set: it is in the cache) the steppers. It ends with its parent (which may hold an output
+    folder's lock, shared with this forked helper)."""
+    from vexatlab._io import die_with_parent
+
+    die_with_parent(parent_pid)
     _ros.compile_shared_kernels(("vector-field",))
     vector_field_ready.set()
     _ros.compile_shared_kernels(("steppers",))
@@ -574,7 +578,7 @@ def _start_compile_helper():
     vector_field_ready = ctx.Event()
     proc = ctx.Process(
         target=_compile_vector_field_and_steppers,
-        args=(vector_field_ready,),
+        args=(vector_field_ready, os.getpid()),
         name="vexatlab-compile",
         daemon=True,
     )

@@ -389,9 +389,7 @@ def run_trials(
                         "(cached for later runs)",
                         err=True,
                     )
-            with ProcessPoolExecutor(
-                max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),)
-            ) as pool:
+            with process_pool(jobs) as pool:
                 futures = [
                     pool.submit(_execute, run_trial, spec, root, tid, code, keep_arrays)
                     for tid, spec in todo
@@ -421,26 +419,30 @@ def run_trials(
     return rows, counts
 
 
-def _worker_init(parent_pid: int) -> None:
-    """Worker start-up: end this worker when the parent process ends, however it ends.
+def process_pool(max_workers: int, mp_context: Any = None) -> ProcessPoolExecutor:
+    """A local pool of ``max_workers`` processes that end with this process, however it ends.
 
-    Without this, killing the main process (SIGTERM, or kill -9) leaves its workers orphaned,
-    blocked on a pipe nobody reads. Linux's ``PR_SET_PDEATHSIG`` has the kernel send SIGTERM
-    to the worker when its parent dies; elsewhere this is a no-op.
+    The one way vexatlab starts worker processes (the study's trials, a sweep's batches, the
+    paper's parts). Without :func:`vexatlab._io.die_with_parent`, killing the main process
+    (SIGTERM, or kill -9) leaves its workers orphaned, running on or blocked on a pipe nobody
+    reads, and holding the output folder's lock. On Linux the workers are forked (the
+    ``mp_context`` default; Python 3.14 defaults to a fork server, which would be their
+    parent), so they start with the kernels the parent compiled or loaded.
     """
-    import signal
+    import multiprocessing
     import sys
 
-    if sys.platform.startswith("linux"):
-        import ctypes
+    if mp_context is None and sys.platform.startswith("linux"):
+        mp_context = multiprocessing.get_context("fork")
+    return ProcessPoolExecutor(max_workers=max_workers, mp_context=mp_context,
+                               initializer=_worker_init, initargs=(os.getpid(),))  # fmt: skip
 
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent_pid:  # the parent died before prctl took effect
-        os._exit(1)
+
+def _worker_init(parent_pid: int) -> None:
+    """Worker start-up: end this worker when the parent process ends, however it ends."""
+    from vexatlab._io import die_with_parent
+
+    die_with_parent(parent_pid)
 
 
 # ---- one cache file a batch: the runner of long sweeps ------------------------------------------
@@ -652,8 +654,7 @@ def run_batches(
     if executor is None and jobs > 1:
         if warm_up is not None:
             warm_up()
-        pool = executor = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init,
-                                              initargs=(os.getpid(),))  # fmt: skip
+        pool = executor = process_pool(jobs)
         slots = jobs
     window = 2 * max(1, int(slots)) + 2
     bar = click.progressbar(length=sum(todo.values()), label=f"{label} ({counts['cached']} "

@@ -247,14 +247,17 @@ def _run_parts_at_once(
     them one after another left one idle. Each part still runs its trials on its own pool of
     ``jobs`` workers. The kernels are compiled (or loaded) here first, so the parts fork with
     them instead of compiling at the same time. A part that fails is recorded with its error
-    and the others complete; :func:`run_paper` raises the first error afterwards.
+    and the others complete; :func:`run_paper` raises the first error afterwards. The parts
+    (and their workers) end with this process, however it ends: killed, they would hold the
+    folder's locks and refuse the rerun.
     """
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
     import click
 
     from vexatlab.simulate import warm_up
+    from vexatlab.study import process_pool
 
     warm_up()
     # what every part imports, imported once here: the forked parts share it instead of each
@@ -269,7 +272,8 @@ def _run_parts_at_once(
     context = multiprocessing.get_context("fork")
     bar = click.progressbar(length=len(parts), label=f"paper ({at_once} parts at a time)",
                             show_pos=True, file=None if progress else io.StringIO())  # fmt: skip
-    with bar, ProcessPoolExecutor(max_workers=at_once, mp_context=context) as pool:
+    # the parts end with this process, however it ends (they hold the folder locks)
+    with bar, process_pool(at_once, mp_context=context) as pool:
         futures = {pool.submit(run_part, p, *args): p for p in order}
         for fut in as_completed(futures):
             part = futures[fut]

@@ -158,7 +158,7 @@ def test_a_worker_with_other_code_is_refused(tmp_path):
     from tests._toy_trials import toy_trial
     from vexatlab import study
 
-    with pytest.raises(RuntimeError, match="other code than the client"):
+    with pytest.raises(study.ExecutorError, match="other code than the client"):
         study._execute_batch(toy_trial, [("id", {"x": 1.0})], "not this code", False)
 
 
@@ -383,3 +383,88 @@ def test_streamed_assembly_memory_does_not_grow_with_the_batches(tmp_path, monke
         finally:
             tracemalloc.stop()
     assert peaks[1] - peaks[0] < 0.8e6, peaks
+
+
+# ---- a Dask cluster that cannot run the sweep: one line, exit 2, nothing cached (issue 24) -----
+
+#: Worker preloads (run in each Dask worker as it starts): a worker whose code fingerprint is
+#: not the client's (another vexatlab or library version on a node), and a worker that dies
+#: in every trial it runs (so the scheduler gives the task up: distributed's KilledWorker).
+_PRELOADS = {
+    "other code": "import vexatlab.study\nvexatlab.study.code_fingerprint = lambda: 'other'\n",
+    "workers keep dying": (
+        "import os\nimport vexatlab.experiments.sweep as sw\n"
+        "def sweep_trial(spec):\n    os._exit(1)\n"
+        "sw.sweep_trial = sweep_trial\n"
+    ),
+}
+_SMALL = SPRING.replace("relative_step = 0.05", "relative_step = 0.0").replace(
+    "{values = [5.0, 10.0]}", "{values = [5.0]}")  # fmt: skip
+
+
+@pytest.mark.parametrize("case, message", [
+    ("other code", "runs other code than the client"),
+    ("workers keep dying", "workers that ran it died (distributed KilledWorker"),
+])  # fmt: skip
+def test_a_cluster_that_cannot_run_the_sweep_is_one_line_exit_2(tmp_path, case, message):
+    """The reported defect: both cases were handled (nothing cached) but printed a full
+    traceback and exited 1, the status of a bug."""
+    import os
+    import subprocess
+    import sys
+
+    pytest.importorskip("dask.distributed")
+    spec = _spec(tmp_path, _SMALL)
+    preload = tmp_path / "preload.py"
+    preload.write_text(_PRELOADS[case])
+    env = os.environ | {
+        "DASK_DISTRIBUTED__WORKER__PRELOAD": repr([str(preload)]),
+        "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1",
+        "DASK_DISTRIBUTED__LOGGING__DISTRIBUTED": "critical",
+    }
+    out = tmp_path / "out"
+    res = subprocess.run(
+        [sys.executable, "-m", "vexatlab.cli", "sweep", str(spec), "--out", str(out),
+         "--executor", "dask-local", "--workers", "1", "--batch-size", "1", "--no-progress"],
+        env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr, res.stderr
+    errors = [line for line in res.stderr.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and message in errors[0], res.stderr
+    assert not list((out / "cache").glob("batches/*.json.gz"))  # nothing cached
+    # the rerun on a sound executor computes every trial and gives the local results
+    rerun = CliRunner().invoke(main, ["sweep", str(spec), "--out", str(out), "--jobs", "1",
+                                      "--no-progress"])  # fmt: skip
+    assert rerun.exit_code == 0, rerun.output
+    fresh = CliRunner().invoke(main, ["sweep", str(spec), "--out", str(tmp_path / "fresh"),
+                                      "--jobs", "1", "--no-progress"])  # fmt: skip
+    assert fresh.exit_code == 0, fresh.output
+    a = pd.read_csv(out / "results.csv").drop(columns="wall_s")
+    b = pd.read_csv(tmp_path / "fresh" / "results.csv").drop(columns="wall_s")
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_a_lost_task_is_one_line_naming_its_last_worker():
+    """distributed's KilledWorker (a task whose workers all died) becomes an ExecutorError
+    (one line, exit 2 at the command line); any other error of a task passes unchanged."""
+    from types import SimpleNamespace
+
+    distributed = pytest.importorskip("distributed")
+    from vexatlab import study
+
+    class Failed:
+        def __init__(self, exc):
+            self.exc = exc
+
+        def result(self):
+            raise self.exc
+
+    lost = distributed.KilledWorker("task-x", SimpleNamespace(address="tcp://node:1"), 3)
+    with pytest.raises(study.ExecutorError) as info:
+        study.task_result(Failed(lost), trials=20)
+    text = str(info.value)
+    assert "\n" not in text and "20 trials" in text and "all 4 workers" in text
+    assert "tcp://node:1" in text and "not cached" in text
+    with pytest.raises(ZeroDivisionError):
+        study.task_result(Failed(ZeroDivisionError("a bug")), trials=1)

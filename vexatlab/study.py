@@ -68,6 +68,13 @@ class StudyInterrupted(RuntimeError):
     """Raised by :func:`run_trials` when ``stop_after`` trials finished (a test hook)."""
 
 
+class ExecutorError(OSError):
+    """The executor cannot run the trials, through no fault of the input or of the code: a
+    worker runs other code than the client, or a task's workers kept dying. Nothing such a
+    task returned was cached. An error of the environment (the command line prints it as one
+    line, exit status 2)."""
+
+
 #: Packages whose source code decides a trial's result (:func:`code_fingerprint`).
 FINGERPRINT_PACKAGES: tuple[str, ...] = ("vexatlab", "perturbations", "sysid")
 
@@ -227,14 +234,18 @@ def _execute_batch(
 
     Raises
     ------
-    RuntimeError
+    ExecutorError
         If this worker runs other code than the client (another vexatlab or library
         version on a cluster node): its results would be cached under the client's ids.
     """
     if code_fingerprint() != code:
-        raise RuntimeError(
-            "this worker runs other code than the client (vexatlab source or library "
-            "versions differ); install the same versions on every worker"
+        import socket
+
+        raise ExecutorError(
+            f"the Dask worker on {socket.gethostname()} (pid {os.getpid()}) runs other code "
+            f"than the client (code fingerprint {code_fingerprint()[:12]}, the client's "
+            f"{code[:12]}: vexatlab source or library versions differ); nothing it ran was "
+            "cached; install the same versions on every worker, then rerun"
         )
     out = []
     for tid, spec in items:
@@ -355,13 +366,13 @@ def run_trials(
         if executor is not None:
             size = max(1, int(batch_size))
             batches = [todo[i : i + size] for i in range(0, len(todo), size)]
-            futures = [
-                executor.submit(_execute_batch, run_trial, batch, code, keep_arrays)
+            futures = {  # task -> its number of trials
+                executor.submit(_execute_batch, run_trial, batch, code, keep_arrays): len(batch)
                 for batch in batches
-            ]
+            }
             try:
                 for fut in as_completed(futures):
-                    results = fut.result()
+                    results = task_result(fut, trials=futures[fut])
                     for tid, row, arrays in results:
                         cache.store(tid, TrialResult(row=row, arrays=arrays))
                     done += len(results)
@@ -705,12 +716,38 @@ def run_batches(
     return bids, counts | {"batch_size": size}
 
 
+def task_result(fut: Any, trials: int) -> Any:
+    """The result of an executor task of ``trials`` trials.
+
+    Raises
+    ------
+    ExecutorError
+        If the task was lost because every worker that ran it died (Dask's ``KilledWorker``:
+        often a worker out of memory); in one line, naming the last worker.
+    """
+    try:
+        return fut.result()
+    except Exception as exc:
+        if type(exc).__name__ != "KilledWorker":  # by name: Dask is an optional dependency
+            raise
+        failures = getattr(exc, "allowed_failures", None)
+        last = getattr(getattr(exc, "last_worker", None), "address", None)
+        count = f"all {failures + 1}" if isinstance(failures, int) else "all the"
+        where = f"; the last was {last}" if last else ""
+        what = f"{trials} trial{'s' * (trials != 1)}"
+        raise ExecutorError(
+            f"Dask gave up a task ({what}): {count} workers that ran it died (distributed "
+            f"KilledWorker{where}; often out of memory: see the workers' logs); its trials "
+            "were not cached, those finished before were; rerun to resume"
+        ) from exc
+
+
 def _drain(in_flight: dict, finish: Callable, return_when: str) -> None:
     """Wait for tasks of ``in_flight`` and hand each finished one to ``finish``."""
     done, _ = wait(list(in_flight), return_when=return_when)
     for fut in done:
         bid, tids, kept = in_flight.pop(fut)
-        finish(bid, tids, kept, fut.result())
+        finish(bid, tids, kept, task_result(fut, trials=len(tids)))
 
 
 def iter_batch_rows(

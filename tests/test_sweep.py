@@ -468,3 +468,70 @@ def test_a_lost_task_is_one_line_naming_its_last_worker():
     assert "tcp://node:1" in text and "not cached" in text
     with pytest.raises(ZeroDivisionError):
         study.task_result(Failed(ZeroDivisionError("a bug")), trials=1)
+
+
+# ---- --workers is capped by the machine (issue 24) --------------------------------------------
+
+
+def _capture_run_sweep(monkeypatch):
+    """Replace run_sweep by a stub that records its keyword arguments (no work is done)."""
+    seen = {}
+
+    def fake(spec_file, out_dir, **kw):
+        seen.update(kw)
+        return {"counts": {"total": 0, "cached": 0, "computed": 0, "ok": 0, "failed": 0},
+                "sensitivity": {}, "wall_s": 0.0}  # fmt: skip
+
+    monkeypatch.setattr(sw, "run_sweep", fake)
+    return seen
+
+
+def test_workers_beyond_the_machine_are_capped_with_a_warning(tmp_path, monkeypatch):
+    """The reported defect: --workers 64 on 2 cores started 64 workers (~8 GB)."""
+    pytest.importorskip("dask.distributed")
+    from vexatlab.commands import _runs
+
+    monkeypatch.setattr(_runs, "available_cores", lambda: 2)
+    monkeypatch.setattr(_runs, "available_memory_mib", lambda: 64_000.0)
+    seen = _capture_run_sweep(monkeypatch)
+    res = CliRunner().invoke(main, ["sweep", str(_spec(tmp_path)), "--out", str(tmp_path / "o"),
+                                    "--executor", "dask-local", "--workers", "64"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert seen["workers"] == 2
+    assert "warning: --workers 64 is more than" in res.output and "using 2" in res.output
+    assert "2 available core(s)" in res.output
+
+
+def test_workers_beyond_the_memory_are_capped_naming_it(monkeypatch):
+    """64 cores but 1 GB available: as many workers as the memory holds, and it says so."""
+    import click
+
+    from vexatlab.commands import _runs
+
+    monkeypatch.setattr(_runs, "available_cores", lambda: 64)
+    monkeypatch.setattr(_runs, "available_memory_mib", lambda: 1000.0)
+    messages = []
+    monkeypatch.setattr(click, "echo", lambda msg="", **kw: messages.append(str(msg)))
+    n = int(1000.0 // _runs.WORKER_MEMORY_MIB)
+    assert _runs.cap_processes(64, "--workers") == n
+    assert "--workers 64" in messages[-1] and "available memory" in messages[-1]
+    assert f"using {n}" in messages[-1] and "core" not in messages[-1]  # the cores are enough
+    assert _runs.cap_processes(None, "--jobs") == n and "not one per core" in messages[-1]
+    assert _runs.cap_processes(2, "--workers") == 2
+    monkeypatch.setattr(_runs, "available_memory_mib", lambda: None)  # the OS does not say
+    assert _runs.cap_processes(64, "--workers") == 64
+
+
+@pytest.mark.parametrize("args, option", [
+    (["--workers", "3"], "--workers"),  # local: --jobs
+    (["--executor", "dask-local", "--jobs", "3"], "--jobs"),  # dask-local: --workers
+])  # fmt: skip
+def test_a_worker_count_for_another_executor_is_refused(tmp_path, monkeypatch, args, option):
+    """An option the user gave is never dropped: --workers with the local executor, or
+    --jobs with Dask, used to be ignored with exit 0."""
+    seen = _capture_run_sweep(monkeypatch)
+    res = CliRunner().invoke(main, ["sweep", str(_spec(tmp_path)), "--out", str(tmp_path / "o"),
+                                    *args])  # fmt: skip
+    assert res.exit_code == 2, res.output
+    assert option in res.output and "applies to --executor" in res.output
+    assert not seen

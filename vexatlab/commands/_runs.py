@@ -18,22 +18,66 @@ def available_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def resolve_jobs(jobs: int | None) -> int:
-    """``--jobs``: the cores available by default; capped at them, with a warning.
+#: Peak resident memory of one worker process [MiB]: an interpreter with numpy, scipy and the
+#: compiled kernels loaded. Measured: the two workers of ``vexatlab sweep --executor dask-local
+#: --workers 2`` peaked at 214 and 307 MiB (manifest.json's ``worker_peak_rss_MiB``, 2 cores,
+#: Linux); 64 of them on 2 cores took ~8 GB (issue 24).
+WORKER_MEMORY_MIB = 310.0
+
+
+def available_memory_mib() -> float | None:
+    """Memory the system can give new processes [MiB] (Linux ``MemAvailable``; elsewhere the
+    free physical pages), or None where the OS does not say."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") / 2.0**20
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def cap_processes(requested: int | None, option: str) -> int:
+    """Worker processes for ``option`` (``--jobs``, ``--workers``): ``requested`` capped by the
+    machine, its available cores and the workers of :data:`WORKER_MEMORY_MIB` its available
+    memory holds, with a warning naming the requested and the used count; the cap when
+    nothing was requested (a note when memory, not the cores, sets it).
 
     More workers than cores only add memory (one interpreter and compiled kernels each) and
-    contention; they cannot make a CPU-bound run faster.
+    contention; they cannot make a CPU-bound run faster. More than the memory holds would
+    swap, or have the OS kill them.
     """
     cores = available_cores()
-    if jobs is None:
-        return cores
-    if jobs > cores:
-        click.echo(
-            f"warning: --jobs {jobs} is more than the {cores} available core(s); using {cores}",
-            err=True,
-        )
-        return cores
-    return jobs
+    memory_mib = available_memory_mib()
+    by_memory = None if memory_mib is None else max(1, int(memory_mib // WORKER_MEMORY_MIB))
+    limit = cores if by_memory is None else min(cores, by_memory)
+    memory_why = "" if memory_mib is None else (
+        f"{memory_mib / 1024:.1f} GiB of available memory hold {by_memory} worker(s) of "
+        f"~{WORKER_MEMORY_MIB:.0f} MiB"
+    )  # fmt: skip
+    if requested is None:
+        if limit < cores:
+            click.echo(f"note: {option} {limit}, not one per core ({cores}): {memory_why}",
+                       err=True)  # fmt: skip
+        return limit
+    if requested > limit:
+        why = [f"{cores} available core(s)"] if requested > cores else []
+        if by_memory is not None and requested > by_memory:
+            why.append(memory_why)
+        click.echo(f"warning: {option} {requested} is more than this machine runs at once "
+                   f"({'; '.join(why)}); using {limit}", err=True)  # fmt: skip
+        return limit
+    return requested
+
+
+def resolve_jobs(jobs: int | None) -> int:
+    """``--jobs``: the cores available by default; capped by the machine, with a warning
+    (:func:`cap_processes`)."""
+    return cap_processes(jobs, "--jobs")
 
 
 def exit_if_trials_failed(counts: dict, what: str) -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import cap_processes, exit_if_trials_failed, resolve_jobs
 
 
 @click.command(name="sweep")
@@ -19,8 +19,9 @@ from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
               help="local: a process pool here; dask: an existing cluster (--scheduler); "
               "dask-local: a Dask LocalCluster of --workers processes.")
 @click.option("--scheduler", default=None, help="Dask scheduler address, tcp://HOST:PORT.")
-@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
-              help="dask-local: worker processes.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="dask-local: worker processes [default: all cores; capped at them and at "
+              "what the available memory holds].")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="local: worker processes [default: all cores; capped at them].")
 @click.option("--batch-size", type=click.IntRange(min=1), default=None,
@@ -41,6 +42,12 @@ def command(spec_file, out_dir, executor, scheduler, workers, jobs, batch_size, 
     if executor != "dask" and scheduler:
         raise click.BadParameter("--scheduler applies to --executor dask only",
                                  param_hint="--scheduler")  # fmt: skip
+    if executor != "dask-local" and workers is not None:
+        raise click.BadParameter(f"--workers applies to --executor dask-local only (not "
+                                 f"{executor}; local: --jobs)", param_hint="--workers")  # fmt: skip
+    if executor != "local" and jobs is not None:
+        raise click.BadParameter(f"--jobs applies to --executor local only (not {executor}; "
+                                 "dask-local: --workers)", param_hint="--jobs")  # fmt: skip
     try:
         spec = sw.load_spec(spec_file)  # every name and range checked before any work
     except sw.SweepError as exc:
@@ -56,8 +63,10 @@ def command(spec_file, out_dir, executor, scheduler, workers, jobs, batch_size, 
     click.echo(f"sweep: {n} trials of {spec.model} ({spec.tendon} tendon), executor {executor}",
                err=True)  # fmt: skip
     manifest = sw.run_sweep(
-        spec_file, out_dir, executor=executor, jobs=resolve_jobs(jobs), scheduler=scheduler,
-        workers=workers, batch_size=batch_size or sw.DASK_BATCH, keep_traces=keep_traces,
+        spec_file, out_dir, executor=executor, scheduler=scheduler,
+        jobs=resolve_jobs(jobs) if executor == "local" else 1,
+        workers=cap_processes(workers, "--workers") if executor == "dask-local" else 2,
+        batch_size=batch_size or sw.DASK_BATCH, keep_traces=keep_traces,
         progress=progress, command=" ".join(["vexatlab", *sys.argv[1:]]),
         echo=lambda m: click.echo(m, err=True),
     )  # fmt: skip

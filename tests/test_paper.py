@@ -134,10 +134,12 @@ def _descendants(pid: int) -> list[int]:
     out, todo = [], [pid]
     while todo:
         p = todo.pop()
-        try:
-            kids = [int(c) for c in Path(f"/proc/{p}/task/{p}/children").read_text().split()]
-        except OSError:
-            continue
+        kids = []
+        for task in Path(f"/proc/{p}/task").glob("*"):  # children of every thread
+            try:
+                kids += [int(c) for c in (task / "children").read_text().split()]
+            except OSError:
+                continue
         out += kids
         todo += kids
     return out

@@ -65,3 +65,18 @@ def sleepy_part(
         specs = [{"x": float(i), "sleep_s": sleep_s, "part": part} for i in range(jobs)]
         _, counts = run_trials(specs, sleepy_trial, folder / "cache", jobs=jobs, progress=False)
     return {"folder": PARTS[part], "wall_s": time.perf_counter() - t0, "counts": counts}
+
+
+def dying_trial(spec):
+    """Ends its worker process abruptly, every time (as the OS's out-of-memory killer would)."""
+    import os
+
+    os._exit(1)
+
+
+def dying_part(part, out, quick, jobs, reference_data, command, simulation_tables=False,
+               progress=False):  # fmt: skip
+    """Stands in for :func:`vexatlab.experiments.paper.run_part`: the part's process dies."""
+    import os
+
+    os._exit(1)

@@ -209,3 +209,25 @@ def test_a_killed_paper_leaves_no_part_running_and_the_rerun_runs(tmp_path, sig)
         proc.kill()
         for p in _alive(tree):
             os.kill(p, signal.SIGKILL)
+
+
+def test_a_part_whose_process_dies_is_one_line_exit_2(tmp_path, monkeypatch):
+    """A part's process killed (e.g. by the OS, out of memory): one line naming it, exit 2,
+    not BrokenProcessPool's traceback and exit 1; paper.json records it."""
+    import vexatlab.simulate
+    from tests._toy_trials import dying_part
+    from vexatlab.commands._runs import available_cores
+
+    if available_cores() < 2:
+        pytest.skip("parts run in their own processes only with --jobs >= 2")
+    monkeypatch.setattr(paper_module, "run_part", dying_part)  # inherited by the fork
+    monkeypatch.setattr(vexatlab.simulate, "warm_up", lambda: None)
+    out = tmp_path / "paper"
+    res = CliRunner().invoke(main, ["paper", "--only", "leonard-2010,force-velocity",
+                                    "--jobs", "2", "--no-progress", "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output
+    errors = [line for line in res.output.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and "ended abruptly while running the part" in errors[0]
+    record = json.loads((out / "paper.json").read_text())
+    assert all("ExecutorError" in r["error"] for r in record["parts"].values())

@@ -228,3 +228,22 @@ def test_pool_workers_end_with_their_parent(tmp_path):
         for p in workers:
             if _pid_alive(p):
                 os.kill(p, signal.SIGKILL)
+
+
+def test_a_worker_killed_mid_trial_is_one_line_exit_2(tmp_path, monkeypatch):
+    """A local worker that dies (killed by a signal, e.g. out of memory) ends the run with one
+    line naming the cause, exit 2, not BrokenProcessPool's traceback and exit 1."""
+    from click.testing import CliRunner
+
+    from tests._toy_trials import dying_trial
+    from vexatlab.cli import main
+    from vexatlab.experiments import kirsch1994 as k94
+
+    monkeypatch.setattr(k94, "run_trial", dying_trial)
+    res = CliRunner().invoke(main, ["study", "kirsch1994", "--models", "spring-damper",
+                                    "--tendons", "rigid", "--forces-n", "2.5", "--jobs", "2",
+                                    "--no-progress", "--out", str(tmp_path / "s")])  # fmt: skip
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output
+    errors = [line for line in res.output.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and "worker process ended abruptly" in errors[0], res.output

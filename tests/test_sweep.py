@@ -462,12 +462,12 @@ def test_a_lost_task_is_one_line_naming_its_last_worker():
 
     lost = distributed.KilledWorker("task-x", SimpleNamespace(address="tcp://node:1"), 3)
     with pytest.raises(study.ExecutorError) as info:
-        study.task_result(Failed(lost), trials=20)
+        study.task_result(Failed(lost), "20 trials")
     text = str(info.value)
     assert "\n" not in text and "20 trials" in text and "all 4 workers" in text
     assert "tcp://node:1" in text and "not cached" in text
     with pytest.raises(ZeroDivisionError):
-        study.task_result(Failed(ZeroDivisionError("a bug")), trials=1)
+        study.task_result(Failed(ZeroDivisionError("a bug")), "1 trial")
 
 
 # ---- --workers is capped by the machine (issue 24) --------------------------------------------

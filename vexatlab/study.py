@@ -372,7 +372,7 @@ def run_trials(
             }
             try:
                 for fut in as_completed(futures):
-                    results = task_result(fut, trials=futures[fut])
+                    results = task_result(fut, _n_trials(futures[fut]))
                     for tid, row, arrays in results:
                         cache.store(tid, TrialResult(row=row, arrays=arrays))
                     done += len(results)
@@ -407,7 +407,7 @@ def run_trials(
                 ]
                 try:
                     for fut in as_completed(futures):
-                        fut.result()
+                        task_result(fut, "1 trial")
                         done += 1
                         bar.update(1)
                         if stop_after is not None and done >= stop_after:
@@ -716,17 +716,26 @@ def run_batches(
     return bids, counts | {"batch_size": size}
 
 
-def task_result(fut: Any, trials: int) -> Any:
-    """The result of an executor task of ``trials`` trials.
+def task_result(fut: Any, what: str) -> Any:
+    """The result of an executor task (``what`` it runs, for the message: "3 trials").
 
     Raises
     ------
     ExecutorError
-        If the task was lost because every worker that ran it died (Dask's ``KilledWorker``:
-        often a worker out of memory); in one line, naming the last worker.
+        In one line, if the task was lost because the process running it died: every Dask
+        worker that ran it (Dask's ``KilledWorker``, naming the last worker), or a local
+        pool's worker (``BrokenProcessPool``); often a worker out of memory.
     """
+    from concurrent.futures.process import BrokenProcessPool
+
     try:
         return fut.result()
+    except BrokenProcessPool as exc:
+        raise ExecutorError(
+            f"a worker process ended abruptly while running {what} (killed by a signal, often "
+            "by the OS when out of memory, or crashed); the trials finished before were "
+            "cached; rerun to resume (fewer --jobs need less memory)"
+        ) from exc
     except Exception as exc:
         if type(exc).__name__ != "KilledWorker":  # by name: Dask is an optional dependency
             raise
@@ -734,7 +743,6 @@ def task_result(fut: Any, trials: int) -> Any:
         last = getattr(getattr(exc, "last_worker", None), "address", None)
         count = f"all {failures + 1}" if isinstance(failures, int) else "all the"
         where = f"; the last was {last}" if last else ""
-        what = f"{trials} trial{'s' * (trials != 1)}"
         raise ExecutorError(
             f"Dask gave up a task ({what}): {count} workers that ran it died (distributed "
             f"KilledWorker{where}; often out of memory: see the workers' logs); its trials "
@@ -742,12 +750,16 @@ def task_result(fut: Any, trials: int) -> Any:
         ) from exc
 
 
+def _n_trials(n: int) -> str:
+    return f"{n} trial{'s' * (n != 1)}"
+
+
 def _drain(in_flight: dict, finish: Callable, return_when: str) -> None:
     """Wait for tasks of ``in_flight`` and hand each finished one to ``finish``."""
     done, _ = wait(list(in_flight), return_when=return_when)
     for fut in done:
         bid, tids, kept = in_flight.pop(fut)
-        finish(bid, tids, kept, task_result(fut, trials=len(tids)))
+        finish(bid, tids, kept, task_result(fut, _n_trials(len(tids))))
 
 
 def iter_batch_rows(

@@ -257,7 +257,7 @@ def _run_parts_at_once(
     import click
 
     from vexatlab.simulate import warm_up
-    from vexatlab.study import process_pool
+    from vexatlab.study import process_pool, task_result
 
     warm_up()
     # what every part imports, imported once here: the forked parts share it instead of each
@@ -278,7 +278,7 @@ def _run_parts_at_once(
         for fut in as_completed(futures):
             part = futures[fut]
             try:
-                records[part] = fut.result()
+                records[part] = task_result(fut, f"the part {part}")
             except Exception as exc:  # noqa: BLE001 - one failing part must not stop the others
                 errors.append(exc)
                 records[part] = {"folder": PARTS[part], "wall_s": None, "counts": {},

@@ -199,7 +199,9 @@ def die_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:
     has the kernel send this process SIGTERM when the parent dies (SIGKILL included); where
     that is not available, a daemon thread checks every ``poll_s`` seconds whether the parent
     is still this process's parent. Call it first thing in the child (a pool's initializer).
-    If the parent is already gone, this process ends at once.
+    If the parent is already gone, this process ends at once. (Linux signals the death of the
+    parent *thread* that started the child: start processes from a thread that outlives them,
+    as the main thread does.)
     """
     import signal
     import sys

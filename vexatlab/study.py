@@ -69,10 +69,11 @@ class StudyInterrupted(RuntimeError):
 
 
 class ExecutorError(OSError):
-    """The executor cannot run the trials, through no fault of the input or of the code: a
-    worker runs other code than the client, or a task's workers kept dying. Nothing such a
-    task returned was cached. An error of the environment (the command line prints it as one
-    line, exit status 2)."""
+    """The executor cannot run the trials, through no fault of the input: a Dask worker runs
+    other code than the client, a Dask task's workers kept dying, or a local worker process
+    was killed (often by the OS, out of memory). Nothing such a task returned was cached. An
+    error of the environment, hence an ``OSError``: the command line prints it as one line,
+    exit status 2 (the README's table)."""
 
 
 #: Packages whose source code decides a trial's result (:func:`code_fingerprint`).

@@ -192,6 +192,41 @@ def test_output_lock_keeps_a_second_run_out(tmp_path):
         pass
 
 
+def test_a_lock_left_to_the_children_of_an_ended_run_says_so(tmp_path):
+    """flock dies with its holders, children included: a run that ended while a process it
+    forked (outside vexatlab's pools, which end with it) still runs keeps the folder locked;
+    the refusal names the ended run and the lock file, not a run that is "writing"."""
+    from vexatlab._io import output_lock
+
+    out = tmp_path / "out"
+    script = ("import os, sys, time\n"
+              "from vexatlab._io import output_lock\n"
+              f"with output_lock({str(out)!r}):\n"
+              "    child = os.fork()\n"
+              "    if child == 0:\n"
+              "        time.sleep(30); os._exit(0)\n"
+              "    print(child, flush=True)\n")  # fmt: skip
+    a = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    child = int(a.stdout.readline())
+    try:
+        a.wait()  # the run ended; its forked child holds the lock on
+        with pytest.raises(BlockingIOError) as info:
+            with output_lock(out):
+                pass
+        assert f"pid {a.pid}) that locked this folder has ended" in str(info.value)
+        assert ".vexatlab.lock" in str(info.value)
+    finally:
+        os.kill(child, signal.SIGKILL)
+    deadline = time.monotonic() + 5
+    while True:  # the last holder dead (once the kernel closed its files): the lock is free
+        try:
+            with output_lock(out):
+                break
+        except BlockingIOError:
+            assert time.monotonic() < deadline, "the lock outlived its holders"
+            time.sleep(0.05)
+
+
 def test_study_workers_end_with_the_main_process(tmp_path):
     """kill -9 of the main study process: its workers end too (no orphans)."""
     out = tmp_path / "study"

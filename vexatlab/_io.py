@@ -177,17 +177,28 @@ def output_lock(folder: str | os.PathLike[str], name: str = ".vexatlab.lock") ->
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = os.pread(fd, 64, 0).decode("ascii", "replace").strip() or "?"
-            raise BlockingIOError(
-                errno.EBUSY,
-                f"another vexatlab run (pid {holder}) is writing this folder; wait for it to "
-                "finish or choose another --out",
-                str(folder),
-            ) from None
+            raise BlockingIOError(errno.EBUSY, _lock_holder_message(holder, path),
+                                  str(folder)) from None  # fmt: skip
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         yield folder
     finally:
         os.close(fd)
+
+
+def _lock_holder_message(holder: str, path: Path) -> str:
+    """Why a lock is refused: the run that holds it, or the processes a run that ended left
+    holding it (children share their parent's ``flock``)."""
+    try:
+        os.kill(int(holder), 0)
+    except ProcessLookupError:
+        return (f"the vexatlab run (pid {holder}) that locked this folder has ended, but "
+                f"processes it started still hold {path.name} (`fuser {path}` lists them); "
+                "wait for them to end or choose another --out")  # fmt: skip
+    except (ValueError, OSError):
+        pass
+    return (f"another vexatlab run (pid {holder}) is writing this folder; wait for it to "
+            "finish or choose another --out")  # fmt: skip
 
 
 def die_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:

@@ -177,14 +177,70 @@ def output_lock(folder: str | os.PathLike[str], name: str = ".vexatlab.lock") ->
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = os.pread(fd, 64, 0).decode("ascii", "replace").strip() or "?"
-            raise BlockingIOError(
-                errno.EBUSY,
-                f"another vexatlab run (pid {holder}) is writing this folder; wait for it to "
-                "finish or choose another --out",
-                str(folder),
-            ) from None
+            raise BlockingIOError(errno.EBUSY, _lock_holder_message(holder, path),
+                                  str(folder)) from None  # fmt: skip
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         yield folder
     finally:
         os.close(fd)
+
+
+def _lock_holder_message(holder: str, path: Path) -> str:
+    """Why a lock is refused: the run that holds it, or the processes a run that ended left
+    holding it (children share their parent's ``flock``)."""
+    try:
+        os.kill(int(holder), 0)
+    except ProcessLookupError:
+        return (f"the vexatlab run (pid {holder}) that locked this folder has ended, but "
+                f"processes it started still hold {path.name} (`fuser {path}` lists them); "
+                "wait for them to end or choose another --out")  # fmt: skip
+    except (ValueError, OSError):
+        pass
+    return (f"another vexatlab run (pid {holder}) is writing this folder; wait for it to "
+            "finish or choose another --out")  # fmt: skip
+
+
+def die_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:
+    """End this (child) process when ``parent_pid``, its parent, ends, however that ends.
+
+    A child forked while its parent held an :func:`output_lock` shares the lock (``flock``
+    belongs to the open file, which the child inherits), so a child that outlives a killed
+    parent keeps the folder locked and the rerun is refused. On Linux, ``PR_SET_PDEATHSIG``
+    has the kernel send this process SIGTERM when the parent dies (SIGKILL included); where
+    that is not available, a daemon thread checks every ``poll_s`` seconds whether the parent
+    is still this process's parent. Call it first thing in the child (a pool's initializer).
+    If the parent is already gone, this process ends at once. (Linux signals the death of the
+    parent *thread* that started the child: start processes from a thread that outlives them,
+    as the main thread does.)
+    """
+    import signal
+    import sys
+
+    armed = False
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(1, int(signal.SIGTERM), 0, 0, 0) == 0  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            armed = False
+    if os.getppid() != parent_pid:  # the parent died before this took effect
+        os._exit(1)
+    if not armed:
+        watch_parent(parent_pid, poll_s)
+
+
+def watch_parent(parent_pid: int, poll_s: float = 0.5) -> None:
+    """Start a daemon thread that ends this process (``os._exit(1)``) once its parent is no
+    longer ``parent_pid`` (the parent ended and this process was re-parented)."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="vexatlab-parent-watch", daemon=True).start()

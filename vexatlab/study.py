@@ -68,6 +68,14 @@ class StudyInterrupted(RuntimeError):
     """Raised by :func:`run_trials` when ``stop_after`` trials finished (a test hook)."""
 
 
+class ExecutorError(OSError):
+    """The executor cannot run the trials, through no fault of the input: a Dask worker runs
+    other code than the client, a Dask task's workers kept dying, or a local worker process
+    was killed (often by the OS, out of memory). Nothing such a task returned was cached. An
+    error of the environment, hence an ``OSError``: the command line prints it as one line,
+    exit status 2 (the README's table)."""
+
+
 #: Packages whose source code decides a trial's result (:func:`code_fingerprint`).
 FINGERPRINT_PACKAGES: tuple[str, ...] = ("vexatlab", "perturbations", "sysid")
 
@@ -227,14 +235,18 @@ def _execute_batch(
 
     Raises
     ------
-    RuntimeError
+    ExecutorError
         If this worker runs other code than the client (another vexatlab or library
         version on a cluster node): its results would be cached under the client's ids.
     """
     if code_fingerprint() != code:
-        raise RuntimeError(
-            "this worker runs other code than the client (vexatlab source or library "
-            "versions differ); install the same versions on every worker"
+        import socket
+
+        raise ExecutorError(
+            f"the Dask worker on {socket.gethostname()} (pid {os.getpid()}) runs other code "
+            f"than the client (code fingerprint {code_fingerprint()[:12]}, the client's "
+            f"{code[:12]}: vexatlab source or library versions differ); nothing it ran was "
+            "cached; install the same versions on every worker, then rerun"
         )
     out = []
     for tid, spec in items:
@@ -355,13 +367,13 @@ def run_trials(
         if executor is not None:
             size = max(1, int(batch_size))
             batches = [todo[i : i + size] for i in range(0, len(todo), size)]
-            futures = [
-                executor.submit(_execute_batch, run_trial, batch, code, keep_arrays)
+            futures = {  # task -> its number of trials
+                executor.submit(_execute_batch, run_trial, batch, code, keep_arrays): len(batch)
                 for batch in batches
-            ]
+            }
             try:
                 for fut in as_completed(futures):
-                    results = fut.result()
+                    results = task_result(fut, _n_trials(futures[fut]))
                     for tid, row, arrays in results:
                         cache.store(tid, TrialResult(row=row, arrays=arrays))
                     done += len(results)
@@ -389,16 +401,14 @@ def run_trials(
                         "(cached for later runs)",
                         err=True,
                     )
-            with ProcessPoolExecutor(
-                max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),)
-            ) as pool:
+            with process_pool(jobs) as pool:
                 futures = [
                     pool.submit(_execute, run_trial, spec, root, tid, code, keep_arrays)
                     for tid, spec in todo
                 ]
                 try:
                     for fut in as_completed(futures):
-                        fut.result()
+                        task_result(fut, "1 trial")
                         done += 1
                         bar.update(1)
                         if stop_after is not None and done >= stop_after:
@@ -421,26 +431,30 @@ def run_trials(
     return rows, counts
 
 
-def _worker_init(parent_pid: int) -> None:
-    """Worker start-up: end this worker when the parent process ends, however it ends.
+def process_pool(max_workers: int, mp_context: Any = None) -> ProcessPoolExecutor:
+    """A local pool of ``max_workers`` processes that end with this process, however it ends.
 
-    Without this, killing the main process (SIGTERM, or kill -9) leaves its workers orphaned,
-    blocked on a pipe nobody reads. Linux's ``PR_SET_PDEATHSIG`` has the kernel send SIGTERM
-    to the worker when its parent dies; elsewhere this is a no-op.
+    The one way vexatlab starts worker processes (the study's trials, a sweep's batches, the
+    paper's parts). Without :func:`vexatlab._io.die_with_parent`, killing the main process
+    (SIGTERM, or kill -9) leaves its workers orphaned, running on or blocked on a pipe nobody
+    reads, and holding the output folder's lock. On Linux the workers are forked (the
+    ``mp_context`` default; Python 3.14 defaults to a fork server, which would be their
+    parent), so they start with the kernels the parent compiled or loaded.
     """
-    import signal
+    import multiprocessing
     import sys
 
-    if sys.platform.startswith("linux"):
-        import ctypes
+    if mp_context is None and sys.platform.startswith("linux"):
+        mp_context = multiprocessing.get_context("fork")
+    return ProcessPoolExecutor(max_workers=max_workers, mp_context=mp_context,
+                               initializer=_worker_init, initargs=(os.getpid(),))  # fmt: skip
 
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent_pid:  # the parent died before prctl took effect
-        os._exit(1)
+
+def _worker_init(parent_pid: int) -> None:
+    """Worker start-up: end this worker when the parent process ends, however it ends."""
+    from vexatlab._io import die_with_parent
+
+    die_with_parent(parent_pid)
 
 
 # ---- one cache file a batch: the runner of long sweeps ------------------------------------------
@@ -652,8 +666,7 @@ def run_batches(
     if executor is None and jobs > 1:
         if warm_up is not None:
             warm_up()
-        pool = executor = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init,
-                                              initargs=(os.getpid(),))  # fmt: skip
+        pool = executor = process_pool(jobs)
         slots = jobs
     window = 2 * max(1, int(slots)) + 2
     bar = click.progressbar(length=sum(todo.values()), label=f"{label} ({counts['cached']} "
@@ -704,12 +717,50 @@ def run_batches(
     return bids, counts | {"batch_size": size}
 
 
+def task_result(fut: Any, what: str) -> Any:
+    """The result of an executor task (``what`` it runs, for the message: "3 trials").
+
+    Raises
+    ------
+    ExecutorError
+        In one line, if the task was lost because the process running it died: every Dask
+        worker that ran it (Dask's ``KilledWorker``, naming the last worker), or a local
+        pool's worker (``BrokenProcessPool``); often a worker out of memory.
+    """
+    from concurrent.futures.process import BrokenProcessPool
+
+    try:
+        return fut.result()
+    except BrokenProcessPool as exc:
+        raise ExecutorError(
+            f"a worker process ended abruptly while running {what} (killed by a signal, often "
+            "by the OS when out of memory, or crashed); the trials finished before were "
+            "cached; rerun to resume (fewer --jobs need less memory)"
+        ) from exc
+    except Exception as exc:
+        if type(exc).__name__ != "KilledWorker":  # by name: Dask is an optional dependency
+            raise
+        failures = getattr(exc, "allowed_failures", None)
+        last = getattr(getattr(exc, "last_worker", None), "address", None)
+        count = f"all {failures + 1}" if isinstance(failures, int) else "all the"
+        where = f"; the last was {last}" if last else ""
+        raise ExecutorError(
+            f"Dask gave up a task ({what}): {count} workers that ran it died (distributed "
+            f"KilledWorker{where}; often out of memory: see the workers' logs); its trials "
+            "were not cached, those finished before were; rerun to resume"
+        ) from exc
+
+
+def _n_trials(n: int) -> str:
+    return f"{n} trial{'s' * (n != 1)}"
+
+
 def _drain(in_flight: dict, finish: Callable, return_when: str) -> None:
     """Wait for tasks of ``in_flight`` and hand each finished one to ``finish``."""
     done, _ = wait(list(in_flight), return_when=return_when)
     for fut in done:
         bid, tids, kept = in_flight.pop(fut)
-        finish(bid, tids, kept, fut.result())
+        finish(bid, tids, kept, task_result(fut, _n_trials(len(tids))))
 
 
 def iter_batch_rows(

@@ -15,7 +15,11 @@ input/output recording:
 - :func:`ensemble_impedance` -- time-varying K(t), B(t), VAF(t) by least squares across
   aligned realisations;
 - :func:`vaf`, :func:`vaf_time`, :func:`vaf_gain`, :func:`vaf_phase` -- variance accounted for;
-- :func:`analyse` -- the whole per-trial pipeline of Millard, Franklin & Herzog (2023);
+- :func:`analyse` -- the whole per-trial pipeline of Millard, Franklin & Herzog (2023), with
+  the reference's defaults (the Kirsch study's parity path);
+- :func:`analyse_recording` -- the same for a user's own recording, with defaults for real
+  data (mean removed, least squares on the coherent bins, a delay estimated) and checks
+  (clipping, stationarity of the input for the intervals);
 - :func:`fs_from_time` -- sample rate of a uniform, increasing time vector.
 
 References
@@ -37,6 +41,7 @@ from sysid.frf import FrequencyResponse, frequency_response, matlab_welch_defaul
 from sysid.intervals import ParameterIntervals, fit_intervals
 from sysid.irf import ImpulseResponse, impulse_response
 from sysid.plot import plot_frf
+from sysid.recording import analyse_recording
 from sysid.result import Analysis, analyse
 from sysid.vaf import vaf, vaf_gain, vaf_phase, vaf_time
 
@@ -51,6 +56,7 @@ __all__ = [
     "ParameterIntervals",
     "SysIdInputError",
     "analyse",
+    "analyse_recording",
     "ensemble_impedance",
     "fit_intervals",
     "fit_spring_damper",

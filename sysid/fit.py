@@ -51,6 +51,21 @@ from sysid._validate import choice
 from sysid.errors import SysIdInputError
 
 OBJECTIVES = ("reference", "least-squares")
+
+#: what the analytic standard errors are (they are written as ``*_stderr_nominal``)
+STDERR_NOTE = (
+    "nominal: sqrt(diag(s^2 (J'J)^-1)) at the solution, treating the band bins as independent; "
+    "Welch bins are correlated through the window, and over noise draws +-1.96 of these covered "
+    "the true K, B only 42-91 % of the time (benchmarks/sysid_accuracy.py coverage); use the "
+    "*_ci95 intervals"
+)
+
+#: the delay of :func:`fit_delayed` is searched in [-DELAY_MAX_CYCLES / f_hi, +DELAY_MAX_CYCLES /
+#: f_hi] (f_hi the top band bin): beyond half a cycle at the top frequency a delay cannot be told
+#: from one a cycle shorter
+DELAY_MAX_CYCLES = 0.5
+#: points of the delay grid before the local refinement
+DELAY_GRID = 401
 MODELS = ("spring-damper", "spring-damper-mass")
 
 
@@ -86,6 +101,9 @@ class ImpedanceFit:
         Initial guess (physical units) and parameter scaling.
     covariance : ndarray
         Parameter covariance in physical units (p x p).
+    delay_s : float or None
+        Pure delay ``tau`` (s) of the model ``(K + j omega B - omega^2 M) exp(-j omega tau)``
+        when it was estimated (:func:`fit_delayed`); None: no delay in the model.
     """
 
     stiffness_N_per_m: float
@@ -104,6 +122,7 @@ class ImpedanceFit:
     cost: float
     initial: dict[str, Any] = field(default_factory=dict, repr=False)
     covariance: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0)), repr=False)
+    delay_s: float | None = None
 
     @property
     def params(self) -> NDArray[np.float64]:
@@ -114,8 +133,10 @@ class ImpedanceFit:
         return np.asarray(p)
 
     def response(self, freq_hz: ArrayLike) -> NDArray[np.complex128]:
-        """Model ``H(j 2 pi f)`` in N/m at ``freq_hz`` (Hz)."""
-        return model_response(self.params, 2.0 * np.pi * np.asarray(freq_hz, dtype=float))
+        """Model ``H(j 2 pi f)`` in N/m at ``freq_hz`` (Hz), the delay included."""
+        w = 2.0 * np.pi * np.asarray(freq_hz, dtype=float)
+        h = model_response(self.params, w)
+        return h if self.delay_s is None else h * np.exp(-1j * w * self.delay_s)
 
     def gain_N_per_m(self, freq_hz: ArrayLike) -> NDArray[np.float64]:
         """Model gain in N/m."""
@@ -128,7 +149,8 @@ class ImpedanceFit:
     def time_response(
         self, x: ArrayLike, xdot: ArrayLike, xddot: ArrayLike | None = None
     ) -> NDArray[np.float64]:
-        """Model force ``K x + B xdot (+ M xddot)`` in N from x (m), xdot (m/s), xddot (m/s^2)."""
+        """Model force ``K x + B xdot (+ M xddot)`` in N from x (m), xdot (m/s), xddot (m/s^2)
+        (without the delay: pass delayed signals for a fit with ``delay_s``)."""
         f = self.stiffness_N_per_m * np.asarray(x, float) + self.damping_Ns_per_m * np.asarray(
             xdot, float
         )
@@ -171,12 +193,15 @@ class ImpedanceFit:
             "objective": self.objective,
             "stiffness_N_per_m": self.stiffness_N_per_m,
             "damping_Ns_per_m": self.damping_Ns_per_m,
-            "stiffness_N_per_m_stderr": self.stiffness_stderr_N_per_m,
-            "damping_Ns_per_m_stderr": self.damping_stderr_Ns_per_m,
+            "stiffness_N_per_m_stderr_nominal": self.stiffness_stderr_N_per_m,
+            "damping_Ns_per_m_stderr_nominal": self.damping_stderr_Ns_per_m,
         }
         if self.mass_kg is not None:
             d["mass_kg"] = self.mass_kg
-            d["mass_kg_stderr"] = self.mass_stderr_kg
+            d["mass_kg_stderr_nominal"] = self.mass_stderr_kg
+        if self.delay_s is not None:
+            d["delay_s"] = self.delay_s
+        d["stderr_nominal_note"] = STDERR_NOTE
         d.update(
             n_bins=self.n_bins,
             optimizer_success=self.success,
@@ -363,4 +388,146 @@ def fit_spring_damper(
         cost=float(res.cost),
         initial=initial,
         covariance=cov,
+    )
+
+
+def _design(w: NDArray[np.float64], n_par: int) -> NDArray[np.float64]:
+    """Real design matrix of ``[Re; Im]`` of ``K + j omega B (- omega^2 M)``, shape (2n, p)."""
+    ones, zeros = np.ones_like(w), np.zeros_like(w)
+    dre = [ones, zeros] + ([-(w**2)] if n_par > 2 else [])
+    dim = [zeros, w] + ([zeros] if n_par > 2 else [])
+    return np.vstack([np.column_stack(dre), np.column_stack(dim)])
+
+
+def _delay_profile(
+    w: NDArray[np.float64], H: NDArray[np.complex128], taus: NDArray[np.float64], n_par: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Least-squares parameters and residual sums of squares of ``H exp(j omega tau)`` for
+    every ``tau`` (the model is linear in K, B, M once the delay is fixed).
+
+    Returns ``params`` of shape (len(taus), p) and ``rss`` of shape (len(taus),)."""
+    A = _design(w, n_par)
+    pinv = np.linalg.pinv(A)
+    Hr = H[None, :] * np.exp(1j * np.outer(taus, w))
+    rhs = np.concatenate([Hr.real, Hr.imag], axis=1)  # (T, 2n)
+    P = rhs @ pinv.T
+    resid = rhs - P @ A.T
+    return P, np.sum(resid**2, axis=1)
+
+
+def delay_search(
+    freq_hz: ArrayLike, H: ArrayLike, n_par: int, max_delay_s: float | None = None
+) -> tuple[float, NDArray[np.float64], float]:
+    """The delay minimising the least-squares misfit of ``(K + j w B - w^2 M) exp(-j w tau)``.
+
+    A grid of :data:`DELAY_GRID` delays over ``[-max_delay_s, max_delay_s]`` (default
+    :data:`DELAY_MAX_CYCLES` over the top frequency), then a bounded Brent search between the
+    neighbours of the best grid point.
+
+    Parameters
+    ----------
+    freq_hz : array_like, shape (n,)
+        Band bin frequencies in Hz (> 0).
+    H : array_like of complex, shape (n,)
+        Frequency response on those bins.
+    n_par : {2, 3}
+        2: spring-damper, 3: with a mass.
+    max_delay_s : float, optional
+        Half-width of the search range in s.
+
+    Returns
+    -------
+    tau_s : float
+    params : ndarray, shape (n_par,)
+        ``[K, B(, M)]`` at ``tau_s``.
+    rss : float
+        Residual sum of squares at ``tau_s`` (unit of H squared).
+    """
+    w = 2.0 * np.pi * np.asarray(freq_hz, dtype=float)
+    Hc = np.asarray(H, dtype=complex)
+    t_max = DELAY_MAX_CYCLES / float(np.max(freq_hz)) if max_delay_s is None else max_delay_s
+    taus = np.linspace(-t_max, t_max, DELAY_GRID)
+    _, rss = _delay_profile(w, Hc, taus, n_par)
+    i = int(np.argmin(rss))
+    lo, hi = taus[max(i - 1, 0)], taus[min(i + 1, taus.size - 1)]
+    res = optimize.minimize_scalar(
+        lambda t: float(_delay_profile(w, Hc, np.array([t]), n_par)[1][0]),
+        bounds=(lo, hi),
+        method="bounded",
+        options={"xatol": 1e-4 * (taus[1] - taus[0])},
+    )
+    tau = float(res.x) if res.fun <= rss[i] else float(taus[i])
+    P, r = _delay_profile(w, Hc, np.array([tau]), n_par)
+    return tau, P[0], float(r[0])
+
+
+def fit_delayed(
+    frf: Any, band: Any, model: str = "spring-damper", *, max_delay_s: float | None = None
+) -> ImpedanceFit:
+    """Least-squares fit of ``(K + j omega B (- omega^2 M)) exp(-j omega tau)`` with a delay.
+
+    A sensor or filter delay ``tau`` adds a phase lag ``omega tau`` that a delay-free fit takes
+    for less damping (``B - K tau`` to first order). With the delay fixed the model is linear
+    in K, B, M, so the delay is found by a 1-D search of the profile misfit
+    (:func:`delay_search`); the misfit is the "least-squares" objective's (complex residuals).
+
+    Parameters
+    ----------
+    frf : FrequencyResponse
+        Any object with ``freq_hz`` (Hz) and complex ``H``.
+    band : Band or array_like of int
+        Bins to fit.
+    model : {"spring-damper", "spring-damper-mass"}, default "spring-damper"
+    max_delay_s : float, optional
+        Search half-width in s (default half a cycle at the top band bin).
+
+    Returns
+    -------
+    ImpedanceFit
+        ``objective = "least-squares"``, ``delay_s`` set; the standard errors (nominal, as in
+        :func:`fit_spring_damper`) include the delay's correlation with K, B, M.
+    """
+    choice("model", model, MODELS)
+    idx = np.asarray(band.indices if hasattr(band, "ok") else band, dtype=np.intp)
+    n_par = 3 if model == "spring-damper-mass" else 2
+    if idx.size < n_par + 1:
+        raise SysIdInputError(
+            f"band: has {idx.size} bin(s), the {model} model with a delay needs {n_par + 1}"
+        )
+    f = np.asarray(frf.freq_hz, dtype=float)[idx]
+    H = np.asarray(frf.H, dtype=complex)[idx]
+    if not np.all(np.isfinite(H)):
+        raise SysIdInputError("H: non-finite values in the band (G_xx = 0 at some bin?)")
+    tau, p, rss = delay_search(f, H, n_par, max_delay_s)
+    w = 2.0 * np.pi * f
+    # Jacobian of [Re; Im] of (model) exp(-j w tau) in (K, B, M, tau)
+    rot = np.exp(-1j * w * tau)
+    cols = [rot, 1j * w * rot] + ([-(w**2) * rot] if n_par > 2 else [])
+    cols.append(-1j * w * model_response(p, w) * rot)
+    Jc = np.column_stack(cols)
+    J = np.vstack([Jc.real, Jc.imag])
+    dof = max(2 * idx.size - n_par - 1, 1)
+    try:
+        cov = rss / dof * np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        cov = np.full((n_par + 1, n_par + 1), np.nan)
+    se = np.sqrt(np.abs(np.diag(cov)))
+    return ImpedanceFit(
+        stiffness_N_per_m=float(p[0]),
+        damping_Ns_per_m=float(p[1]),
+        mass_kg=float(p[2]) if n_par == 3 else None,
+        stiffness_stderr_N_per_m=float(se[0]),
+        damping_stderr_Ns_per_m=float(se[1]),
+        mass_stderr_kg=float(se[2]) if n_par == 3 else None,
+        model=model,
+        objective="least-squares",
+        n_bins=int(idx.size),
+        band_hz=(float(f[0]), float(f[-1])),
+        success=True,
+        message="profile least squares over the delay (grid + bounded Brent)",
+        nfev=DELAY_GRID,
+        cost=0.5 * rss,
+        initial={"method": "delay grid", "delay_stderr_s_nominal": float(se[-1])},
+        covariance=cov,
+        delay_s=tau,
     )

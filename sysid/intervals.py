@@ -219,7 +219,9 @@ def refit(
     ``"least-squares"`` in closed form (the model is linear in K, B, M); ``"reference"``
     (``sum_i (e_g,i^2 + e_phi,i^2)^2``, normalised by each row's top-bin gain and phase) by
     damped Newton iterations from ``fit.params`` (gradient exact, Hessian without the
-    ``e d2e`` terms, step halving while the objective rises), to a relative step < ``rtol``.
+    ``e d2e`` terms, step halving while the objective rises), to a relative step < ``rtol``;
+    a fit with a delay (``fit.delay_s`` set, :func:`sysid.fit.fit_delayed`) by the same delay
+    search, row by row.
 
     Parameters
     ----------
@@ -243,6 +245,11 @@ def refit(
     ones, zeros = np.ones_like(w), np.zeros_like(w)
     dre = np.column_stack([ones, zeros] + ([-(w**2)] if n_par > 2 else []))  # d Re / d p
     dim = np.column_stack([zeros, w] + ([zeros] if n_par > 2 else []))  # d Im / d p
+    if getattr(fit, "delay_s", None) is not None:
+        from sysid.fit import delay_search
+
+        # the delay is searched again per row, over the range of the whole-record fit's search
+        return np.array([delay_search(freq_hz, row, n_par)[1] for row in Hr])
     if fit.objective == "least-squares":
         A = np.vstack([dre, dim])
         rhs = np.concatenate([Hr.real, Hr.imag], axis=1)

@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
+from sysid._derivative import spectral_delay, spectral_derivative
 from sysid._validate import as_signal, check_not_constant, choice, positive
 from sysid.band import (
     BAND_RULES,
@@ -19,8 +20,9 @@ from sysid.band import (
     Band,
     select_band,
 )
+from sysid.diagnostics import DETRENDS, WELCH_DETREND, detrend_record, segment_stationarity
 from sysid.errors import SysIdInputError
-from sysid.fit import MODELS, OBJECTIVES, ImpedanceFit, fit_spring_damper
+from sysid.fit import MODELS, OBJECTIVES, STDERR_NOTE, ImpedanceFit, fit_delayed, fit_spring_damper
 from sysid.frf import FrequencyResponse, frequency_response, unit_slug
 from sysid.intervals import INTERVAL_METHOD, ParameterIntervals, fit_intervals
 from sysid.vaf import vaf, vaf_gain, vaf_phase
@@ -42,16 +44,6 @@ def _installed_versions() -> tuple[tuple[str, str], ...]:
         except importlib.metadata.PackageNotFoundError:  # pragma: no cover
             out[pkg] = "unknown"
     return tuple(out.items())
-
-
-def _fft_derivative(v: np.ndarray, fs_hz: float) -> np.ndarray:
-    """Spectral derivative (correct form) used for the mass model's acceleration."""
-    n = v.size
-    spec = np.fft.rfft(v)
-    s = 1j * 2.0 * np.pi * np.arange(spec.size) * fs_hz / n
-    if n % 2 == 0:
-        s[-1] = 0.0
-    return np.fft.irfft(spec * s, n=n)
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,6 +71,14 @@ class Analysis:
     intervals : ParameterIntervals or None
         Confidence intervals of K, B (and M) (:func:`sysid.fit_intervals`), when requested
         with ``intervals=True`` and a fit exists.
+    intervals_reason : str
+        Why requested intervals are None ("" otherwise).
+    diagnostics : dict
+        What the analysis found about the recording (detrending, delay, stationarity,
+        clipping, bins dropped); empty for the reference's path.
+    warnings : tuple of str
+        Findings a user must see (clipping, a delay, negative damping, a non-stationary
+        input, ...).
     """
 
     frf: FrequencyResponse
@@ -92,6 +92,9 @@ class Analysis:
     y_offset_N: float
     settings: dict[str, Any] = field(repr=False)
     intervals: ParameterIntervals | None = field(default=None, repr=False)
+    intervals_reason: str = ""
+    diagnostics: dict[str, Any] = field(default_factory=dict, repr=False)
+    warnings: tuple[str, ...] = ()
 
     @property
     def stiffness_N_per_m(self) -> float:
@@ -133,15 +136,21 @@ class Analysis:
         }
         if self.settings["model"] == "spring-damper-mass":
             d["mass_kg"] = clean(fit.mass_kg) if fit else None
-        d["stiffness_N_per_m_stderr"] = clean(fit.stiffness_stderr_N_per_m) if fit else None
-        d["damping_Ns_per_m_stderr"] = clean(fit.damping_stderr_Ns_per_m) if fit else None
+        if fit is not None and fit.delay_s is not None:
+            d["delay_s"] = fit.delay_s
+        d["stiffness_N_per_m_stderr_nominal"] = clean(fit.stiffness_stderr_N_per_m) if fit else None
+        d["damping_Ns_per_m_stderr_nominal"] = clean(fit.damping_stderr_Ns_per_m) if fit else None
         if self.settings["model"] == "spring-damper-mass":
-            d["mass_kg_stderr"] = clean(fit.mass_stderr_kg) if fit else None
+            d["mass_kg_stderr_nominal"] = clean(fit.mass_stderr_kg) if fit else None
+        d["stderr_nominal_note"] = STDERR_NOTE
         if self.settings.get("intervals"):
             if self.intervals is not None:
                 d.update(self.intervals.to_dict())
             else:
                 d.update(stiffness_ci95_N_per_m=None, damping_ci95_Ns_per_m=None)
+                if self.settings["model"] == "spring-damper-mass":
+                    d["mass_ci95_kg"] = None
+                d["intervals_unavailable"] = self.intervals_reason or "no fit"
         d.update(
             vaf=clean(self.vaf_time),
             vaf_gain=clean(self.vaf_gain),
@@ -166,6 +175,9 @@ class Analysis:
             ),
             settings=self.settings,
         )
+        if self.diagnostics:
+            d["diagnostics"] = self.diagnostics
+        d["warnings"] = list(self.warnings)
         return d
 
     def plot(self, ax: Any = None) -> Any:
@@ -173,6 +185,81 @@ class Analysis:
         return self.frf.plot(
             ax=ax, band=self.band, fit=self.fit, threshold=self.settings["threshold"]
         )
+
+
+FIT_BINS = ("band", "coherent")
+DELAYS = ("none", "estimate")
+
+#: a delay is kept in the fit when the delay model lowers the residual significantly: an
+#: F-test of one extra parameter on 2 n residuals at this p-value (Welch bins are correlated,
+#: so the test is nominal; noise-free data give p ~ 0)
+DELAY_P_VALUE = 1e-6
+
+
+def _choose_delay(frf: Any, idx: Any, fit: ImpedanceFit, model: str) -> tuple[ImpedanceFit, dict]:
+    """Fit the delay model next to the delay-free one; keep it when the F-test says so."""
+    from scipy import stats
+
+    f = np.asarray(frf.freq_hz)[idx]
+    H = np.asarray(frf.H)[idx]
+    n_par = fit.params.size
+    if idx.size < n_par + 2:
+        return fit, {"estimated": False, "reason": f"{idx.size} bins: too few for a delay"}
+    d = fit_delayed(frf, idx, model)
+    # both misfits on the same scale: complex least-squares residuals
+    rss0 = float(np.sum(np.abs(fit.response(f) - H) ** 2))
+    rss1 = float(np.sum(np.abs(d.response(f) - H) ** 2))
+    dof = max(2 * idx.size - n_par - 1, 1)
+    F = (rss0 - rss1) / max(rss1 / dof, np.finfo(float).tiny * max(rss0, 1.0))
+    p_val = float(stats.f.sf(F, 1, dof)) if np.isfinite(F) and F > 0 else 1.0
+    used = p_val < DELAY_P_VALUE
+    info = {
+        "estimated": True,
+        "delay_s": d.delay_s,
+        "delay_stderr_s_nominal": d.initial["delay_stderr_s_nominal"],
+        "F": float(F),
+        "p_value": p_val,
+        "p_value_threshold": DELAY_P_VALUE,
+        "used_in_fit": bool(used),
+        "fit_without_delay": {
+            "objective": fit.objective,
+            "stiffness_N_per_m": fit.stiffness_N_per_m,
+            "damping_Ns_per_m": fit.damping_Ns_per_m,
+            **({"mass_kg": fit.mass_kg} if fit.mass_kg is not None else {}),
+        },
+        "rule": "least squares of (K + j w B (- w^2 M)) exp(-j w tau) with tau searched over "
+        "+-half a cycle at the top band bin; kept when the F-test of the extra parameter has "
+        f"p < {DELAY_P_VALUE:g}",
+    }
+    return (d if used else fit), info
+
+
+def _intervals(xa, ya, frf, idx, fit, settings) -> tuple[Any, str, dict]:
+    """Jackknife intervals, or None with the reason (never raises on the data)."""
+    if frf.n_segments < 3:
+        return None, f"{frf.n_segments} Welch segment(s); the jackknife needs at least 3", {}
+    extra: dict[str, Any] = {}
+    if settings.get("stationarity_check"):
+        from sysid.intervals import segment_periodograms
+
+        _, S_xx = segment_periodograms(xa, ya, frf, idx)
+        st = segment_stationarity(S_xx)
+        extra["stationarity"] = st
+        if st["stationary"] is False:
+            return (
+                None,
+                (
+                    f"the input is not stationary over the Welch segments (segment power ratio "
+                    f"{st['ratio']:.3g} > {st['max_ratio']:g}; a swept or stepped sine?): the "
+                    "segment jackknife assumes segments alike and its interval would be "
+                    "meaningless"
+                ),
+                extra,
+            )
+    try:
+        return fit_intervals(xa, ya, frf, idx, fit, 0.95), "", extra
+    except (np.linalg.LinAlgError, SysIdInputError) as exc:
+        return None, f"the jackknife refit failed ({exc}); the point fit stands", extra
 
 
 def analyse(
@@ -192,6 +279,10 @@ def analyse(
     margin_hz: float = 1.0,
     power_fraction: float = DEFAULT_POWER_FRACTION,
     intervals: bool = False,
+    detrend: str = "none",
+    fit_bins: str = "band",
+    delay: str = "none",
+    stationarity_check: bool = False,
     **welch_settings: Any,
 ) -> Analysis:
     """The reference's per-trial analysis: FRF, band, spring-damper fit and VAF.
@@ -199,6 +290,10 @@ def analyse(
     Steps (spec kirsch1994 §3-§4): ``y <- y - y[reference_index]`` (MATLAB's
     ``tendonForce(100)``), H1 and coherence with MATLAB-parity Welch settings, band
     selection, fit, time-domain VAF over all samples with the given ``xdot``.
+
+    The defaults are the reference's (the Kirsch study's parity path). For a user's own
+    recording use :func:`sysid.analyse_recording`, whose defaults remove the mean, fit by
+    least squares on the coherent bins, estimate a delay and check the recording.
 
     Parameters
     ----------
@@ -237,7 +332,22 @@ def analyse(
     intervals : bool, default False
         Also compute 95 % confidence intervals of the fitted parameters by the
         overlap-corrected segment jackknife of :func:`sysid.fit_intervals` (a few ms; None
-        with fewer than 3 Welch segments).
+        with fewer than 3 Welch segments, or when the refit fails: ``intervals_reason``
+        says why).
+    detrend : {"none", "mean", "linear"}, default "none"
+        Removed from x, y and xdot over the whole record (:func:`sysid.diagnostics.
+        detrend_record`) and, per Welch segment, the same kind (``"constant"`` /
+        ``"linear"``) unless ``welch_settings`` sets ``detrend``. "none" is the reference's.
+    fit_bins : {"band", "coherent"}, default "band"
+        "band": every bin of the band (the reference rule keeps interior bins below the
+        threshold); "coherent": only the band bins with coherence^2 >= ``threshold``.
+    delay : {"none", "estimate"}, default "none"
+        "estimate": also fit ``(K + j w B (- w^2 M)) exp(-j w tau)`` by least squares and
+        keep it when it lowers the misfit significantly (F-test, p < ``DELAY_P_VALUE``);
+        reported in ``diagnostics["delay"]``.
+    stationarity_check : bool, default False
+        Withhold the intervals (with the reason) when the input's power is not spread alike
+        over the Welch segments (:func:`sysid.diagnostics.segment_stationarity`).
     **welch_settings
         Passed to :func:`sysid.frequency_response` (window, nperseg, noverlap, nfft, detrend,
         symmetric_window, confidence_level).
@@ -256,6 +366,9 @@ def analyse(
     choice("band_rule", band_rule, BAND_RULES)
     choice("objective", objective, OBJECTIVES)
     choice("model", model, MODELS)
+    choice("detrend", detrend, DETRENDS)
+    choice("fit_bins", fit_bins, FIT_BINS)
+    choice("delay", delay, DELAYS)
     xa = as_signal("x", x)
     ya = as_signal("y", y)
     va = as_signal("xdot", xdot)
@@ -273,6 +386,18 @@ def analyse(
             )
         y_off = float(ya[ri])
         ya = ya - y_off
+    diagnostics: dict[str, Any] = {}
+    if detrend != "none":
+        xa, removed_x = detrend_record(xa, detrend, fs)
+        ya, removed_y = detrend_record(ya, detrend, fs)
+        va, _ = detrend_record(va, detrend, fs)
+        welch_settings.setdefault("detrend", WELCH_DETREND[detrend])
+        diagnostics["detrend"] = {
+            "record": detrend,
+            "welch_segments": welch_settings["detrend"],
+            "x_removed": removed_x,
+            "y_removed": removed_y,
+        }
     frf = frequency_response(xa, ya, fs, **welch_settings)
     n_par = 3 if model == "spring-damper-mass" else 2
     band = select_band(
@@ -306,27 +431,54 @@ def analyse(
         "welch": frf.settings,
         "versions": _versions(),
     }
+    if (detrend, fit_bins, delay, stationarity_check) != ("none", "band", "none", False):
+        settings.update(detrend=detrend, fit_bins=fit_bins, delay=delay,
+                        stationarity_check=stationarity_check)  # fmt: skip
     nan = float("nan")
+
+    def no_fit(reason: str) -> Analysis:
+        return Analysis(frf, band, None, nan, nan, nan, False, reason, y_off, settings,
+                        diagnostics=diagnostics)  # fmt: skip
+
     if not band.ok:
-        return Analysis(frf, band, None, nan, nan, nan, False, band.reason, y_off, settings)
-    fit = fit_spring_damper(frf, band, objective=objective, model=model)
+        return no_fit(band.reason)
+    idx = np.asarray(band.indices, dtype=np.intp)
+    if fit_bins == "coherent":
+        keep = np.asarray(frf.coherence_sq)[idx] >= threshold
+        diagnostics["bins"] = {"band": int(idx.size), "fitted": int(keep.sum()),
+                               "dropped_below_threshold": int((~keep).sum())}  # fmt: skip
+        idx = idx[keep]
+        if idx.size < n_par:
+            return no_fit(f"{idx.size} band bin(s) with coherence^2 >= {threshold:g}, "
+                          f"the {model} model needs {n_par}")  # fmt: skip
+    fit = fit_spring_damper(frf, idx if fit_bins == "coherent" else band, objective=objective,
+                            model=model)  # fmt: skip
     if not (np.isfinite(fit.stiffness_N_per_m) and np.isfinite(fit.damping_Ns_per_m)):
-        return Analysis(
-            frf, band, None, nan, nan, nan, False, f"fit failed: {fit.message}", y_off, settings
-        )
+        return no_fit(f"fit failed: {fit.message}")
+    if delay == "estimate":
+        fit, diagnostics["delay"] = _choose_delay(frf, idx, fit, model)
     acc = None
     if model == "spring-damper-mass":
-        acc = _fft_derivative(va, fs) if xddot is None else as_signal("xddot", xddot)
+        acc = spectral_derivative(va, fs) if xddot is None else as_signal("xddot", xddot)
         if acc.size != xa.size:
             raise SysIdInputError(f"xddot: has {acc.size} samples, x has {xa.size}")
-    v_t = vaf(ya, fit.time_response(xa, va, acc))
+    if fit.delay_s is None:
+        v_t = vaf(ya, fit.time_response(xa, va, acc))
+    else:
+        shifted = [None if s is None else spectral_delay(s, fs, fit.delay_s)
+                   for s in (xa, va, acc)]  # fmt: skip
+        v_t = vaf(ya, fit.time_response(*shifted))
     try:
-        v_p = vaf_phase(frf, band, fit)
+        v_p = vaf_phase(frf, idx, fit)
     except SysIdInputError:  # constant phase over the band
         v_p = nan
     try:
-        v_g = vaf_gain(frf, band, fit)
+        v_g = vaf_gain(frf, idx, fit)
     except SysIdInputError:
         v_g = nan
-    ci = fit_intervals(xa, ya, frf, band, fit, 0.95) if intervals and frf.n_segments >= 3 else None
-    return Analysis(frf, band, fit, v_t, v_g, v_p, True, "", y_off, settings, ci)
+    ci, ci_reason = None, ""
+    if intervals:
+        ci, ci_reason, extra = _intervals(xa, ya, frf, idx, fit, settings)
+        diagnostics.update(extra)
+    return Analysis(frf, band, fit, v_t, v_g, v_p, True, "", y_off, settings, ci, ci_reason,
+                    diagnostics)  # fmt: skip

@@ -17,9 +17,15 @@ Ludvig & Perreault 2012):
    ``s^2 (A'A)^-1`` with ``s^2 = sum e^2 / (n - 2)`` (white residuals across realisations;
    pooled neighbouring samples are correlated, so with ``w > 0`` the errors are approximate).
 
-Velocity: given, or the central-difference derivative of each realisation
-(``numpy.gradient``, 2nd-order edges), whose gain at frequency ``f`` is
-``sin(2 pi f dt) / (2 pi f dt)`` (-0.26 % at 20 Hz for 1 kHz sampling).
+Velocity: given, or the spectral derivative of each realisation
+(:func:`sysid._derivative.spectral_derivative`, the straight line through the end points
+removed first so that nothing wraps around), exact at every frequency below Nyquist for the
+interior of the record. Central differences (``numpy.gradient``), used before, have the gain
+``sin(2 pi f dt) / (2 pi f dt)``, and a perturbation's velocity has much of its power at high
+frequency (``f^2`` times the length spectrum): for a 2nd-order Butterworth perturbation with a
+40 Hz cut-off at 1 kHz they biased B by +6.7 %, where the spectral derivative is within 0.01 %
+in the interior and within 1 % from the 10th sample of either end (3 % at the 3rd;
+tests/test_sysid_user_recordings.py). A high-order (8th) central difference still gave +1.2 %.
 
 Units are metadata: K(t) is in (unit of y) / (unit of x), B(t) in (unit of y) s / (unit of x).
 """
@@ -33,6 +39,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
+from sysid._derivative import spectral_derivative
 from sysid._validate import positive
 from sysid.errors import SysIdInputError
 
@@ -164,8 +171,8 @@ def ensemble_impedance(
     fs_hz : float
         Sample rate in Hz.
     xdot : array_like, shape (R, N), optional
-        Velocity (unit of x per s); default the central-difference derivative of each
-        realisation.
+        Velocity (unit of x per s); default the spectral derivative of each realisation (see
+        the module docstring).
     window_samples : int, default 0
         Half-width of the pooling window in samples (0: each time on its own).
     t0_s : float, default 0.0
@@ -210,8 +217,8 @@ def ensemble_impedance(
             f"x: {n_r} realisation(s); at least 3 (pooled) samples per time are needed"
         )
     if xdot is None:
-        va = np.gradient(xa, 1.0 / fs, axis=1, edge_order=2)
-        velocity = "central differences (numpy.gradient, edge_order=2)"
+        va = spectral_derivative(xa, fs, axis=1, end_line=True)
+        velocity = "spectral derivative per realisation (end-point line removed)"
     else:
         va = _as_ensemble("xdot", xdot)
         if va.shape != xa.shape:

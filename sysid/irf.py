@@ -17,7 +17,8 @@ from its description:
    ``V_k = phi_yy(0) - sum_{i <= k} a_i^2 / lambda_i`` the residual variance.
 5. 95 % bounds: ``cov(h dt) = V_k / N sum_{i <= k} v_i v_i' / lambda_i`` (least-squares
    theory for white output noise in the kept subspace), ``h -+ z_0.975 sd``. Coloured noise
-   and the bias of the discarded subspace are not included.
+   and the bias of the discarded subspace are not included: the bounds are pointwise and
+   nominal (:data:`BOUNDS_NOTE`).
 
 The frequency response of the estimate is ``H(f) = dt sum_tau h(tau) exp(-j 2 pi f tau dt)``
 (the H1 convention of :func:`sysid.frequency_response`: positive phase = y leads x); the
@@ -47,6 +48,15 @@ from scipy import linalg, stats
 from sysid._validate import as_signal, check_not_constant, choice, positive
 from sysid.errors import SysIdInputError
 
+#: what the IRF's lower/upper columns are
+BOUNDS_NOTE = (
+    "pointwise and nominal: h -+ z sd at each lag separately, cov(h dt) = V_k / N sum_kept "
+    "v v' / lambda (white output noise, the bias of the discarded eigenvectors left out); with "
+    "the automatic (MDL) order the true IRF lay inside them at 81-92 % of the lags for a 95 % "
+    "level (benchmarks/sysid_accuracy.py irf-coverage), and the band of all lags together "
+    "covers far less: not a confidence band of the whole IRF"
+)
+
 IRF_METHOD = (
     "two-sided correlation IRF, Toeplitz normal equations solved by eigen-decomposition, "
     "eigenvectors ordered by output-variance contribution, order by minimum description length "
@@ -65,7 +75,8 @@ class ImpulseResponse:
     irf : ndarray, shape (M,)
         ``h(tau)`` in (unit of y) / (unit of x) / s: N/(m s) for x in m, y in N.
     lower, upper : ndarray, shape (M,)
-        Confidence bounds of ``irf`` at ``level``.
+        Pointwise, nominal bounds of ``irf`` at ``level`` (:data:`BOUNDS_NOTE`: they
+        under-cover with the automatic order).
     level : float
         Confidence level of the bounds.
     order : int
@@ -149,7 +160,7 @@ class ImpulseResponse:
         t_ms = self.lags_s * 1000.0
         ax.fill_between(
             t_ms, self.lower, self.upper, color="C0", alpha=0.25, lw=0,
-            label=f"{self.level:.0%} bounds",
+            label=f"{self.level:.0%} pointwise nominal bounds",
         )  # fmt: skip
         ax.plot(t_ms, self.irf, "C0", lw=1.2, label=f"IRF (order {self.order} of {t_ms.size})")
         ax.axhline(0.0, color="k", lw=0.6)
@@ -157,6 +168,73 @@ class ImpulseResponse:
         ax.set_ylabel(f"IRF ({unit})")
         ax.legend(frameon=False, fontsize=7)
         return fig
+
+
+#: fraction of the machine's available memory the IRF's matrices may take by default
+IRF_MEMORY_FRACTION = 0.5
+
+
+def irf_memory_bytes(n_lags: int, n_freq: int) -> int:
+    """Peak memory (bytes) of :func:`impulse_response`'s matrices for ``n_lags`` lags in all.
+
+    The Toeplitz matrix, its eigenvectors and LAPACK's copy (3 x 8 bytes x ``n_lags^2``), the
+    kept eigenvectors (8 ``n_lags^2``), and the complex exponentials of the frequency response
+    at ``n_freq`` bins (24 ``n_freq n_lags``: phase and complex values).
+    """
+    m, f = int(n_lags), int(n_freq)
+    return 32 * m * m + 24 * f * m
+
+
+def available_memory_bytes() -> int | None:
+    """Memory the machine can give now (Linux ``MemAvailable``), or None when unknown."""
+    import os
+
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def max_irf_lags(n_freq: int, budget_bytes: float) -> int:
+    """Most lags in all whose :func:`irf_memory_bytes` fits ``budget_bytes``."""
+    a, b = 32.0, 24.0 * n_freq
+    m = int((-b + np.sqrt(b * b + 4.0 * a * float(budget_bytes))) / (2.0 * a))
+    while m > 0 and irf_memory_bytes(m, n_freq) > budget_bytes:
+        m -= 1
+    return m
+
+
+def _check_memory(m: int, n: int, max_memory_bytes: float | None) -> None:
+    """Refuse lag counts whose matrices would not fit the memory budget."""
+    from sysid.frf import DEFAULT_MAX_NPERSEG, matlab_welch_defaults
+
+    nfft = max(256, 1 << int(np.ceil(np.log2(min(matlab_welch_defaults(n)["nperseg"],
+                                                   DEFAULT_MAX_NPERSEG) or 1))))  # fmt: skip
+    n_freq = nfft // 2 + 1
+    if max_memory_bytes is None:
+        avail = available_memory_bytes()
+        if avail is None:
+            return
+        budget = IRF_MEMORY_FRACTION * avail
+        source = f"{IRF_MEMORY_FRACTION:.0%} of the {avail / 2**30:.3g} GiB available here"
+    else:
+        budget, source = float(max_memory_bytes), "max_memory_bytes"
+    need = irf_memory_bytes(m, n_freq)
+    if need > budget:
+        m_max = max_irf_lags(n_freq, budget)
+        raise SysIdInputError(
+            f"lags: {m} lags in all need about {need / 2**30:.3g} GiB for the IRF's matrices "
+            f"(32 bytes x lags^2 + 24 bytes x lags x {n_freq} bins), more than the "
+            f"{budget / 2**30:.3g} GiB allowed ({source}); at most {m_max} lags in all "
+            f"({(m_max - 1) // 2} each side)"
+        )
 
 
 def _lag_counts(lags: int | tuple[int, int] | None, fs: float) -> tuple[int, int]:
@@ -186,6 +264,7 @@ def impulse_response(
     lo_hz: float = 4.0,
     model: str = "spring-damper",
     objective: str = "least-squares",
+    max_memory_bytes: float | None = None,
 ) -> ImpulseResponse:
     """Two-sided impulse response of y to x with pseudo-inverse (MDL) order selection.
 
@@ -216,6 +295,10 @@ def impulse_response(
         objective normalises by the top band bin, to which it is very sensitive (on the Kirsch
         trials of the muscle models it moved K by up to 37 % between the Welch and IRF
         responses, where least squares moved it by at most 2 %).
+    max_memory_bytes : float, optional
+        Memory budget of the IRF's matrices (:func:`irf_memory_bytes`); default
+        :data:`IRF_MEMORY_FRACTION` of the machine's available memory (no limit when that is
+        unknown). More lags than fit are refused with the largest count that fits.
 
     Returns
     -------
@@ -224,7 +307,8 @@ def impulse_response(
     Raises
     ------
     SysIdInputError
-        Bad signals or settings, more lags than a quarter of the record.
+        Bad signals or settings, more lags than a quarter of the record or than fit in the
+        memory budget.
 
     Examples
     --------
@@ -256,6 +340,7 @@ def impulse_response(
     m = neg + pos + 1
     if 4 * m > n:
         raise SysIdInputError(f"lags: {m} lags need a record of at least {4 * m} samples, got {n}")
+    _check_memory(m, n, max_memory_bytes)
     xd, yd = xa - xa.mean(), ya - ya.mean()
     nfft = 1 << int(np.ceil(np.log2(2 * n)))
     X, Y = np.fft.rfft(xd, nfft), np.fft.rfft(yd, nfft)
@@ -318,7 +403,7 @@ def impulse_response(
         "order": k,
         "order_rule": order_rule,
         "noise_variance": noise_var,
-        "bounds": "z * sd, cov(h dt) = V_k / N sum_kept v v' / lambda (white output noise)",
+        "bounds": BOUNDS_NOTE,
         "level": float(level),
         "band_rule": band_rule,
         "fit_objective": f"{objective} on the IRF's frequency response",

@@ -103,7 +103,8 @@ def test_sysid_outputs(recording_no_time, tmp_path):
     fit = json.loads((tmp_path / "fit.json").read_text())
     assert fit["stiffness_N_per_m"] == pytest.approx(4460.0, rel=1e-3)
     assert fit["damping_Ns_per_m"] == pytest.approx(8.9, rel=2e-3)
-    for key in ("stiffness_N_per_m_stderr", "damping_Ns_per_m_stderr", "vaf", "band_hz",
+    for key in ("stiffness_N_per_m_stderr_nominal", "damping_Ns_per_m_stderr_nominal", "vaf",
+                "band_hz",
                 "n_segments", "settings"):  # fmt: skip
         assert key in fit
     assert fit["n_segments"] == 7
@@ -113,7 +114,9 @@ def test_sysid_outputs(recording_no_time, tmp_path):
     assert k_lo < fit["stiffness_N_per_m"] < k_hi and b_lo < fit["damping_Ns_per_m"] < b_hi
     assert "jackknife" in fit["intervals"]["method"] and fit["intervals"]["level"] == 0.95
     s = fit["settings"]
-    assert s["band_rule"] == "reference" and s["objective"] == "reference"
+    # issue 24: least squares on the coherent bins with the mean removed, for a user's recording
+    assert s["band_rule"] == "reference" and s["objective"] == "least-squares"
+    assert s["detrend"] == "mean" and s["fit_bins"] == "coherent" and s["delay"] == "estimate"
     assert s["welch"]["nperseg"] == 455 and "versions" in s
     assert (tmp_path / "bode.png").stat().st_size > 10_000
 
@@ -129,7 +132,7 @@ def test_sysid_options_time_column_mm_mass_paper(recording, tmp_path):
                "--out", tmp_path / "o"])  # fmt: skip
     assert res.exit_code == 0, res.output
     fit = json.loads((tmp_path / "o" / "fit.json").read_text())
-    assert "mass_kg" in fit and "mass_kg_stderr" in fit
+    assert "mass_kg" in fit and "mass_kg_stderr_nominal" in fit
     assert fit["settings"]["band_rule"] == "paper"
     assert fit["settings"]["objective"] == "least-squares"
     assert fit["settings"]["fs_hz"] == pytest.approx(2047 / (2048 / 333))
@@ -305,7 +308,7 @@ def test_sysid_default_segment_is_capped(tmp_path):
     rng = np.random.default_rng(3)
     rows = {}
     for n in (40_000, 80_000):
-        x = rng.standard_normal(n)
+        x = 1e-3 * rng.standard_normal(n)  # 1 mm rms: a length perturbation in m
         rec = _write(tmp_path, f"r{n}.csv", pd.DataFrame({"length_m": x, "force_N": 2.0 * x}))
         res = run(["sysid", rec, "--input", "length_m", "--output", "force_N", "--fs", 1000,
                    "--out", tmp_path / f"o{n}"])  # fmt: skip

@@ -225,7 +225,7 @@ def test_mass_fit_recovers_k_b_m(ws, objective):
     assert f.mass_stderr_kg > 0
     assert a.vaf_time > 0.9999
     d = a.to_dict()
-    assert "mass_kg" in d and "mass_kg_stderr" in d
+    assert "mass_kg" in d and "mass_kg_stderr_nominal" in d and "mass_kg_stderr" not in d
 
 
 def test_fig4_example(ws):
@@ -624,13 +624,22 @@ def test_impulse_response_bad_input():
 
 def _ramp_ensemble(n_real=100, n=1000, fs=1000.0, noise=0.05, seed=4):
     """Realisations of a 9 mm/s ramp with a small 30 Hz perturbation; K rises linearly from
-    2000 to 6000 N/m along the ramp, B = 10 N s/m; the mean force follows the ramp."""
+    2000 to 6000 N/m along the ramp, B = 10 N s/m; the mean force follows the ramp.
+
+    The perturbation is built in the frequency domain (2nd-order Butterworth magnitude, random
+    phases) so that its derivative is exact (``j omega`` bin by bin): built with
+    ``numpy.gradient``, as it was, the truth carried that differentiator's bias (issue 24)."""
+    from tests._sysid_truth import butterworth_input
+
     rng = np.random.default_rng(seed)
     t = np.arange(n) / fs
-    p = signal.lfilter(*pt.butterworth_lowpass(30.0, fs), rng.standard_normal((n_real, n)),
-                       axis=1)  # fmt: skip
-    p *= 0.5e-3 / p.std()
-    pdot = np.gradient(p, 1.0 / fs, axis=1, edge_order=2)
+    spectra = [butterworth_input(n, fs, 30.0, 0.5e-3, seed=seed * 1000 + r)
+               for r in range(n_real)]  # fmt: skip
+    w = 2j * np.pi * spectra[0][1]
+    if n % 2 == 0:
+        w[-1] = 0.0
+    p = np.array([np.fft.irfft(X, n) for X, _ in spectra])
+    pdot = np.array([np.fft.irfft(w * X, n) for X, _ in spectra])
     ramp = 0.009 * t
     K = 2000.0 + 4000.0 * t / t[-1]
     y = 5.0 + 2000.0 * ramp + K * p + 10.0 * pdot

@@ -17,11 +17,43 @@ OUTPUT_SCALE_TO_N = {"N": 1.0, "mN": 1e-3}
 #: largest relative difference allowed between --fs and the rate of the time column
 FS_RTOL = 1e-6
 
+#: default largest rms of the input perturbation (mean removed), in m: 20 mm rms is beyond
+#: any muscle or joint length perturbation (the Kirsch protocol's largest is 1.6 mm; tendon and
+#: whole-muscle experiments use up to ~10 mm), while a millimetre recording read as metres has
+#: an rms of its millimetre value (a 0.05 mm perturbation reads 0.05 "m")
+MAX_INPUT_RMS_M = 0.02
+#: below this rms (m) the input is warned about as likely already in m when --input-unit mm:
+#: 0.1 um is below any length perturbation of a muscle or a joint
+MIN_INPUT_RMS_M = 1e-7
+
 
 def _fail(ctx: click.Context, message: str) -> NoReturn:
     click.echo(f"Error: {message}", err=True)
     ctx.exit(2)
     raise AssertionError  # pragma: no cover
+
+
+def _check_input_magnitude(ctx, x_m, input_unit, option_value, column) -> str | None:
+    """Refuse an input whose perturbation cannot be a length in the given unit; return a
+    warning for one that is implausibly small."""
+    import numpy as np
+
+    rms = float(np.std(x_m))
+    if rms > option_value:
+        hint = "; the column is likely in mm: give --input-unit mm" if input_unit == "m" else ""
+        _fail(
+            ctx,
+            f"--input: column {column!r} has an rms perturbation of {rms:.4g} m (mean removed, "
+            f"read as {input_unit}), more than any muscle or joint length perturbation "
+            f"(--max-input-rms-m {option_value:g} m){hint}; or raise --max-input-rms-m",
+        )
+    if input_unit == "mm" and rms < MIN_INPUT_RMS_M:
+        return (
+            f"--input: column {column!r} has an rms perturbation of {rms:.3g} m with "
+            f"--input-unit mm, below {MIN_INPUT_RMS_M:g} m: is the column already in metres "
+            "(then drop --input-unit mm, K and B are 1000 times too large)?"
+        )
+    return None
 
 
 def _columns(f):
@@ -95,9 +127,48 @@ def _rate_and_units(f):
 )
 @click.option(
     "--objective",
-    type=click.Choice(["reference", "least-squares"]),
-    default=None,
-    help="Fit objective (default: reference for --method welch, least-squares for irf).",
+    type=click.Choice(["least-squares", "reference"]),
+    default="least-squares",
+    show_default=True,
+    help="Fit objective: least squares on the complex response, or the reference's quartic "
+    "normalised by the top band bin (Kirsch parity; on a mass-dominated system it gave K "
+    "3.3 times the truth).",
+)
+@click.option(
+    "--detrend",
+    type=click.Choice(["mean", "linear", "none"]),
+    default="mean",
+    show_default=True,
+    help="Removed from x, y (and a velocity column) over the record and from each Welch "
+    "segment: mean (an absolute length's offset), linear (also a drift), none (the "
+    "reference's; an offset then biases K and B). Written to fit.json (diagnostics.detrend).",
+)
+@click.option(
+    "--fit-bins",
+    type=click.Choice(["coherent", "band"]),
+    default="coherent",
+    show_default=True,
+    help="Fit only the band bins whose coherence^2 reaches --threshold (coherent), or every "
+    "band bin (band, the reference's).",
+)
+@click.option(
+    "--delay",
+    type=click.Choice(["estimate", "none"]),
+    default="estimate",
+    show_default=True,
+    help="estimate: also fit (K + B s (+ M s^2)) exp(-s tau) and keep it when the F-test of "
+    "the delay has p < 1e-6 (a sensor or filter delay otherwise lowers B); the delay is "
+    "printed and written to fit.json. none: no delay. Welch method only.",
+)
+@click.option(
+    "--max-input-rms-m",
+    type=float,
+    default=MAX_INPUT_RMS_M,
+    show_default=True,
+    help="Largest rms of the input perturbation in m (mean removed) taken as a length; "
+    "more is refused (exit 2) as a likely unit error: a recording in mm read as m has a "
+    "1000 times too small K (give --input-unit mm). With --input-unit mm an rms below "
+    "1e-7 m is warned about (likely already in m).",
 )
 @click.option(
     "--offset-index",
@@ -127,7 +198,10 @@ def _rate_and_units(f):
     "--irf-lags",
     type=int,
     default=None,
-    help="IRF lags each side in samples (default 50 ms); only with --method irf.",
+    help="IRF lags each side in samples (default 50 ms); only with --method irf. At most a "
+    "quarter of the record, and as many as the IRF's matrices fit in half the machine's "
+    "available memory (32 bytes x lags^2 + 24 bytes x lags x bins); more is refused with "
+    "the maximum.",
 )
 @click.option(
     "--out",
@@ -153,7 +227,11 @@ def command(
     hi_hz: float | None,
     threshold: float,
     model: str,
-    objective: str | None,
+    objective: str,
+    detrend: str,
+    fit_bins: str,
+    delay: str,
+    max_input_rms_m: float,
     offset_index: int,
     nperseg: int | None,
     noverlap: int | None,
@@ -164,7 +242,13 @@ def command(
 ) -> None:
     """Frequency response (H1, coherence, confidence bounds), spring-damper fit and VAF of
     RECORDING.csv: writes frf.csv, fit.json and bode.png to --out (--method irf: irf.csv,
-    fit.json and irf.png)."""
+    fit.json and irf.png).
+
+    Defaults are for a real recording (sysid.analyse_recording): the mean is removed, the
+    fit is least squares on the coherent band bins, a delay is estimated, clipping (at least
+    0.1 % of a column's samples at its extreme in 2 or more runs) and a non-stationary input
+    (intervals withheld) are warned about. The Kirsch reference's analysis is --detrend none
+    --objective reference --fit-bins band --delay none."""
     import numpy as np
     import pandas as pd
 
@@ -222,10 +306,13 @@ def command(
                 fs_source = f"--fs (agrees with time column {tcol!r}, {fs_t!r} Hz)"
         x = column(input_col, "--input") * INPUT_SCALE_TO_M[input_unit]
         y = column(output_col, "--output") * OUTPUT_SCALE_TO_N[output_unit]
+        if not (math.isfinite(max_input_rms_m) and max_input_rms_m > 0):
+            _fail(ctx, f"--max-input-rms-m: got {max_input_rms_m!r}, must be a number > 0 m")
+        unit_warning = _check_input_magnitude(ctx, x, input_unit, max_input_rms_m, input_col)
         if velocity_col is not None:
             xdot = column(velocity_col, "--velocity-col") * INPUT_SCALE_TO_M[input_unit]
         else:
-            xdot = perturbations.spectral_derivative(x, fs, variant=derivative)
+            xdot = perturbations.spectral_derivative(x - x.mean(), fs, variant=derivative)
         welch = {
             k: v
             for k, v in (("nperseg", nperseg), ("noverlap", noverlap), ("nfft", nfft))
@@ -234,26 +321,21 @@ def command(
         if irf_lags is not None and method != "irf":
             _fail(ctx, "--irf-lags: only with --method irf")
         if method == "irf":
+            from sysid.diagnostics import detrend_record
+
             irf = sysid.impulse_response(
-                x, y, fs, lags=irf_lags, lo_hz=lo_hz, model=model,
+                detrend_record(x, detrend, fs)[0], detrend_record(y, detrend, fs)[0], fs,
+                lags=irf_lags, lo_hz=lo_hz, model=model,
                 band_hz=None if hi_hz is None else (lo_hz, hi_hz),
-                objective=objective or "least-squares",
+                objective=objective,
             )  # fmt: skip
-        result = sysid.analyse(
-            x,
-            y,
-            xdot,
-            fs,
-            hi_hz,
-            lo_hz=lo_hz,
-            band_rule=band_rule,
-            threshold=threshold,
-            objective=objective or "reference",
-            model=model,
-            reference_index=None if offset_index < 0 else offset_index,
-            intervals=True,
-            **welch,
-        )
+        result = sysid.analyse_recording(
+            x, y, fs, hi_hz, xdot=xdot, lo_hz=lo_hz, band_rule=band_rule, threshold=threshold,
+            objective=objective, model=model, detrend=detrend, fit_bins=fit_bins,
+            delay=delay if method == "welch" else "none",
+            reference_index=None if offset_index < 0 else offset_index, intervals=True,
+            x_name=f"column {input_col!r}", y_name=f"column {output_col!r}", **welch,
+        )  # fmt: skip
     except (sysid.SysIdInputError, perturbations.PerturbationInputError) as exc:
         _fail(ctx, str(exc))
 
@@ -263,9 +345,12 @@ def command(
     except OSError as exc:
         _fail(ctx, f"--out: cannot create directory {out_dir!r} ({exc.strerror})")
 
+    warnings = ([unit_warning] if unit_warning else []) + list(result.warnings)
     if method == "irf":
+        clip = [c["warning"] for c in result.diagnostics.get("clipping", [])]
         _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_unit,
-                   output_unit, hi_hz, result.band.input_bandwidth_hz)  # fmt: skip
+                   output_unit, hi_hz, result.band.input_bandwidth_hz,
+                   ([unit_warning] if unit_warning else []) + clip)  # fmt: skip
         return
 
     table = result.to_dataframe()
@@ -292,9 +377,11 @@ def command(
         fs_source=fs_source,
         velocity=f"column {velocity_col!r}" if velocity_col else f"spectral ({derivative})",
         derivative=None if velocity_col else derivative,
+        max_input_rms_m=max_input_rms_m,
         python=platform.python_version(),
         argv=sys.argv[1:],
     )
+    summary["warnings"] = warnings
     _atomic_write_text(out / "fit.json", json_text(summary))
 
     import matplotlib
@@ -323,24 +410,35 @@ def command(
             "keeps the band where the input has power",
             err=True,
         )
+    for w in warnings:
+        click.echo(f"Warning: {w}", err=True)
     if result.ok:
+        d = result.diagnostics.get("delay", {})
+        if result.fit.delay_s is not None:
+            tau = f", delay {result.fit.delay_s * 1e3:.4g} ms (in the fit)"
+        elif d.get("estimated"):
+            tau = f", delay {d['delay_s'] * 1e3:.3g} ms (not significant, not in the fit)"
+        else:
+            tau = ""
+        mass = "" if result.fit.mass_kg is None else f", M = {result.fit.mass_kg:.6g} kg"
         click.echo(
-            f"K = {result.stiffness_N_per_m:.6g} N/m, B = {result.damping_Ns_per_m:.6g} N s/m, "
-            f"VAF = {result.vaf_time:.4f}, band {band.lo_hz:.3f}-{band.hi_hz:.3f} Hz ({limit})"
-            f"; wrote {out}"
+            f"K = {result.stiffness_N_per_m:.6g} N/m, B = {result.damping_Ns_per_m:.6g} N s/m"
+            f"{mass}{tau}, VAF = {result.vaf_time:.4f}, band {band.lo_hz:.3f}-{band.hi_hz:.3f} "
+            f"Hz ({limit}); wrote {out}"
         )
     else:
         click.echo(f"Warning: no fit ({result.reason}; {limit}); wrote {out}", err=True)
 
 
 def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_unit,
-               output_unit, hi_hz, input_bandwidth_hz) -> None:  # fmt: skip
+               output_unit, hi_hz, input_bandwidth_hz, warnings) -> None:  # fmt: skip
     """irf.csv, fit.json and irf.png of `sysid --method irf`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    import sysid.irf
     from vexatlab._io import atomic_write_bytes, atomic_write_text, json_text
 
     atomic_write_text(out / "irf.csv", irf.to_dataframe().to_csv(index=False, float_format="%.10g"))
@@ -361,6 +459,8 @@ def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_
         input_bandwidth_hz=input_bandwidth_hz,
         irf_order=irf.order,
         irf_n_lags=int(irf.irf.size),
+        irf_bounds=sysid.irf.BOUNDS_NOTE,
+        warnings=list(warnings),
         settings=dict(
             irf.settings,
             recording=str(path),
@@ -382,6 +482,8 @@ def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_
     fig.savefig(buf, format="png", dpi=150)
     plt.close(fig)
     atomic_write_bytes(out / "irf.png", buf.getvalue())
+    for w in warnings:
+        click.echo(f"Warning: {w}", err=True)
     if fit is not None:
         click.echo(
             f"IRF: K = {fit.stiffness_N_per_m:.6g} N/m, B = {fit.damping_Ns_per_m:.6g} N s/m, "
@@ -409,7 +511,9 @@ def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_
 @click.option(
     "--velocity-col",
     default=None,
-    help="Column of dx/dt in input-unit/s (default: central differences per realisation).",
+    help="Column of dx/dt in input-unit/s (default: the spectral derivative of each "
+    "realisation, exact below Nyquist away from the record's first and last ~10 samples; "
+    "central differences biased B by +6.7 % for a 40 Hz perturbation at 1 kHz).",
 )
 @click.option(
     "--window-s",

@@ -6,6 +6,17 @@ Run::
     python benchmarks/sysid_accuracy.py coverage    # 95 % interval coverage, 200 draws
     python benchmarks/sysid_accuracy.py irf STUDY   # IRF vs Welch K, B on a study's traces
                                                     # (STUDY: vexatlab study kirsch1994 --out)
+    python benchmarks/sysid_accuracy.py user        # issue 24: the user path's interval
+                                                    # coverage and nominal standard errors
+    python benchmarks/sysid_accuracy.py irf-coverage  # pointwise coverage of the IRF bounds
+    python benchmarks/sysid_accuracy.py sweep       # jackknife on a swept sine
+    python benchmarks/sysid_accuracy.py mass-grid   # wrong mass fits, old vs new defaults
+
+The issue-24 measurements use the closed-form recordings of ``tests/_sysid_truth.py``
+(``y = K x + B xdot (+ M xddot)`` built bin by bin in the frequency domain). "old" is what
+`vexatlab sysid` ran before issue 24 (``sysid.analyse``'s reference defaults: no detrending,
+the reference objective, every band bin, y[99] subtracted), "new" its defaults now
+(``sysid.analyse_recording``).
 """
 
 from __future__ import annotations
@@ -20,6 +31,9 @@ from scipy import signal
 
 import perturbations
 import sysid
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests._sysid_truth import butterworth_input, record  # noqa: E402
 
 FS = 333.0
 K, B = 3712.0, 13.7
@@ -143,6 +157,137 @@ def irf(study: str) -> None:
         )
 
 
+def _old(r: dict, model: str = "spring-damper", intervals: bool = True):
+    """`vexatlab sysid`'s analysis before issue 24."""
+    return sysid.analyse(r["x_m"], r["y_N"], r["xdot_m_per_s"], 1000.0, None, model=model,
+                         intervals=intervals)  # fmt: skip
+
+
+def _new(r: dict, model: str = "spring-damper", intervals: bool = True):
+    """`vexatlab sysid`'s analysis now."""
+    return sysid.analyse_recording(r["x_m"], r["y_N"], 1000.0, model=model, intervals=intervals)
+
+
+def user(n_draws: int = 100) -> None:
+    """Coverage of the true K, B by the 95 % jackknife interval and by +-1.96 nominal standard
+    errors, old and new defaults; K 3000 N/m, B 20 N s/m, 1 mm rms Butterworth-2 input
+    (cut-off 15 / 40 Hz), 8192 samples at 1 kHz, 20 % white output noise."""
+    for cutoff in (15.0, 40.0):
+        for name, run in (("old", _old), ("new", _new)):
+            ci, nom, est = [], [], []
+            for seed in range(n_draws):
+                r = record(K_U, B_U, cutoff_hz=cutoff, noise_rel=0.2, seed=seed)
+                a = run(r)
+                f = a.fit
+                p = np.array([f.stiffness_N_per_m, f.damping_Ns_per_m])
+                se = np.array([f.stiffness_stderr_N_per_m, f.damping_stderr_Ns_per_m])
+                nom.append(np.abs(p - [K_U, B_U]) <= 1.96 * se)
+                est.append(p)
+                if a.intervals is not None:
+                    (k0, k1), (b0, b1) = (
+                        a.intervals.stiffness_ci_N_per_m,
+                        a.intervals.damping_ci_Ns_per_m,
+                    )
+                    ci.append((k0 <= K_U <= k1, b0 <= B_U <= b1))
+            e = np.asarray(est)
+            print(
+                f"{name} {cutoff:4.0f} Hz: jackknife coverage K {100 * np.mean(ci, 0)[0]:.1f} %, "
+                f"B {100 * np.mean(ci, 0)[1]:.1f} % ({len(ci)} intervals); nominal +-1.96 se K "
+                f"{100 * np.mean(nom, 0)[0]:.1f} %, B {100 * np.mean(nom, 0)[1]:.1f} %; bias K "
+                f"{100 * (e[:, 0].mean() / K_U - 1):+.2f} %, "
+                f"B {100 * (e[:, 1].mean() / B_U - 1):+.2f} %"
+            )
+
+
+def irf_coverage(n_draws: int = 40) -> None:
+    """Fraction of lags whose true IRF lies inside the 95 % bounds (automatic MDL order and the
+    full order): a known FIR system (a damped 25 Hz oscillation over 30 ms) driven by
+    Butterworth-2 noise (cut-off 60 / 150 Hz) at 1 kHz, 10 % white output noise, 8192 samples,
+    lags +-50 ms."""
+    fs, n = 1000.0, 8192
+    lag = np.arange(-50, 51)
+    h = np.where(
+        lag >= 0, np.exp(-np.clip(lag, 0, None) / 8.0) * np.cos(2 * np.pi * 25 * lag / fs), 0.0
+    )
+    h = h * 1000.0  # N/(m s)
+    for cutoff in (60.0, 150.0):
+        for order in (None, "full"):
+            cov = []
+            for seed in range(n_draws):
+                X, f = butterworth_input(n, fs, cutoff, 1e-3, seed=seed)
+                x = np.fft.irfft(X, n)
+                y = np.convolve(x, h)[50 : 50 + n] / fs  # y(t) = dt sum h(tau) x(t - tau)
+                y = y + 0.1 * np.std(y) * np.random.default_rng(seed + 999).standard_normal(n)
+                r = sysid.impulse_response(x, y, fs, lags=50, order=101 if order else None)
+                cov.append(np.mean((r.lower <= h) & (h <= r.upper)))
+            print(f"cut-off {cutoff:5.0f} Hz, order {order or 'MDL'}: pointwise coverage "
+                  f"{np.mean(cov):.3f} (draws {np.min(cov):.2f}-{np.max(cov):.2f})")  # fmt: skip
+
+
+def sweep(n_draws: int = 40) -> None:
+    """A 2-60 Hz linear sweep (1 mm, 8192 samples at 1 kHz), 5 % output noise: the realised
+    scatter of K over noise draws against the jackknife's half-width (old: reference
+    objective; new: withheld when the input is not stationary)."""
+    fs, n = 1000.0, 8192
+    t = np.arange(n) / fs
+    ph = 2 * np.pi * (2.0 * t + 58.0 * t**2 / (2 * t[-1]))
+    x = 1e-3 * np.sin(ph)
+    v = 1e-3 * np.cos(ph) * 2 * np.pi * (2.0 + 58.0 * t / t[-1])
+    y0 = K_U * x + B_U * v
+    for name in ("old", "new"):
+        ks, half, withheld = [], [], 0
+        for seed in range(n_draws):
+            y = y0 + 0.05 * np.std(y0) * np.random.default_rng(seed).standard_normal(n)
+            r = {"x_m": x, "y_N": y, "xdot_m_per_s": v}
+            a = _old(r) if name == "old" else _new(r)
+            ks.append(a.fit.stiffness_N_per_m)
+            if a.intervals is None:
+                withheld += 1
+            else:
+                lo, hi = a.intervals.stiffness_ci_N_per_m
+                half.append((hi - lo) / 2)
+        hw = f"median half-width {100 * np.median(half) / K_U:.1f} % of K" if half else "none"
+        print(f"{name}: K scatter (sd) {100 * np.std(ks) / K_U:.2f} % of K, bias "
+              f"{100 * (np.mean(ks) / K_U - 1):+.2f} %; interval {hw}; withheld "
+              f"{withheld} of {n_draws}")  # fmt: skip
+
+
+def mass_grid(n_seeds: int = 5) -> None:
+    """18 systems (K 200 / 1000 / 5000 N/m, B 2 / 20 N s/m, M 0.01 / 0.05 / 0.1 kg... see
+    below), noise-free and 5 % noise, Butterworth-2 inputs to 60 / 150 Hz, 4096 samples at
+    1 kHz, the spring-damper-mass model: fits with K, B or M more than 10 % off, and how many
+    of them came with a warning or without an interval."""
+    systems = [(k, b, m) for k in (200.0, 1000.0, 5000.0) for b in (2.0, 20.0)
+               for m in (0.01, 0.05, 0.1)]  # fmt: skip
+    for name in ("old", "new"):
+        n = wrong = silent = failed = 0
+        for K0, B0, M0 in systems:
+            for cutoff in (60.0, 150.0):
+                for seed in range(n_seeds):
+                    for noise in (0.0, 0.05):
+                        r = record(K0, B0, M0, n=4096, cutoff_hz=cutoff, noise_rel=noise,
+                                   seed=seed)  # fmt: skip
+                        n += 1
+                        try:
+                            a = (_old if name == "old" else _new)(r, "spring-damper-mass")
+                        except np.linalg.LinAlgError:
+                            failed += 1
+                            continue
+                        f = a.fit
+                        if f is None:
+                            continue
+                        err = np.abs(np.array([f.stiffness_N_per_m / K0, f.damping_Ns_per_m / B0,
+                                               f.mass_kg / M0]) - 1)  # fmt: skip
+                        if np.any(err > 0.1):
+                            wrong += 1
+                            silent += not a.warnings
+        print(f"{name}: {n} fits, {wrong} with K, B or M > 10 % off ({silent} silent), "
+              f"{failed} stopped by LinAlgError")  # fmt: skip
+
+
+K_U, B_U = 3000.0, 20.0
+
+
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "band"
     if what == "band":
@@ -151,5 +296,10 @@ if __name__ == "__main__":
         coverage()
     elif what == "irf":
         irf(sys.argv[2])
+    elif what in ("user", "irf-coverage", "sweep", "mass-grid"):
+        {"user": user, "irf-coverage": irf_coverage, "sweep": sweep, "mass-grid": mass_grid}[what]()
     else:
-        raise SystemExit(f"unknown measurement {what!r}: band, coverage or irf STUDY")
+        raise SystemExit(
+            f"unknown measurement {what!r}: band, coverage, irf STUDY, user, irf-coverage, "
+            "sweep or mass-grid"
+        )

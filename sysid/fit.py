@@ -22,7 +22,8 @@ Objectives
 For the mass model the start is the linear least-squares solution for (K, B, M) and the
 mass is scaled by its starting magnitude.
 
-Standard errors are ``sqrt(diag(s^2 (J^T J)^-1))`` with ``J`` the Jacobian of the unsquared
+Standard errors (written to ``fit.json`` as ``*_stderr_nominal``, :data:`STDERR_NOTE`) are
+``sqrt(diag(s^2 (J^T J)^-1))`` with ``J`` the Jacobian of the unsquared
 residual vector (``[e_g, e_phi]`` for "reference", ``[Re, Im]`` for "least-squares") at the
 solution and ``s^2 = sum e^2 / (2 n - p)``. (The Jacobian of the reference's squared residual
 vanishes at a perfect fit and gives no usable covariance.) Band bins are correlated through
@@ -56,8 +57,8 @@ OBJECTIVES = ("reference", "least-squares")
 STDERR_NOTE = (
     "nominal: sqrt(diag(s^2 (J'J)^-1)) at the solution, treating the band bins as independent; "
     "Welch bins are correlated through the window, and over noise draws +-1.96 of these covered "
-    "the true K, B only 42-91 % of the time (benchmarks/sysid_accuracy.py coverage); use the "
-    "*_ci95 intervals"
+    "the true K, B only 58-85 % of the time (benchmarks/sysid_accuracy.py user; 42-91 % in "
+    "issue 24); use the *_ci95 intervals"
 )
 
 #: the delay of :func:`fit_delayed` is searched in [-DELAY_MAX_CYCLES / f_hi, +DELAY_MAX_CYCLES /
@@ -166,6 +167,8 @@ class ImpedanceFit:
         ``K + B s`` (spring-damper) or ``K + B s + M s^2`` (with mass): an improper transfer
         function (numerator order above the denominator's), which python-control evaluates
         and combines but cannot simulate on its own; in the unit of y per unit of x (N/m).
+        A fitted delay (``delay_s``) is not included (a pure delay is not rational: multiply by
+        ``control.pade(delay_s, n)`` for an approximation).
 
         Returns
         -------

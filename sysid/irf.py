@@ -52,9 +52,9 @@ from sysid.errors import SysIdInputError
 BOUNDS_NOTE = (
     "pointwise and nominal: h -+ z sd at each lag separately, cov(h dt) = V_k / N sum_kept "
     "v v' / lambda (white output noise, the bias of the discarded eigenvectors left out); with "
-    "the automatic (MDL) order the true IRF lay inside them at 81-92 % of the lags for a 95 % "
-    "level (benchmarks/sysid_accuracy.py irf-coverage), and the band of all lags together "
-    "covers far less: not a confidence band of the whole IRF"
+    "the automatic (MDL) order the true IRF lay inside the 95 % bounds at only 52-72 % of the "
+    "lags (0.945 with every eigenvector kept; benchmarks/sysid_accuracy.py irf-coverage), and "
+    "all lags at once far less often: not a confidence band of the whole IRF"
 )
 
 IRF_METHOD = (

@@ -34,6 +34,30 @@ from sysid.band import DEFAULT_POWER_FRACTION
 from sysid.diagnostics import clipping, detrend_record
 from sysid.result import Analysis, analyse
 
+#: a parameter whose 95 % interval is wider than this fraction of its value either side is
+#: reported as poorly determined (on the mass-model grid of benchmarks/sysid_accuracy.py
+#: every fit more than 10 % off the truth either had such an interval or a warning)
+WIDE_INTERVAL_FRACTION = 0.1
+
+
+def _wide_intervals(a: Analysis) -> str | None:
+    """The warning for parameters whose interval is wider than WIDE_INTERVAL_FRACTION."""
+    ci = a.intervals
+    if ci is None or a.fit is None:
+        return None
+    names = (("K", ci.stiffness_ci_N_per_m), ("B", ci.damping_ci_Ns_per_m), ("M", ci.mass_ci_kg))
+    wide = []
+    for (name, c), p in zip(names, a.fit.params, strict=False):
+        if c is not None and (c[1] - c[0]) / 2.0 > WIDE_INTERVAL_FRACTION * abs(p):
+            wide.append(f"{name} +-{100 * (c[1] - c[0]) / 2.0 / max(abs(p), 1e-300):.3g} %")
+    if not wide:
+        return None
+    return (
+        f"poorly determined on this band: 95 % intervals {', '.join(wide)} of the values "
+        f"(more than +-{100 * WIDE_INTERVAL_FRACTION:g} %); the band holds little information "
+        "on them (a mass model on a low band, a small K next to a large M omega^2, ...)"
+    )
+
 
 def _warnings(a: Analysis, clipped: list[dict[str, Any]]) -> tuple[str, ...]:
     """The findings of an analysis a user must see, in order of importance."""
@@ -54,6 +78,9 @@ def _warnings(a: Analysis, clipped: list[dict[str, Any]]) -> tuple[str, ...]:
         )
     if a.settings.get("intervals") and a.intervals is None and a.ok:
         out.append(f"confidence intervals unavailable: {a.intervals_reason}")
+    wide = _wide_intervals(a)
+    if wide:
+        out.append(wide)
     return tuple(out)
 
 

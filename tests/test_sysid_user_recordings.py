@@ -319,3 +319,30 @@ def test_irf_lags_capped_by_memory(tmp_path, monkeypatch):
     assert res.exit_code == 2 and fit is None
     assert "4001 lags" in res.stderr and "at most" in res.stderr and "GiB" in res.stderr
     assert "Traceback" not in res.output
+
+
+def test_ensemble_millimetres_read_as_metres_are_refused(tmp_path):
+    t, x, y = _ensemble(n_real=5, n=200)
+    n_real, n = x.shape
+    df = pd.DataFrame({"trial": np.repeat(np.arange(n_real), n), "time_s": np.tile(t, n_real),
+                       "x_mm": 1000.0 * x.ravel(), "y": y.ravel()})  # fmt: skip
+    df.to_csv(tmp_path / "ens.csv", index=False)
+    args = ["sysid-ensemble", str(tmp_path / "ens.csv"), "--input", "x_mm", "--output", "y",
+            "--realisation-col", "trial", "--out", str(tmp_path / "o")]  # fmt: skip
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 2 and "--input-unit mm" in res.stderr
+    assert not (tmp_path / "o" / "ensemble.json").exists()
+    assert CliRunner().invoke(main, [*args, "--input-unit", "mm"]).exit_code == 0
+
+
+def test_poorly_determined_mass_model_parameters_are_warned_about(tmp_path):
+    """A small K next to a large M omega^2 (K 200, B 2, M 0.1, 5 % noise): K came out 52 %
+    low, silently (mass grid of benchmarks/sysid_accuracy.py: 153 of 360 fits more than 10 %
+    off, all silent, before; 50 off, 1 without a warning, after)."""
+    r = record(200.0, 2.0, 0.1, n=4096, cutoff_hz=60.0, noise_rel=0.05, seed=1)
+    res, fit = _run(tmp_path, _cols(r), "--fit", "spring-damper-mass")
+    assert res.exit_code == 0, res.output
+    assert abs(fit["stiffness_N_per_m"] / 200.0 - 1) > 0.1  # the band cannot give K
+    lo, hi = fit["stiffness_ci95_N_per_m"]
+    assert (hi - lo) / 2 > 0.1 * abs(fit["stiffness_N_per_m"])
+    assert "poorly determined" in res.stderr and "K +-" in res.stderr

@@ -516,6 +516,15 @@ def _write_irf(ctx, irf, out, path, input_col, output_col, fs, fs_source, input_
     "central differences biased B by +6.7 % for a 40 Hz perturbation at 1 kHz).",
 )
 @click.option(
+    "--max-input-rms-m",
+    type=float,
+    default=MAX_INPUT_RMS_M,
+    show_default=True,
+    help="Largest rms of the input perturbation in m (deviation from the ensemble mean) "
+    "taken as a length; more is refused (exit 2) as a likely unit error (give "
+    "--input-unit mm).",
+)
+@click.option(
     "--window-s",
     type=float,
     default=0.0,
@@ -541,6 +550,7 @@ def ensemble_command(
     input_unit: str,
     output_unit: str,
     velocity_col: str | None,
+    max_input_rms_m: float,
     window_s: float,
     out_dir: str,
 ) -> None:
@@ -607,6 +617,13 @@ def ensemble_command(
             _fail(ctx, f"--window-s: got {window_s!r}, must be >= 0 s")
         x = stack(input_col) * INPUT_SCALE_TO_M[input_unit]
         y = stack(output_col) * OUTPUT_SCALE_TO_N[output_unit]
+        if not (math.isfinite(max_input_rms_m) and max_input_rms_m > 0):
+            _fail(ctx, f"--max-input-rms-m: got {max_input_rms_m!r}, must be a number > 0 m")
+        unit_warning = _check_input_magnitude(
+            ctx, (x - x.mean(axis=0)).ravel(), input_unit, max_input_rms_m, input_col
+        )
+        if unit_warning:
+            click.echo(f"Warning: {unit_warning}", err=True)
         v = None if velocity_col is None else stack(velocity_col) * INPUT_SCALE_TO_M[input_unit]
         result = sysid.ensemble_impedance(
             x, y, fs, xdot=v, window_samples=int(round(window_s * fs)), t0_s=t0

@@ -63,6 +63,12 @@ def _warnings(a: Analysis, clipped: list[dict[str, Any]]) -> tuple[str, ...]:
     """The findings of an analysis a user must see, in order of importance."""
     out = [c["warning"] for c in clipped]
     d = a.diagnostics.get("delay", {})
+    if d.get("significant") and not d.get("used_in_fit"):
+        out.append(
+            f"the phase residual is linear in frequency: a delay of {d['delay_s'] * 1e3:.3g} ms "
+            f"between input and output (F-test p = {d['p_value']:.2g}) is in K and B (to first "
+            "order B reads B - K tau); --delay estimate fits it"
+        )
     if d.get("used_in_fit"):
         w0 = d["fit_without_delay"]
         out.append(
@@ -135,8 +141,9 @@ def analyse_recording(
         Removed from the whole record and from each Welch segment.
     fit_bins : {"coherent", "band"}, default "coherent"
         Fit only the band bins with coherence^2 >= ``threshold``, or all.
-    delay : {"estimate", "none"}, default "estimate"
-        Estimate an input-output delay and keep it when significant.
+    delay : {"estimate", "test", "none"}, default "estimate"
+        Estimate an input-output delay and keep it when significant ("test": only report a
+        significant one, in a warning).
     reference_index : int or None, default None
         Sample of y subtracted first (the reference's 99); irrelevant once the mean is
         removed.

@@ -188,7 +188,7 @@ class Analysis:
 
 
 FIT_BINS = ("band", "coherent")
-DELAYS = ("none", "estimate")
+DELAYS = ("none", "estimate", "test")
 
 #: a delay is kept in the fit when the delay model lowers the residual significantly: an
 #: F-test of one extra parameter on 2 n residuals at this p-value (Welch bins are correlated,
@@ -214,6 +214,7 @@ def _choose_delay(frf: Any, idx: Any, fit: ImpedanceFit, model: str) -> tuple[Im
     p_val = float(stats.f.sf(F, 1, dof)) if np.isfinite(F) and F > 0 else 1.0
     used = p_val < DELAY_P_VALUE
     info = {
+        "significant": bool(used),
         "estimated": True,
         "delay_s": d.delay_s,
         "delay_stderr_s_nominal": d.initial["delay_stderr_s_nominal"],
@@ -341,10 +342,11 @@ def analyse(
     fit_bins : {"band", "coherent"}, default "band"
         "band": every bin of the band (the reference rule keeps interior bins below the
         threshold); "coherent": only the band bins with coherence^2 >= ``threshold``.
-    delay : {"none", "estimate"}, default "none"
+    delay : {"none", "estimate", "test"}, default "none"
         "estimate": also fit ``(K + j w B (- w^2 M)) exp(-j w tau)`` by least squares and
         keep it when it lowers the misfit significantly (F-test, p < ``DELAY_P_VALUE``);
-        reported in ``diagnostics["delay"]``.
+        "test": the same test, the delay-free fit kept; both reported in
+        ``diagnostics["delay"]``.
     stationarity_check : bool, default False
         Withhold the intervals (with the reason) when the input's power is not spread alike
         over the Welch segments (:func:`sysid.diagnostics.segment_stationarity`).
@@ -455,8 +457,12 @@ def analyse(
                             model=model)  # fmt: skip
     if not (np.isfinite(fit.stiffness_N_per_m) and np.isfinite(fit.damping_Ns_per_m)):
         return no_fit(f"fit failed: {fit.message}")
-    if delay == "estimate":
-        fit, diagnostics["delay"] = _choose_delay(frf, idx, fit, model)
+    if delay != "none":
+        chosen, diagnostics["delay"] = _choose_delay(frf, idx, fit, model)
+        if delay == "estimate":
+            fit = chosen
+        else:
+            diagnostics["delay"]["used_in_fit"] = False
     acc = None
     if model == "spring-damper-mass":
         acc = spectral_derivative(va, fs) if xddot is None else as_signal("xddot", xddot)

@@ -144,6 +144,8 @@ def test_negative_damping_is_warned_about_without_delay_estimation(tmp_path):
     assert res.exit_code == 0, res.output
     assert fit["damping_Ns_per_m"] < 0
     assert "negative damping" in res.stderr and "delay" in res.stderr
+    assert "linear in frequency" in res.stderr and fit["diagnostics"]["delay"]["significant"]
+    assert fit.get("delay_s") is None  # not in the fit
 
 
 def test_no_delay_is_not_reported_as_one():

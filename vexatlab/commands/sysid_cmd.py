@@ -158,7 +158,8 @@ def _rate_and_units(f):
     show_default=True,
     help="estimate: also fit (K + B s (+ M s^2)) exp(-s tau) and keep it when the F-test of "
     "the delay has p < 1e-6 (a sensor or filter delay otherwise lowers B); the delay is "
-    "printed and written to fit.json. none: no delay. Welch method only.",
+    "printed and written to fit.json. none: no delay in the fit (a significant one is still "
+    "warned about: its phase residual is linear in frequency). Welch method only.",
 )
 @click.option(
     "--max-input-rms-m",
@@ -245,9 +246,14 @@ def command(
     fit.json and irf.png).
 
     Defaults are for a real recording (sysid.analyse_recording): the mean is removed, the
-    fit is least squares on the coherent band bins, a delay is estimated, clipping (at least
-    0.1 % of a column's samples at its extreme in 2 or more runs) and a non-stationary input
-    (intervals withheld) are warned about. The Kirsch reference's analysis is --detrend none
+    fit is least squares on the coherent band bins, and a delay is estimated. Warned about
+    (stderr and fit.json "warnings"): clipping (at least 0.1 % of a column's samples within
+    1e-6 of its range from its maximum or minimum, in 2 or more runs); a non-stationary input
+    (median over band bins of mean(S^2) / mean(S)^2 across Welch segments above 2.6: about
+    1.75 for stationary noise, 3.5-10 for a sweep), whose jackknife intervals are withheld; a
+    delay kept in the fit; negative damping; a parameter whose 95 % interval is wider than
+    +-10 % of its value. Refused (exit 2): an input rms above --max-input-rms-m (20 mm: a
+    millimetre column read as metres). The Kirsch reference's analysis is --detrend none
     --objective reference --fit-bins band --delay none."""
     import numpy as np
     import pandas as pd
@@ -332,7 +338,7 @@ def command(
         result = sysid.analyse_recording(
             x, y, fs, hi_hz, xdot=xdot, lo_hz=lo_hz, band_rule=band_rule, threshold=threshold,
             objective=objective, model=model, detrend=detrend, fit_bins=fit_bins,
-            delay=delay if method == "welch" else "none",
+            delay=("estimate" if delay == "estimate" else "test") if method == "welch" else "none",
             reference_index=None if offset_index < 0 else offset_index, intervals=True,
             x_name=f"column {input_col!r}", y_name=f"column {output_col!r}", **welch,
         )  # fmt: skip

@@ -402,13 +402,32 @@ def _design(w: NDArray[np.float64], n_par: int) -> NDArray[np.float64]:
     return np.vstack([np.column_stack(dre), np.column_stack(dim)])
 
 
-def _delay_profile(
+def delay_profile(
     w: NDArray[np.float64], H: NDArray[np.complex128], taus: NDArray[np.float64], n_par: int
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Least-squares parameters and residual sums of squares of ``H exp(j omega tau)`` for
-    every ``tau`` (the model is linear in K, B, M once the delay is fixed).
+    """Least-squares fits of ``K + j w B (- w^2 M)`` to ``H exp(j w tau)`` for every delay.
 
-    Returns ``params`` of shape (len(taus), p) and ``rss`` of shape (len(taus),)."""
+    The model is linear in K, B, M once the delay is fixed, so each delay is one linear
+    least-squares solve (one pseudo-inverse shared by all).
+
+    Parameters
+    ----------
+    w : ndarray, shape (n,)
+        Angular frequencies in rad/s.
+    H : ndarray of complex, shape (n,)
+        Frequency response (unit of y / unit of x).
+    taus : ndarray, shape (T,)
+        Delays in s.
+    n_par : {2, 3}
+        2: spring-damper, 3: with a mass.
+
+    Returns
+    -------
+    params : ndarray, shape (T, n_par)
+        ``[K, B(, M)]`` per delay.
+    rss : ndarray, shape (T,)
+        Residual sum of squares of ``[Re; Im]`` per delay (unit of H squared).
+    """
     A = _design(w, n_par)
     pinv = np.linalg.pinv(A)
     Hr = H[None, :] * np.exp(1j * np.outer(taus, w))
@@ -450,17 +469,17 @@ def delay_search(
     Hc = np.asarray(H, dtype=complex)
     t_max = DELAY_MAX_CYCLES / float(np.max(freq_hz)) if max_delay_s is None else max_delay_s
     taus = np.linspace(-t_max, t_max, DELAY_GRID)
-    _, rss = _delay_profile(w, Hc, taus, n_par)
+    _, rss = delay_profile(w, Hc, taus, n_par)
     i = int(np.argmin(rss))
     lo, hi = taus[max(i - 1, 0)], taus[min(i + 1, taus.size - 1)]
     res = optimize.minimize_scalar(
-        lambda t: float(_delay_profile(w, Hc, np.array([t]), n_par)[1][0]),
+        lambda t: float(delay_profile(w, Hc, np.array([t]), n_par)[1][0]),
         bounds=(lo, hi),
         method="bounded",
         options={"xatol": 1e-4 * (taus[1] - taus[0])},
     )
     tau = float(res.x) if res.fun <= rss[i] else float(taus[i])
-    P, r = _delay_profile(w, Hc, np.array([tau]), n_par)
+    P, r = delay_profile(w, Hc, np.array([tau]), n_par)
     return tau, P[0], float(r[0])
 
 

@@ -22,7 +22,15 @@ from sysid.band import (
 )
 from sysid.diagnostics import DETRENDS, WELCH_DETREND, detrend_record, segment_stationarity
 from sysid.errors import SysIdInputError
-from sysid.fit import MODELS, OBJECTIVES, STDERR_NOTE, ImpedanceFit, fit_delayed, fit_spring_damper
+from sysid.fit import (
+    MODELS,
+    OBJECTIVES,
+    STDERR_NOTE,
+    ImpedanceFit,
+    delay_profile,
+    fit_delayed,
+    fit_spring_damper,
+)
 from sysid.frf import FrequencyResponse, frequency_response, unit_slug
 from sysid.intervals import INTERVAL_METHOD, ParameterIntervals, fit_intervals
 from sysid.vaf import vaf, vaf_gain, vaf_phase
@@ -206,8 +214,10 @@ def _choose_delay(frf: Any, idx: Any, fit: ImpedanceFit, model: str) -> tuple[Im
     if idx.size < n_par + 2:
         return fit, {"estimated": False, "reason": f"{idx.size} bins: too few for a delay"}
     d = fit_delayed(frf, idx, model)
-    # both misfits on the same scale: complex least-squares residuals
-    rss0 = float(np.sum(np.abs(fit.response(f) - H) ** 2))
+    # both misfits on the same scale: complex least-squares residuals, the delay-free one of
+    # the least-squares fit whatever the objective (a reference-objective fit's larger complex
+    # residual would otherwise count as evidence for a delay)
+    rss0 = float(delay_profile(2.0 * np.pi * f, H, np.zeros(1), n_par)[1][0])
     rss1 = float(np.sum(np.abs(d.response(f) - H) ** 2))
     dof = max(2 * idx.size - n_par - 1, 1)
     F = (rss0 - rss1) / max(rss1 / dof, np.finfo(float).tiny * max(rss0, 1.0))

@@ -211,8 +211,9 @@ def max_irf_lags(n_freq: int, budget_bytes: float) -> int:
     return m
 
 
-def _check_memory(m: int, n: int, max_memory_bytes: float | None) -> None:
+def _check_memory(neg: int, pos: int, n: int, max_memory_bytes: float | None) -> None:
     """Refuse lag counts whose matrices would not fit the memory budget."""
+    m = neg + pos + 1
     from sysid.frf import DEFAULT_MAX_NPERSEG, matlab_welch_defaults
 
     nfft = max(256, 1 << int(np.ceil(np.log2(min(matlab_welch_defaults(n)["nperseg"],
@@ -230,8 +231,9 @@ def _check_memory(m: int, n: int, max_memory_bytes: float | None) -> None:
     if need > budget:
         m_max = max_irf_lags(n_freq, budget)
         raise SysIdInputError(
-            f"lags: {m} lags in all need about {need / 2**30:.3g} GiB for the IRF's matrices "
-            f"(32 bytes x lags^2 + 24 bytes x lags x {n_freq} bins), more than the "
+            f"lags: {neg} negative and {pos} positive ({m} lags in all) need about "
+            f"{need / 2**30:.3g} GiB for the IRF's matrices (32 bytes x lags^2 + 24 bytes x "
+            f"lags x {n_freq} bins), more than the "
             f"{budget / 2**30:.3g} GiB allowed ({source}); at most {m_max} lags in all "
             f"({(m_max - 1) // 2} each side)"
         )
@@ -340,7 +342,7 @@ def impulse_response(
     m = neg + pos + 1
     if 4 * m > n:
         raise SysIdInputError(f"lags: {m} lags need a record of at least {4 * m} samples, got {n}")
-    _check_memory(m, n, max_memory_bytes)
+    _check_memory(neg, pos, n, max_memory_bytes)
     xd, yd = xa - xa.mean(), ya - ya.mean()
     nfft = 1 << int(np.ceil(np.log2(2 * n)))
     X, Y = np.fft.rfft(xd, nfft), np.fft.rfft(yd, nfft)

@@ -319,7 +319,8 @@ def test_irf_lags_capped_by_memory(tmp_path, monkeypatch):
     monkeypatch.setattr(sysid.irf, "available_memory_bytes", lambda: int(need))  # half fits
     res, fit = _run(tmp_path, _cols(r), "--method", "irf", "--irf-lags", 2000)
     assert res.exit_code == 2 and fit is None
-    assert "4001 lags" in res.stderr and "at most" in res.stderr and "GiB" in res.stderr
+    assert "2000 negative and 2000 positive (4001 lags in all)" in res.stderr
+    assert "at most" in res.stderr and "each side" in res.stderr and "GiB" in res.stderr
     assert "Traceback" not in res.output
 
 

@@ -89,11 +89,24 @@ _CAT_ACTIVATION = ActivationParameters(
 )
 
 
+#: The two cat soleus sets of :func:`cat_soleus`.
+CAT_SETS = ("fitted", "default-feline-soleus")
+
+
+def _cat_set(model: str, cat_set: str | None) -> str:
+    """The set a model gets: ``cat_set`` if given, else ``defaultFelineSoleus`` for the Hill
+    model (the set the reference runs it with) and the fitted set for any other."""
+    if cat_set is None:
+        return "default-feline-soleus" if model == "hill" else "fitted"
+    _check("cat_set", cat_set, CAT_SETS)
+    return cat_set
+
+
 def cat_soleus_sarcomere(
-    tendon: str = "elastic", fit: str = "fig12", model: str = "vexat"
+    tendon: str = "elastic", fit: str = "fig12", model: str = "vexat", cat_set: str | None = None
 ) -> SarcomereParameters:
     """Normalised sarcomere constants of the cat soleus presets (see :func:`cat_soleus`)."""
-    if model == "hill":
+    if _cat_set(model, cat_set) == "default-feline-soleus":
         kx, bx = _CAT_XE_DEFAULT
         beta_a, q = 65.0, 0.5
     else:
@@ -127,13 +140,18 @@ def _cat_curve_settings(tendon: str) -> CurveSettings:
     )
 
 
+def _title(model: str) -> str:
+    """The model's label in a set's name (``VEXAT``, ``Hill``; another model's name as it is)."""
+    return {"vexat": "VEXAT", "hill": "Hill"}.get(model, model)
+
+
 def _check(name: str, value: str, allowed: tuple[str, ...]) -> None:
     if value not in allowed:
         raise ValueError(f"{name} = {value!r}; allowed values: {', '.join(allowed)}")
 
 
 def cat_soleus(
-    tendon: str = "elastic", fit: str = "fig12", model: str = "vexat"
+    tendon: str = "elastic", fit: str = "fig12", model: str = "vexat", cat_set: str | None = None
 ) -> MuscleParameters:
     """Cat soleus parameter set (spec model.md §5.1–5.2, ``parameters/*.csv``).
 
@@ -144,10 +162,14 @@ def cat_soleus(
     fit : {"fig12", "fig3"}
         Crossbridge (XE) stiffness/damping fitted to Kirsch Fig. 12 (Tables 4/5, Figs 7, 8) or
         Kirsch Fig. 3 (Figs 6, 16). Ignored for ``model="hill"``.
-    model : {"vexat", "hill"}
-        VEXAT set (calibrated curves) or the ``defaultFelineSoleus`` / ``_RT`` set used by the
-        Hill model (same architecture, tendon and f^PE, uncalibrated f^L and f^V, XE defaults
-        k̃x = 47.9, β̃x = 0.35, β_A = 65, Q = 0.5).
+    model : str
+        The registered model on this schema the set is for (its ``model`` field).
+    cat_set : {"fitted", "default-feline-soleus"}, optional
+        The fitted set (the VEXAT's Kirsch crossbridge fit, calibrated curves) or the
+        ``defaultFelineSoleus`` / ``_RT`` set (same architecture, tendon and f^PE, uncalibrated
+        f^L and f^V, XE defaults k̃x = 47.9, β̃x = 0.35, β_A = 65, Q = 0.5). Default: the set
+        the reference runs the model with (``defaultFelineSoleus`` for Hill, else fitted);
+        each model states its own (``MuscleModel.cat_soleus_set``).
 
     Returns
     -------
@@ -168,22 +190,22 @@ def cat_soleus(
     """
     _check("tendon", tendon, ("elastic", "rigid"))
     _check("fit", fit, ("fig12", "fig3"))
-    _check("model", model, ("vexat", "hill"))
+    chosen = _cat_set(model, cat_set)
     label = "ET" if tendon == "elastic" else "RT"
-    if model == "hill":
-        name, fit_label = f"cat soleus Hill {label} (defaultFelineSoleus)", "default"
+    if chosen == "default-feline-soleus":
+        name, fit_label = f"cat soleus {_title(model)} {label} (defaultFelineSoleus)", "default"
     else:
-        name, fit_label = f"cat soleus VEXAT {label} (Kirsch {fit})", fit
+        name, fit_label = f"cat soleus {_title(model)} {label} (Kirsch {fit})", fit
     return MuscleParameters(
         name=name,
         tendon=tendon,
         fit=fit_label,
         architecture=CAT_SOLEUS_ARCHITECTURE,
-        sarcomere=cat_soleus_sarcomere(tendon, fit, model),
+        sarcomere=cat_soleus_sarcomere(tendon, fit, model, chosen),
         activation=_CAT_ACTIVATION,
         curve_settings=_cat_curve_settings(tendon),
         model=model,
-        use_calibrated_curves=model == "vexat",
+        use_calibrated_curves=chosen == "fitted",
         use_wlc_titin=False,
         notes="reference implementation values (branch elife2023); see cat_soleus docstring",
     )

@@ -16,6 +16,7 @@ import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
 from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands.experiment import EXPERIMENTS
 from vexatlab.commands.study import models_and_tendons, parse_forces
 
 
@@ -56,10 +57,11 @@ def parse_params(values: tuple[str, ...], models: list[str]) -> dict[str, str]:
               help="Comma list of registered models [default: every registered model].")
 @click.option("--tendons", default="elastic,rigid", show_default=True,
               help="Comma list: elastic,rigid (a model runs the variants it has).")
-@click.option("--protocol", type=click.Choice(["kirsch1994", "herzog-leonard-2002"]),
+@click.option("--protocol", type=click.Choice(["kirsch1994", *EXPERIMENTS]),
               default="kirsch1994", show_default=True,
               help="The protocol every model runs (herzog-leonard-2002: the lengthening ramps, "
-              "force traces against the experiment; muscle models only).")
+              "force traces against the experiment; the others: `vexatlab experiment NAME`); a "
+              "model that lacks what it needs is listed 'not applicable' with the reason.")
 @click.option("--params", "params", multiple=True, metavar="NAME=FILE",
               help="A parameter file for one model (repeatable) in place of its preset.")
 @click.option("--forces-n", default="2.5:1:11.5", show_default=True,
@@ -92,8 +94,9 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
     from vexatlab.models import registry
     from vexatlab.refdata import ReferenceDataError
 
-    if protocol == "herzog-leonard-2002":
-        _ramp_comparison(models, tendons, params, quick, reference_data, jobs, progress, out_dir)
+    if protocol != "kirsch1994":
+        _experiment_comparison(protocol, models, tendons, params, quick, reference_data, jobs,
+                               progress, out_dir)  # fmt: skip
         return
     models_l, tendons_l = models_and_tendons(models or ",".join(k94.MODELS), tendons)
     forces = list(QUICK_FORCES_N) if quick else parse_forces(forces_n)
@@ -125,55 +128,77 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
     exit_if_trials_failed(c, "trials")
 
 
-def _ramp_comparison(models, tendons, params, quick, reference_data, jobs, progress,
-                     out_dir) -> None:  # fmt: skip
-    """``--protocol herzog-leonard-2002``: the experiment over the chosen muscle models, and
-    each model's force RMSE against the recordings (ramp and recovery), best first."""
+def _experiment_comparison(protocol, models, tendons, params, quick, reference_data, jobs,
+                           progress, out_dir) -> None:  # fmt: skip
+    """``--protocol NAME`` (an experiment): the experiment over the chosen models, a model that
+    cannot serve it listed "not applicable" with the reason; for herzog-leonard-2002 each
+    model's force RMSE against the recordings (ramp and recovery), best first."""
+    import importlib
     import shlex
 
     import pandas as pd
 
     from vexatlab.experiments import common
-    from vexatlab.experiments import herzog_leonard_2002 as hl
     from vexatlab.models import registry
     from vexatlab.refdata import ReferenceDataError
 
     if params:
         raise click.BadParameter(
-            "herzog-leonard-2002 runs the cat soleus presets; --params applies to --protocol "
-            "kirsch1994", param_hint="--params",
-        )
-    chosen = [m.strip() for m in (models or ",".join(common.MODELS)).split(",") if m.strip()]
-    unable = [m for m in chosen if m not in common.MODELS]
-    if unable or not chosen:
+            f"{protocol} runs each model's own cat soleus (or fibril) set; --params applies to "
+            "--protocol kirsch1994", param_hint="--params",
+        )  # fmt: skip
+    chosen = [m.strip() for m in (models or ",".join(registry.names())).split(",") if m.strip()]
+    unknown = [m for m in chosen if m not in registry.names()]
+    if unknown or not chosen:
         raise click.BadParameter(
-            f"{', '.join(unable) or '(none)'}: herzog-leonard-2002 runs the muscle models on "
-            f"the cat-soleus presets ({', '.join(common.MODELS)}); registered models: "
+            f"{', '.join(unknown) or '(none)'}: not registered; registered models: "
             f"{', '.join(registry.names())}", param_hint="--models",
-        )
+        )  # fmt: skip
     tendon_list = [t.strip() for t in tendons.split(",") if t.strip()]
     if not tendon_list or any(t not in common.TENDONS for t in tendon_list):
         raise click.BadParameter(f"{tendons!r}: allowed a comma list of elastic,rigid",
                                  param_hint="--tendons")  # fmt: skip
-    options = {"quick": quick, "speeds": [3, 9, 27], "trials": [1, 2, 3],
-               "rt_prestretch": "reference"}  # fmt: skip
+    experiment = importlib.import_module(EXPERIMENTS[protocol])
+    if protocol == "leonard-2010":
+        tendon_list = ["rigid"]
+    options: dict = {"quick": quick}
+    if protocol == "herzog-leonard-2002":
+        # --quick: 9 mm/s trial 3 (the experiment's quick set), else every speed and trial
+        options |= {"speeds": None if quick else [3, 9, 27], "rt_prestretch": "reference",
+                    "trials": None if quick else [1, 2, 3]}  # fmt: skip
+    used = getattr(experiment, "tendons_used", lambda t, o: list(t))(tendon_list, options)
+    unable = common.not_applicable_rows(experiment, chosen, used)
+    if len(unable) == len(chosen) * len(used):
+        raise click.BadParameter(
+            f"no chosen model can run {protocol}: "
+            + "; ".join(f"{r['model']} ({r['tendon']}): {r['error']}" for r in unable),
+            param_hint="--models",
+        )
     try:
         manifest = common.run_experiment(
-            hl, out_dir, models=chosen, tendons=tendon_list, reference_data=reference_data,
-            jobs=resolve_jobs(jobs), progress=progress, options=options,
-            command=shlex.join(["vexatlab", *sys.argv[1:]]),
+            experiment, out_dir, models=chosen, tendons=tendon_list,
+            reference_data=reference_data, jobs=resolve_jobs(jobs), progress=progress,
+            options=options, command=shlex.join(["vexatlab", *sys.argv[1:]]),
         )  # fmt: skip
     except ReferenceDataError as exc:
         raise reference_data_error(exc, reference_data) from None
-    metrics = pd.read_csv(Path(out_dir) / "metrics.csv")
-    rmse = (metrics.groupby(["model", "tendon"])[["rmse_ramp_N", "rmse_recovery_N"]].mean()
-            .assign(mean=lambda d: d.mean(axis=1)).sort_values("mean"))  # fmt: skip
-    for (model, tendon), r in rmse.iterrows():
-        click.echo(f"{registry.title(model)} ({tendon} tendon): force RMSE against Herzog & "
-                   f"Leonard 2002, ramp {r['rmse_ramp_N']:.2f} N, recovery "
-                   f"{r['rmse_recovery_N']:.2f} N (mean over the trials)")  # fmt: skip
+    for row in manifest.get("not_applicable", []):
+        click.echo(f"{registry.title(row['model'])} ({row['tendon']} tendon): {row['reason']}")
+    if protocol == "herzog-leonard-2002":
+        metrics = pd.read_csv(Path(out_dir) / "metrics.csv")
+        metrics = metrics[metrics["status"] == "ok"]
+        rmse = (metrics.groupby(["model", "tendon"])[["rmse_ramp_N", "rmse_recovery_N"]].mean()
+                .assign(mean=lambda d: d.mean(axis=1)).sort_values("mean"))  # fmt: skip
+        for (model, tendon), r in rmse.iterrows():
+            click.echo(f"{registry.title(model)} ({tendon} tendon): force RMSE against Herzog & "
+                       f"Leonard 2002, ramp {r['rmse_ramp_N']:.2f} N, recovery "
+                       f"{r['rmse_recovery_N']:.2f} N (mean over the trials)")  # fmt: skip
+    else:
+        for note in manifest.get("notes", []):
+            click.echo(f"  {note}")
     c = manifest["counts"]
-    click.echo(f"compare (herzog-leonard-2002): {len(chosen)} models, {c['total']} simulations "
-               f"({c['cached']} cached, {c['failed']} failed) in {manifest['wall_s']:.1f} s -> "
-               f"{out_dir}")  # fmt: skip
+    click.echo(f"compare ({protocol}): {len(chosen)} models, {c['total']} simulations "
+               f"({c['cached']} cached, {c['failed']} failed, "
+               f"{len(manifest.get('not_applicable', []))} model/tendon pairs not applicable) in "
+               f"{manifest['wall_s']:.1f} s -> {out_dir}")  # fmt: skip
     exit_if_trials_failed(c, "simulations")

@@ -27,6 +27,7 @@ EXPERIMENTS: dict[str, str] = {
     "force-velocity": "vexatlab.experiments.force_velocity",
     "ramp-impedance": "vexatlab.experiments.ramp_impedance",
 }
+#: the models run when --models is not given (the paper's)
 MODELS = common.MODELS
 TENDONS = ("elastic", "rigid")
 
@@ -68,9 +69,10 @@ def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[i
 )
 @click.option(
     "--models",
-    default="vexat,hill",
+    default=",".join(MODELS),
     show_default=True,
-    help="Comma-separated subset of vexat,hill.",
+    help="Comma-separated registered models (vexatlab models list); a model that lacks what "
+    "the experiment needs is listed 'not applicable' with the reason.",
 )
 @click.option(
     "--tendons",
@@ -124,7 +126,7 @@ def command(
     """
     from vexatlab.experiments import common
 
-    model_list = _split(models, MODELS, "--models")
+    model_list = _split(models, common.allowed_models(), "--models")
     tendon_list = _split(tendons, TENDONS, "--tendons")
     options: dict[str, object] = {"quick": quick}
     if name == "herzog-leonard-2002":
@@ -162,6 +164,8 @@ def command(
     except ReferenceDataError as exc:
         raise reference_data_error(exc, reference_data) from None
     counts = manifest["counts"]
+    for row in manifest.get("not_applicable", []):
+        click.echo(f"{name}: {row['model']} ({row['tendon']} tendon): {row['reason']}")
     click.echo(
         f"{name}: {counts['ok']}/{counts['total']} simulations ok "
         f"({counts['cached']} cached, {counts.get('retried', 0)} failed before and retried, "

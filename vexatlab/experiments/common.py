@@ -35,7 +35,6 @@ import datetime as _dt
 import functools
 import html
 import io
-import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -51,15 +50,18 @@ from numpy.typing import NDArray
 from vexatlab import protocols
 from vexatlab._io import csv_text, json_text, output_lock
 from vexatlab.models import registry
+from vexatlab.models.contract import Model, not_applicable_reason
 from vexatlab.params import MuscleParameters
 from vexatlab.provenance import versions
 from vexatlab.study import TrialCache, TrialResult, atomic_write_bytes, atomic_write_text
 
-#: The registered models these muscle experiments run: those on the MuscleParameters schema
-#: (the protocols start from the cat-soleus and rabbit-fibril presets of that schema).
+#: The models these experiments run by default: the paper's, those on the MuscleParameters
+#: schema. Any registered model may be asked for (:func:`allowed_models`); one that lacks what
+#: an experiment ``REQUIRES`` is reported "not applicable" (:func:`not_applicable_rows`).
 MODELS: tuple[str, ...] = tuple(
     m.name for m in registry.MODELS if issubclass(m.parameter_type, MuscleParameters)
 )
+NOT_APPLICABLE = "not applicable"
 TENDONS: tuple[str, ...] = ("elastic", "rigid")
 FIGURE_DPI = 150
 #: Bumped when a change to the protocol code must invalidate cached trials.
@@ -102,30 +104,64 @@ time_grid = protocols.time_grid
 # ---- parameters and simulator adapter -------------------------------------------------------
 
 
+def allowed_models() -> tuple[str, ...]:
+    """Every registered model (what ``--models`` accepts)."""
+    return registry.names()
+
+
+def can_run(requires: frozenset[str], model: str, tendon: str | None = None) -> bool:
+    """Whether a registered model (with ``tendon``) has everything ``requires`` names."""
+    return not_applicable_reason(registry.get(model), requires, tendon) is None
+
+
+def not_applicable_rows(
+    experiment: ModuleType, models: Sequence[str], tendons: Sequence[str]
+) -> list[dict[str, Any]]:
+    """One row per (model, tendon) that ``experiment`` cannot run, with its reason
+    (``error = "not applicable: MODEL has no QUANTITY"``, ``status = "not applicable"``)."""
+    requires = getattr(experiment, "REQUIRES", frozenset())
+    rows = []
+    for model in models:
+        for tendon in tendons:
+            reason = not_applicable_reason(registry.get(model), requires, tendon)
+            if reason is not None:
+                rows.append({"name": f"{experiment.NAME}_{model}_{tendon}_not_applicable",
+                             "model": model, "tendon": tendon, "status": NOT_APPLICABLE,
+                             "error": f"{NOT_APPLICABLE}: {reason}"})  # fmt: skip
+    return rows
+
+
+def model_of(params: Any) -> Model:
+    """The registered model a parameter set is for (:func:`vexatlab.models.registry.model_of`)."""
+    name = registry.model_of(params)
+    if name is None:
+        raise ValueError(f"no registered model takes a {type(params).__name__} parameter set")
+    return registry.get(name)
+
+
 @functools.lru_cache(maxsize=32)
 def cat_soleus(model: str, tendon: str, calibrated: bool = True, beta_a: float | None = None):
-    """A cat-soleus preset (Fig-12 fit) with the experiment's variations.
+    """A model's cat soleus (its default parameters: the Fig-12 fit for the VEXAT) with the
+    experiment's variations.
 
     Parameters
     ----------
-    model : {"vexat", "hill"}
+    model : str
+        A registered model.
     tendon : {"elastic", "rigid"}
     calibrated : bool
-        VEXAT only: whether the calibrated f^L / f^V are used (model.md §7).
+        False: the model's uncalibrated f^L / f^V (model.md §7; capability
+        ``curve_calibration``, ignored by a model without it).
     beta_a : float, optional
-        VEXAT only: active titin-actin damping β_A^PEVK (f_o/(ℓ_o/s)) to impose.
+        Active titin-actin damping β_A^PEVK (f_o/(ℓ_o/s)) to impose (capability
+        ``titin_actin``; ignored by a model without it).
     """
-    from vexatlab.presets import cat_soleus as preset
-
-    p = preset(tendon=tendon, fit="fig12", model=model)
-    if model == "vexat":
-        changes: dict[str, Any] = {}
-        if not calibrated:
-            changes["use_calibrated_curves"] = False
-        if beta_a is not None:
-            changes["titin_actin_damping_active_max"] = float(beta_a)
-        if changes:
-            p = p.replace(**changes)
+    spec = registry.get(model)
+    p = spec.default_parameters(tendon)
+    if not calibrated and "curve_calibration" in spec.capabilities:
+        p = spec.uncalibrated(p)
+    if beta_a is not None and "titin_actin" in spec.capabilities:
+        p = p.replace(titin_actin_damping_active_max=float(beta_a))
     return p
 
 
@@ -168,7 +204,7 @@ def simulate_arrays(
         **settings,
     )
     df = result.to_dataframe()
-    arrays = {str(c): df[c].to_numpy() for c in df.columns}
+    arrays = registry.get(model).standard_outputs({str(c): df[c].to_numpy() for c in df.columns})
     force = np.asarray(arrays["tendon_force_N"], dtype=float)
     if force.size == 0 or not np.all(np.isfinite(force)):
         raise SimulationError("the simulated tendon force contains NaN or inf")
@@ -405,6 +441,12 @@ def run_experiment(
     started = time.perf_counter()
     started_utc = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     opts = dict(options or {})
+    unknown = [m for m in models if m not in allowed_models()]
+    if unknown:
+        raise ValueError(f"models = {','.join(models)!r}; {', '.join(unknown)} not registered; "
+                         f"allowed a subset of {','.join(allowed_models())}")  # fmt: skip
+    used_tendons = getattr(experiment, "tendons_used", lambda t, o: list(t))(list(tendons), opts)
+    not_applicable = not_applicable_rows(experiment, list(models), used_tendons)
     specs = experiment.trial_specs(models=list(models), tendons=list(tendons), **opts)
     root = reference_data_root(reference_data)
     reader = getattr(experiment, "read_reference", None)
@@ -432,7 +474,9 @@ def run_experiment(
         )
         files = write_simulation_tables(ctx) if simulation_tables else remove_simulation_tables(ctx)
         fin: Finalized = experiment.finalize(ctx)
-        metrics = fin.metrics.copy()
+        metrics = with_not_applicable(fin.metrics, not_applicable)
+        fin.notes.extend(f"{r['model']} ({r['tendon']} tendon): {r['error']}"
+                         for r in not_applicable)  # fmt: skip
         for col in ("status", "error"):
             if col in metrics:
                 metrics[col] = metrics[col].fillna("")
@@ -465,6 +509,10 @@ def run_experiment(
                 for r in rows
                 if r.get("status") == "failed"
             ],
+            "not_applicable": [
+                {"model": r["model"], "tendon": r["tendon"], "reason": r["error"]}
+                for r in not_applicable
+            ],
             "versions": versions(),
             "started_utc": started_utc,
             "finished_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
@@ -474,6 +522,21 @@ def run_experiment(
         manifest["files"] = sorted(os.path.relpath(p, out_dir) for p in files) + ["manifest.json"]
         atomic_write_text(out_dir / "manifest.json", json_text(manifest))
         return manifest
+
+
+def with_not_applicable(metrics: pd.DataFrame, rows: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
+    """``metrics`` with one row per not-applicable (model, tendon) appended (its columns kept;
+    a configuration or variant column names the model)."""
+    if not rows:
+        return metrics.copy()
+    extra = pd.DataFrame([dict(r) for r in rows])
+    for col in ("config", "variant"):
+        if col in metrics.columns:
+            extra[col] = extra["model"]
+    columns = list(metrics.columns) + [c for c in extra.columns if c not in metrics.columns]
+    if metrics.empty:
+        return extra.reindex(columns=columns)
+    return pd.concat([metrics, extra], ignore_index=True).reindex(columns=columns)
 
 
 def rows_frame(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> pd.DataFrame:
@@ -503,64 +566,62 @@ def interp_crossing(x: NDArray, y: NDArray, level: float, rising: bool = True) -
     return float(x[i] + (x[i + 1] - x[i]) * (-y[i]) / (y[i + 1] - y[i]))
 
 
-# ---- musculotendon geometry ---------------------------------------------------------------------
+# ---- musculotendon geometry (through the model: capability muscle_architecture) ------------
 
 
 def fiber_geometry(params: Any, fiber_length_norm: float) -> tuple[float, float]:
-    """Fixed-width pennation: (fiber length along the tendon ℓ^M cos α [m], cos α).
-
-    Parameters
-    ----------
-    params : MuscleParameters
-    fiber_length_norm : float
-        ℓ^M/ℓ_o.
-    """
-    arch = params.architecture
-    lce_m = fiber_length_norm * arch.optimal_fiber_length_m
-    h_m = arch.optimal_fiber_length_m * math.sin(arch.pennation_angle_rad)
-    lat_m = math.sqrt(max(lce_m**2 - h_m**2, 0.0))
-    return lat_m, (lat_m / lce_m if lce_m > 0 else 1.0)
+    """(fiber length along the tendon ℓ^M cos α [m], cos α) of the set's model at
+    ``fiber_length_norm`` ℓ_o (:meth:`Model.fiber_length_along_tendon_m`)."""
+    return model_of(params).fiber_length_along_tendon_m(params, fiber_length_norm)
 
 
 def tendon_length_m(params: Any, tendon_force_norm: float, elastic: bool) -> float:
-    """Tendon length (m) carrying ``tendon_force_norm`` (f/f_o): ℓ_s^T ℓ̃^T(f) with
-    ℓ̃^T ≥ 1 (elastic), or ℓ_s^T (rigid)."""
-    lst = params.architecture.tendon_slack_length_m
-    if not elastic or tendon_force_norm <= 0.0:
-        return lst
-    lt_norm = params.curves["tendon_force_length"].x_given_y(float(tendon_force_norm))
-    return lst * max(1.0, lt_norm)
+    """Tendon length (m) carrying ``tendon_force_norm`` (f/f_o): the inverse tendon curve
+    (elastic), or the slack length (rigid) (:meth:`Model.tendon_length_m`)."""
+    return model_of(params).tendon_length_m(params, tendon_force_norm, elastic)
 
 
 def isometric_path_length_m(params: Any, fiber_length_norm: float, elastic: bool) -> float:
     """Path length putting the CE at ``fiber_length_norm`` when fully active and isometric:
     ℓ^M cos α + ℓ̃^T((f^L + f^PE) cos α) ℓ_s^T (spec experiments.md (c)), with the
     uncalibrated f^L."""
-    lat_m, cos_a = fiber_geometry(params, fiber_length_norm)
-    f_norm = params.curves["active_force_length"](fiber_length_norm)
-    f_norm += params.curves["fiber_force_length"](fiber_length_norm)
-    return lat_m + tendon_length_m(params, f_norm * cos_a, elastic)
+    model = model_of(params)
+    lat_m, cos_a = model.fiber_length_along_tendon_m(params, fiber_length_norm)
+    f_norm = model.isometric_fiber_force_norm(params, fiber_length_norm)
+    return lat_m + model.tendon_length_m(params, f_norm * cos_a, elastic)
 
 
 def sarcomere_zero_force_lengths_norm(params: Any) -> tuple[float, float]:
-    """Ends of the active force-length domain from the filament geometry (ℓ/ℓ_o):
-    the zero-force length and 2(L^A + L^M + z)."""
-    s = params.sarcomere
-    upper = 2.0 * (s.actin_length_norm + s.myosin_half_length_norm + s.z_line_length_norm)
-    return float(s.zero_force_length_norm), float(upper)
+    """Ends of the active force-length domain (ℓ/ℓ_o): for the Bézier-curve muscles the
+    filament geometry's zero-force length and 2(L^A + L^M + z)
+    (:meth:`Model.active_force_length_domain_norm`)."""
+    return model_of(params).active_force_length_domain_norm(params)
+
+
+#: Integrator tolerances (rtol, atol) of a model that states none for an experiment
+DEFAULT_TOLERANCES = (1e-6, 1e-6)
 
 
 def model_settings(model: str, tendon: str, experiment: str) -> dict[str, Any]:
-    """Solver settings and Hill fibre damping of spec experiments.md per experiment."""
-    if experiment == "herzog-leonard-2002":
-        if model == "vexat":
-            tol = (1e-5, 1e-6) if tendon == "elastic" else (1e-6, 1e-7)
-        else:
-            tol = (1e-6, 1e-6)
-        damping = 0.1
-    elif experiment == "leonard-2010":
-        tol, damping = (1e-6, 1e-6), 0.01
-    else:  # classic force-length / force-velocity
-        tol = (1e-8, 1e-10) if model == "vexat" else (1e-6, 1e-6)
-        damping = 0.01
+    """Solver settings and Hill fibre damping of spec experiments.md per experiment: the
+    model's own tolerances for the experiment (:attr:`Model.solver_tolerances`, key
+    ``"EXPERIMENT/TENDON"`` then ``"EXPERIMENT"``), else :data:`DEFAULT_TOLERANCES`."""
+    own = registry.get(model).solver_tolerances
+    tol = own.get(f"{experiment}/{tendon}", own.get(experiment, DEFAULT_TOLERANCES))
+    damping = 0.1 if experiment == "herzog-leonard-2002" else 0.01
     return {"rtol": tol[0], "atol": tol[1], "max_step_s": 1e-3, "hill_fiber_damping": damping}
+
+
+def model_style(model: str, tendon: str) -> dict[str, str]:
+    """Colour, line style and label of a model and tendon in the experiment figures (the
+    registry order picks the colour: the first two models keep the paper's blue and red)."""
+    palette = [("tab:blue", "tab:cyan"), ("tab:red", "tab:orange"), ("tab:gray", "0.6"),
+               ("tab:green", "tab:olive"), ("tab:purple", "tab:pink"),
+               ("tab:brown", "goldenrod")]  # fmt: skip
+    names = list(registry.names())
+    i = names.index(model) if model in names else len(names)
+    elastic, rigid = palette[i % len(palette)]
+    label = f"{registry.title(model)} {'ET' if tendon == 'elastic' else 'RT'}"
+    if tendon == "elastic":
+        return {"color": elastic, "ls": "-", "label": label}
+    return {"color": rigid, "ls": "--", "label": label}

@@ -10,9 +10,11 @@ Protocol (spec experiments.md (c), ``runStandardForceLengthVelocitySimulations*.
 * **Passive**: one ramp at u = 0 from the path of the shortest to that of the longest length
   (tendon at slack) at 0.1 ℓ_o/s starting at 0.1 s.
 
-Configurations: VEXAT with calibrated curves (``vexat``), VEXAT with the uncalibrated curves
-(``vexat-uncalibrated``; the code's "uncalibrated" = raw f^L and f^V at 0.95 ṽ, model.md
-§7.2) and the Hill model (``hill``, fibre damping 0.01), each with both tendons.
+Configurations: every chosen model as it is (``NAME``), and a model with the capability
+``curve_calibration`` also with its uncalibrated curves (``NAME-uncalibrated``; VEXAT's
+"uncalibrated" = raw f^L and f^V at 0.95 ṽ, model.md §7.2), each with the tendons it has. The
+default: ``vexat``, ``vexat-uncalibrated`` and ``hill`` (fibre damping 0.01). A model needs
+what :data:`REQUIRES` names; one that lacks it is listed "not applicable" with the reason.
 
 Metrics: each point's deviation from the embedded (uncalibrated) f^L, the largest |deviation|
 per configuration, and the fitted horizontal shift Δ of the points (positive = to the right,
@@ -26,6 +28,7 @@ Millard M, Franklin DW, Herzog W (2023). eLife 12:RP88344, §3.4, Fig. 12, Eqs 3
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -33,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from vexatlab.experiments import common
+from vexatlab.models import registry
 from vexatlab.study import TrialResult
 
 NAME = "force-length"
@@ -40,15 +44,13 @@ TITLE = "Force-length (Gordon et al. 1966; paper Fig. 12)"
 DESCRIPTION = (
     "Isometric contractions at 20 lengths across the active force-length domain and one slow "
     "passive stretch (0.1 lo/s); active force = total CE force minus the passive force at the "
-    "same length. VEXAT with calibrated and uncalibrated curves and the Hill model, elastic "
-    "and rigid tendon."
+    "same length. The chosen models (default VEXAT with calibrated and uncalibrated curves "
+    "and the Hill model), elastic and rigid tendon."
 )
-#: configuration -> (model, calibrated curves)
-CONFIGS: dict[str, tuple[str, bool]] = {
-    "vexat": ("vexat", True),
-    "vexat-uncalibrated": ("vexat", False),
-    "hill": ("hill", True),
-}
+#: What a model must have (:data:`vexatlab.models.contract.CAPABILITIES`).
+REQUIRES = frozenset({"activation", "muscle_architecture", "fiber_length", "fiber_force",
+                      "force_length_curve"})  # fmt: skip
+UNCALIBRATED_SUFFIX = "-uncalibrated"
 N_LENGTHS = 20
 QUICK_N_LENGTHS = 5
 STEP_TIME_S = 0.1
@@ -65,9 +67,15 @@ SECTION_COLUMNS = [
 ]  # fmt: skip
 
 
-def configs_for(models: Sequence[str]) -> list[str]:
-    """Configurations run for the requested models (``vexat`` gives both curve settings)."""
-    return [c for c, (m, _) in CONFIGS.items() if m in models]
+def configs_for(models: Sequence[str]) -> list[tuple[str, str, bool]]:
+    """(configuration, model, calibrated curves) run for the requested models: each model,
+    and a model with ``curve_calibration`` also uncalibrated (``NAME-uncalibrated``)."""
+    out = []
+    for model in dict.fromkeys(models):
+        out.append((model, model, True))
+        if "curve_calibration" in registry.get(model).capabilities:
+            out.append((f"{model}{UNCALIBRATED_SUFFIX}", model, False))
+    return out
 
 
 def target_lengths_norm(lo: float, hi: float, n: int) -> np.ndarray:
@@ -89,8 +97,9 @@ def trial_specs(
     n = int(n_lengths or (QUICK_N_LENGTHS if quick else N_LENGTHS))
     specs = []
     for tendon in tendons:
-        for config in configs_for(models):
-            model, calibrated = CONFIGS[config]
+        for config, model, calibrated in configs_for(models):
+            if not common.can_run(REQUIRES, model, tendon):
+                continue
             base = {
                 "experiment": NAME,
                 "version": common.PROTOCOL_VERSION,
@@ -116,8 +125,9 @@ def _params(spec: Mapping[str, Any]):
 def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     """Simulate one isometric (``kind = "active"``) or passive-ramp trial."""
     p = _params(spec)
-    lo_m = p.architecture.optimal_fiber_length_m
-    fo_N = p.architecture.max_isometric_force_N
+    model = registry.get(spec["model"])
+    lo_m = model.optimal_fiber_length_m(p)
+    fo_N = model.max_isometric_force_N(p)
     elastic = spec["tendon"] == "elastic"
     x_lo, x_hi = common.sarcomere_zero_force_lengths_norm(p)
     settings = common.model_settings(spec["model"], spec["tendon"], NAME)
@@ -128,18 +138,19 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
         path_m = np.full_like(time_s, common.isometric_path_length_m(p, x, elastic))
         arrays = common.simulate_arrays(
             spec["model"], p, time_s, path_m, np.zeros_like(time_s),
-            common.StepExcitation(1.0, STEP_TIME_S), **settings,
+            common.StepExcitation(1.0, STEP_TIME_S), tendon=spec["tendon"], **settings,
         )  # fmt: skip
         row = {"fiber_length_target_norm": x}
     else:
-        lst = p.architecture.tendon_slack_length_m
+        lst = model.tendon_length_m(p, 0.0, False)
         p0 = common.fiber_geometry(p, x_lo)[0] + lst
         p1 = common.fiber_geometry(p, x_hi)[0] + lst
         duration = (p1 - p0) / (PASSIVE_SPEED_LO_PER_S * lo_m)
         t_end = STEP_TIME_S + duration
         time_s = common.time_grid(0.0, t_end, round(OUTPUT_RATE_HZ * t_end) + 1, [STEP_TIME_S])
         path_m, vel = common.ramp(time_s, STEP_TIME_S, t_end, p0, p1)
-        arrays = common.simulate_arrays(spec["model"], p, time_s, path_m, vel, 0.0, **settings)
+        arrays = common.simulate_arrays(spec["model"], p, time_s, path_m, vel, 0.0,
+                                        tendon=spec["tendon"], **settings)  # fmt: skip
         row = {"fiber_length_target_norm": float("nan")}
     row |= {
         "fiber_length_norm": float(arrays["fiber_length_m"][-1] / lo_m),
@@ -203,11 +214,12 @@ def fit_shift_norm(x: np.ndarray, y: np.ndarray, curve, bound: float = 0.2) -> f
     return float(res.x)
 
 
-def expected_shift_norm(config: str, tendon: str) -> float:
-    """The paper's shift of the measured f^L: 2/k̃x for uncalibrated VEXAT, else 0."""
-    if config != "vexat-uncalibrated":
+def expected_shift_norm(model: str, calibrated: bool, tendon: str) -> float:
+    """The paper's shift of the measured f^L: 2/k̃x for a model whose calibration compensates
+    its crossbridge's shift (``curve_calibration``: VEXAT), run uncalibrated; else 0."""
+    if calibrated or "curve_calibration" not in registry.get(model).capabilities:
         return 0.0
-    p = common.cat_soleus("vexat", tendon, False)
+    p = common.cat_soleus(model, tendon, False)
     return 2.0 / p.sarcomere.crossbridge_stiffness_norm
 
 
@@ -217,11 +229,13 @@ def compute_metrics(ctx: common.ExperimentContext) -> pd.DataFrame:
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in ctx.rows:
         groups.setdefault((r["config"], r["tendon"]), []).append(dict(r))
-    for (config, tendon), group in groups.items():
-        p = common.cat_soleus(CONFIGS[config][0], tendon, CONFIGS[config][1])
-        lo_m = p.architecture.optimal_fiber_length_m
-        fo_N = p.architecture.max_isometric_force_N
-        fl = p.curves["active_force_length"]
+    for (_config, tendon), group in groups.items():
+        model_name, calibrated = group[0]["model"], bool(group[0]["calibrated"])
+        model = registry.get(model_name)
+        p = common.cat_soleus(model_name, tendon, calibrated)
+        lo_m = model.optimal_fiber_length_m(p)
+        fo_N = model.max_isometric_force_N(p)
+        fl = model.active_force_length_curve(p)
         passive = next((r for r in group if r["kind"] == "passive"), None)
         pas_arrays = ctx.arrays(passive) if passive else None
         pas = passive_curve(pas_arrays, lo_m, fo_N) if pas_arrays else None
@@ -254,7 +268,7 @@ def compute_metrics(ctx: common.ExperimentContext) -> pd.DataFrame:
             r |= {
                 "max_abs_deviation_norm": max_dev,
                 "fitted_shift_norm": shift,
-                "paper_shift_norm": expected_shift_norm(config, tendon),
+                "paper_shift_norm": expected_shift_norm(model_name, calibrated, tendon),
             }
         rows.extend(group)
     columns = [
@@ -268,42 +282,59 @@ def compute_metrics(ctx: common.ExperimentContext) -> pd.DataFrame:
     return df[columns]
 
 
-_STYLE = {
-    "vexat": dict(marker="o", color="tab:blue", label="VEXAT (calibrated)"),
-    "vexat-uncalibrated": dict(marker="^", color="tab:purple", label="VEXAT (uncalibrated)"),
-    "hill": dict(marker="s", color="tab:red", label="Hill"),
-}
+def config_style(config: str, model: str, calibrated: bool) -> dict[str, Any]:
+    """Marker, colour and label of a configuration (the model's colour; uncalibrated: a
+    triangle in purple for the first model, as the paper's Fig. 12)."""
+    color = common.model_style(model, "elastic")["color"]
+    title = registry.title(model)
+    if not calibrated:
+        return dict(marker="^", color="tab:purple" if color == "tab:blue" else color,
+                    label=f"{title} (uncalibrated)")  # fmt: skip
+    marker = "o" if "curve_calibration" in registry.get(model).capabilities else "s"
+    label = f"{title} (calibrated)" if marker == "o" else title
+    return dict(marker=marker, color=color, label=label)
+
+
+def _group_params(rows: Sequence[Mapping[str, Any]]) -> dict[str, tuple[str, bool]]:
+    """configuration -> (model, calibrated) of the rows."""
+    return {r["config"]: (r["model"], bool(r["calibrated"])) for r in rows if "calibrated" in r
+            and isinstance(r.get("model"), str)}  # fmt: skip
 
 
 def plot_points(ctx: common.ExperimentContext, metrics: pd.DataFrame):
-    """Fig. 12 style: measured points over the embedded f^L and f^PE, one panel per tendon."""
+    """Fig. 12 style: measured points over each model's embedded f^L, one panel per tendon."""
     plt = common.pyplot()
-    tendons = list(dict.fromkeys(metrics["tendon"]))
+    configs = _group_params(ctx.rows)
+    tendons = list(dict.fromkeys(r["tendon"] for r in ctx.rows))
     fig, axes = plt.subplots(1, len(tendons), figsize=(5.5 * len(tendons), 4.2), squeeze=False)
     for ax, tendon in zip(axes[0], tendons, strict=True):
-        p = common.cat_soleus("hill", tendon)
-        x_lo, x_hi = common.sarcomere_zero_force_lengths_norm(p)
-        xs = np.linspace(x_lo - 0.1, x_hi + 0.1, 400)
-        ax.plot(xs, p.curves["active_force_length"](xs), "k-", lw=1.2, label="embedded $f^L$")
-        pv = common.cat_soleus("vexat", tendon)
-        ax.plot(xs, pv.curves["active_force_length_calibrated"](xs), "k--", lw=0.8,
-                label="VEXAT calibrated $f^L$")  # fmt: skip
-        ax.plot(xs, pv.curves["fiber_force_length"](xs), color="0.5", lw=0.8,
-                label="embedded $f^{PE}$ (VEXAT)")  # fmt: skip
+        x_min, x_max = math.inf, -math.inf
+        for model_name in dict.fromkeys(m for m, _ in configs.values()):
+            model = registry.get(model_name)
+            p = common.cat_soleus(model_name, tendon)
+            x_lo, x_hi = model.active_force_length_domain_norm(p)
+            x_min, x_max = min(x_min, x_lo), max(x_max, x_hi)
+            xs = np.linspace(x_lo - 0.1, x_hi + 0.1, 400)
+            ax.plot(xs, model.active_force_length_curve(p)(xs), lw=1.0,
+                    color=common.model_style(model_name, "elastic")["color"],
+                    label=f"{registry.title(model_name)} embedded $f^L$")  # fmt: skip
         sub = metrics[(metrics["tendon"] == tendon) & (metrics["kind"] == "active")]
         for config, grp in sub.groupby("config", sort=False):
-            st = _STYLE.get(str(config), {})
-            ax.plot(grp["fiber_length_norm"], grp["active_force_norm"], ls="none",
-                    mfc="none", **st)  # fmt: skip
+            if str(config) in configs:
+                ax.plot(grp["fiber_length_norm"], grp["active_force_norm"], ls="none",
+                        mfc="none", **config_style(str(config), *configs[str(config)]))  # fmt: skip
         for r in ctx.ok_rows():
             if r["tendon"] == tendon and r["kind"] == "passive":
-                pp = common.cat_soleus(CONFIGS[r["config"]][0], tendon, CONFIGS[r["config"]][1])
+                model = registry.get(r["model"])
+                pp = common.cat_soleus(r["model"], tendon, bool(r["calibrated"]))
                 arr = ctx.arrays(r)
-                x, y = passive_curve(arr, pp.architecture.optimal_fiber_length_m,
-                                     pp.architecture.max_isometric_force_N)  # fmt: skip
-                ax.plot(x, y, lw=0.8, ls=":", color=_STYLE[r["config"]]["color"],
+                x, y = passive_curve(arr, model.optimal_fiber_length_m(pp),
+                                     model.max_isometric_force_N(pp))  # fmt: skip
+                ax.plot(x, y, lw=0.8, ls=":",
+                        color=config_style(r["config"], r["model"], bool(r["calibrated"]))["color"],
                         label=f"passive run ({r['config']})")  # fmt: skip
-        ax.set_xlim(x_lo - 0.1, x_hi + 0.1)
+        if math.isfinite(x_min):
+            ax.set_xlim(x_min - 0.1, x_max + 0.1)
         ax.set_ylim(-0.05, 1.3)
         ax.set_xlabel(r"CE length $\ell^M/\ell_o$ (–)")
         ax.set_ylabel(r"active CE force $f/f_o$ (–)")
@@ -329,8 +360,7 @@ def plot_traces(ctx: common.ExperimentContext):
                     arr = ctx.arrays(r)
                     ax.plot(arr["time_s"], arr["tendon_force_N"], lw=0.8,
                             label=f"{r['fiber_length_norm']:.2f} lo")  # fmt: skip
-            ax.set_title(f"{_STYLE.get(config, {}).get('label', config)}, {tendon} tendon",
-                         fontsize=9)  # fmt: skip
+            ax.set_title(f"{config}, {tendon} tendon", fontsize=9)
             ax.set_ylabel("tendon force (N)")
             ax.grid(alpha=0.3)
             if i == len(configs) - 1:
@@ -382,8 +412,14 @@ def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
         "tendon at slack",
         "measurement": "last sample: fiber_force_N/fo minus the passive run's force at the "
         "same CE length (linear interpolation)",
-        "solver": {c: common.model_settings(m, "elastic", NAME) for c, (m, _) in CONFIGS.items()},
-        "configs": {c: {"model": m, "calibrated_curves": cal} for c, (m, cal) in CONFIGS.items()},
+        "solver": {
+            c: common.model_settings(m, "elastic", NAME)
+            for c, m, _ in configs_for(options.get("models", common.MODELS))
+        },
+        "configs": {
+            c: {"model": m, "calibrated_curves": cal}
+            for c, m, cal in configs_for(options.get("models", common.MODELS))
+        },
         "fl_domain_decision": "the zero-force corners (experiments.md (c)), not the curve's "
         "outer knots (model.md §4.3): outside the corners f^L = 0",
     }

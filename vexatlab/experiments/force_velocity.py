@@ -32,7 +32,8 @@ import numpy as np
 import pandas as pd
 
 from vexatlab.experiments import common
-from vexatlab.experiments.force_length import CONFIGS, configs_for
+from vexatlab.experiments.force_length import config_style, configs_for
+from vexatlab.models import registry
 from vexatlab.study import TrialResult
 
 NAME = "force-velocity"
@@ -40,9 +41,12 @@ TITLE = "Force-velocity (Hill 1938; paper Fig. 11)"
 DESCRIPTION = (
     "Fully activated constant-velocity shortening and lengthening between 1.1 and 0.9 lo at "
     "0 to 4 lo/s; the tendon force is read where the CE passes lo (elastic tendon) or at the "
-    "ramp midpoint (rigid tendon). VEXAT with calibrated and uncalibrated curves and the Hill "
-    "model."
+    "ramp midpoint (rigid tendon). The chosen models (default VEXAT with calibrated and "
+    "uncalibrated curves and the Hill model)."
 )
+#: What a model must have (:data:`vexatlab.models.contract.CAPABILITIES`).
+REQUIRES = frozenset({"activation", "muscle_architecture", "fiber_length", "fiber_velocity",
+                      "force_velocity_curve"})  # fmt: skip
 N_SPEEDS = 10
 QUICK_N_SPEEDS = 4
 MAX_SPEED_LO_PER_S = 4.0
@@ -76,8 +80,9 @@ def trial_specs(
     n = int(n_speeds or (QUICK_N_SPEEDS if quick else N_SPEEDS))
     specs = []
     for tendon in tendons:
-        for config in configs_for(models):
-            model, calibrated = CONFIGS[config]
+        for config, model, calibrated in configs_for(models):
+            if not common.can_run(REQUIRES, model, tendon):
+                continue
             for direction in ("shortening", "lengthening"):
                 for i in range(n):
                     specs.append({
@@ -92,7 +97,7 @@ def trial_specs(
 
 def ramp_protocol(params: Any, elastic: bool, direction: str, speed_lo_per_s: float):
     """Path end points (m), path speed (m/s) and ramp times (s) of one trial."""
-    lo_m = params.architecture.optimal_fiber_length_m
+    lo_m = common.model_of(params).optimal_fiber_length_m(params)
     start, end = (LONG_NORM, SHORT_NORM) if direction == "shortening" else (SHORT_NORM, LONG_NORM)
     p0 = common.isometric_path_length_m(params, start, elastic)
     p1 = common.isometric_path_length_m(params, end, elastic)
@@ -105,9 +110,10 @@ def ramp_protocol(params: Any, elastic: bool, direction: str, speed_lo_per_s: fl
 def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     """Simulate one constant-velocity (or, at v = 0, isometric) trial and read its point."""
     p = common.cat_soleus(spec["model"], spec["tendon"], bool(spec["calibrated"]))
-    lo_m = p.architecture.optimal_fiber_length_m
-    fo_N = p.architecture.max_isometric_force_N
-    vmax = p.architecture.max_contraction_velocity_lo_per_s
+    model = registry.get(spec["model"])
+    lo_m = model.optimal_fiber_length_m(p)
+    fo_N = model.max_isometric_force_N(p)
+    vmax = model.max_contraction_velocity_lo_per_s(p)
     elastic = spec["tendon"] == "elastic"
     speed = float(speeds_lo_per_s(spec["n_speeds"])[spec["index"]])
     settings = common.model_settings(spec["model"], spec["tendon"], NAME)
@@ -124,7 +130,8 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
         dt = min(1e-3, (t1 - t0) / 200.0)
         time_s = common.time_grid(0.0, t_end, round(t_end / dt) + 1, [t0, t1, 0.5 * (t0 + t1)])
         path, vel = common.ramp(time_s, t0, t1, p0, p1)
-    arrays = common.simulate_arrays(spec["model"], p, time_s, path, vel, 1.0, **settings)
+    arrays = common.simulate_arrays(spec["model"], p, time_s, path, vel, 1.0,
+                                    tendon=spec["tendon"], **settings)  # fmt: skip
     t = arrays["time_s"]
     if speed == 0.0:
         t_event, method = ISOMETRIC_SAMPLE_S, "isometric, t = 1 s"
@@ -158,7 +165,7 @@ def compute_metrics(ctx: common.ExperimentContext) -> pd.DataFrame:
     rows = [dict(r) for r in ctx.rows]
     for r in rows:
         if r.get("status") == "ok":
-            fv = common.cat_soleus("hill", r["tendon"]).curves["force_velocity"]
+            fv = embedded_fv(r["model"], r["tendon"])
             r["fv_embedded_norm"] = float(fv(r["velocity_norm"]))
             r["deviation_norm"] = r["tendon_force_norm"] - r["fv_embedded_norm"]
     df = pd.DataFrame(rows)
@@ -176,11 +183,15 @@ def compute_metrics(ctx: common.ExperimentContext) -> pd.DataFrame:
     return common.rows_frame(df.to_dict("records"), columns)[columns]
 
 
-_STYLE = {
-    "vexat": dict(marker="o", color="tab:blue", label="VEXAT (calibrated)"),
-    "vexat-uncalibrated": dict(marker="^", color="tab:purple", label="VEXAT (uncalibrated)"),
-    "hill": dict(marker="s", color="tab:red", label="Hill"),
-}
+def embedded_fv(model: str, tendon: str):
+    """The model's embedded (raw) f^V of its cat soleus: for VEXAT, calibrated or not, the
+    raw curve, which is the Hill preset's (:meth:`Model.force_velocity_curve`)."""
+    return registry.get(model).force_velocity_curve(common.cat_soleus(model, tendon))
+
+
+def _styles(ctx: common.ExperimentContext) -> dict[str, dict[str, Any]]:
+    return {r["config"]: config_style(r["config"], r["model"], bool(r["calibrated"]))
+            for r in ctx.rows if "calibrated" in r and isinstance(r.get("model"), str)}  # fmt: skip
 
 
 def plot_points(ctx: common.ExperimentContext, metrics: pd.DataFrame):
@@ -188,15 +199,22 @@ def plot_points(ctx: common.ExperimentContext, metrics: pd.DataFrame):
     plt = common.pyplot()
     tendons = list(dict.fromkeys(metrics["tendon"]))
     fig, axes = plt.subplots(1, len(tendons), figsize=(5.5 * len(tendons), 4.2), squeeze=False)
+    styles = _styles(ctx)
     for ax, tendon in zip(axes[0], tendons, strict=True):
-        fv = common.cat_soleus("hill", tendon).curves["force_velocity"]
         vs = np.linspace(-1.0, 1.0, 400)
-        ax.plot(vs, fv(vs), "k-", lw=1.2, label="embedded $f^V$")
-        ax.plot(vs, fv(0.95 * vs), "k--", lw=0.8, label=r"$f^V(0.95\,\tilde v)$")
+        for model in dict.fromkeys(r["model"] for r in ctx.rows if r["tendon"] == tendon):
+            fv = embedded_fv(model, tendon)
+            color = common.model_style(model, "elastic")["color"]
+            ax.plot(vs, fv(vs), "-", color=color, lw=1.0,
+                    label=f"{registry.title(model)} embedded $f^V$")  # fmt: skip
+            if "curve_calibration" in registry.get(model).capabilities:
+                ax.plot(vs, fv(0.95 * vs), "--", color=color, lw=0.8,
+                        label=r"$f^V(0.95\,\tilde v)$")  # fmt: skip
         sub = metrics[metrics["tendon"] == tendon]
         for config, grp in sub.groupby("config", sort=False):
-            ax.plot(grp["velocity_norm"], grp["tendon_force_norm"], ls="none", mfc="none",
-                    **_STYLE.get(str(config), {}))  # fmt: skip
+            if str(config) in styles:
+                ax.plot(grp["velocity_norm"], grp["tendon_force_norm"], ls="none", mfc="none",
+                        **styles[str(config)])  # fmt: skip
         ax.set_xlim(-1.0, 1.0)
         ax.set_ylim(-0.05, 1.6)
         ax.set_xlabel(r"CE velocity $\dot\ell^M/(\ell_o v_{max})$ (–)")
@@ -212,6 +230,7 @@ def plot_traces(ctx: common.ExperimentContext):
     """Fig. 11B style: path length, CE length and tendon force vs time of trial
     :data:`TRACE_INDEX` in each direction, every configuration and tendon."""
     plt = common.pyplot()
+    styles = _styles(ctx)
     fig, axes = plt.subplots(3, 2, figsize=(10, 7.5), sharex="col", squeeze=False)
     for j, direction in enumerate(("shortening", "lengthening")):
         for r in ctx.ok_rows():
@@ -220,8 +239,8 @@ def plot_traces(ctx: common.ExperimentContext):
                 continue
             arr = ctx.arrays(r)
             p = common.cat_soleus(r["model"], r["tendon"], bool(r["calibrated"]))
-            lo_mm = p.architecture.optimal_fiber_length_m * 1e3
-            st = _STYLE.get(r["config"], {})
+            lo_mm = registry.get(r["model"]).optimal_fiber_length_m(p) * 1e3
+            st = styles.get(r["config"], {})
             ls = "-" if r["tendon"] == "elastic" else "--"
             label = f"{st.get('label', r['config'])}, {r['tendon']}"
             t = arr["time_s"]
@@ -288,8 +307,12 @@ def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
         "excitation": "u = 1 from t = 0, initial activation 1",
         "measurement": "elastic: CE length crosses lo (interpolated); rigid: ramp midpoint; "
         "v = 0: isometric at lo, t = 1 s; no passive subtraction",
-        "solver": {c: common.model_settings(m, "elastic", NAME) for c, (m, _) in CONFIGS.items()},
+        "solver": {
+            c: common.model_settings(m, "elastic", NAME)
+            for c, m, _ in configs_for(options.get("models", common.MODELS))
+        },
         "calibration_semantics": "model.md §7.2: 'vexat' = calibrated f^L with the raw f^V "
         "(the two 0.95 factors cancel); 'vexat-uncalibrated' = raw f^L with f^V(0.95 v)",
-        "embedded_curve": "force_velocity (raw f^V) of the Hill preset",
+        "embedded_curve": "each model's raw f^V (Model.force_velocity_curve; VEXAT's and "
+        "Hill's are the same curve)",
     }

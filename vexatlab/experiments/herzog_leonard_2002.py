@@ -51,9 +51,12 @@ TITLE = "Herzog & Leonard 2002: active lengthening on the descending limb (paper
 DESCRIPTION = (
     "Cat soleus stretched by 3, 6 or 9 mm to +9 mm at 3, 9 and 27 mm/s while maximally "
     "stimulated (active), held at the ramp-start length (static) or unstimulated (passive). "
-    "VEXAT and Hill, elastic and rigid tendon; stiffness and damping are the models' "
-    "linearised outputs."
+    "The chosen models (default VEXAT and Hill), elastic and rigid tendon; stiffness and "
+    "damping are the models' linearised outputs."
 )
+#: What a model must have (:data:`vexatlab.models.contract.CAPABILITIES`): a stimulated
+#: muscle whose path starts from its fibre geometry and tendon at the nominal force.
+REQUIRES = frozenset({"activation", "muscle_architecture", "tendon_force", "impedance"})
 SPEEDS_MM_PER_S = (3, 9, 27)
 TRIALS = (1, 2, 3)
 KINDS = ("active", "static", "passive")
@@ -153,6 +156,8 @@ def trial_specs(
         for trial in trials:
             for tendon in tendons:
                 for model in models:
+                    if not common.can_run(REQUIRES, model, tendon):
+                        continue
                     for kind in KINDS:
                         spec = {
                             "experiment": NAME, "version": common.PROTOCOL_VERSION,
@@ -173,7 +178,7 @@ def start_path_length_m(params: Any, kp: KeyPoints, tendon: str, rt_prestretch: 
     elastic tendon, and for the rigid tendon when ``rt_prestretch = "reference"``; else ℓ_s^T.
     """
     lat_nom_m = common.fiber_geometry(params, START_LENGTH_NORM)[0]
-    f_norm = kp.nominal_force_N / params.architecture.max_isometric_force_N
+    f_norm = kp.nominal_force_N / common.model_of(params).max_isometric_force_N(params)
     stretched = tendon == "elastic" or rt_prestretch == "reference"
     return lat_nom_m + kp.length_start_mm * 1e-3 + common.tendon_length_m(params, f_norm, stretched)
 
@@ -203,7 +208,8 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     p = common.cat_soleus(spec["model"], spec["tendon"])
     kp, time_s, path, vel, exc = inputs(p, spec)
     settings = common.model_settings(spec["model"], spec["tendon"], NAME)
-    arrays = common.simulate_arrays(spec["model"], p, time_s, path, vel, exc, **settings)
+    arrays = common.simulate_arrays(spec["model"], p, time_s, path, vel, exc,
+                                    tendon=spec["tendon"], **settings)  # fmt: skip
     return TrialResult(row=trace_metrics(arrays, kp), arrays=arrays)
 
 
@@ -355,14 +361,6 @@ def compute_metrics(ctx: common.ExperimentContext, traces: Mapping) -> pd.DataFr
     return common.rows_frame(rows, columns)[columns]
 
 
-_STYLE = {
-    ("vexat", "elastic"): dict(color="tab:blue", ls="-", label="VEXAT ET"),
-    ("vexat", "rigid"): dict(color="tab:cyan", ls="--", label="VEXAT RT"),
-    ("hill", "elastic"): dict(color="tab:red", ls="-", label="Hill ET"),
-    ("hill", "rigid"): dict(color="tab:orange", ls="--", label="Hill RT"),
-}
-
-
 def plot_trial(ctx: common.ExperimentContext, speed: int, trial: int, traces: Mapping):
     """Figs 9/17/18: length, force, stiffness and damping vs time of one trial."""
     plt = common.pyplot()
@@ -378,12 +376,13 @@ def plot_trial(ctx: common.ExperimentContext, speed: int, trial: int, traces: Ma
                   label="experiment: static (0 mm)")  # fmt: skip
         ax_f.plot(tr.time_s, tr.passive_force_N, color="0.8", lw=1.5,
                   label="experiment: passive (0→9 mm)")  # fmt: skip
-    hill_kmin = None
+    kmin = None
+    path_drawn = False
     for r in ctx.ok_rows():
         if int(r["speed_mm_per_s"]) != speed or int(r["trial"]) != trial:
             continue
         arr = ctx.arrays(r)
-        st = _STYLE[(r["model"], r["tendon"])]
+        st = common.model_style(r["model"], r["tendon"])
         t = arr["time_s"]
         if r["kind"] == "active":
             ax_f.plot(t, arr["tendon_force_N"], color=st["color"], ls=st["ls"], lw=1.1,
@@ -392,20 +391,19 @@ def plot_trial(ctx: common.ExperimentContext, speed: int, trial: int, traces: Ma
                       ls=st["ls"], lw=1.1, label=st["label"])  # fmt: skip
             ax_d.plot(t, arr["musculotendon_damping_Ns_per_m"] / 1000.0, color=st["color"],
                       ls=st["ls"], lw=1.1, label=st["label"])  # fmt: skip
-            if r["tendon"] == "elastic" or r["model"] == "vexat":
-                path = arr.get("path_length_m")
-                if path is not None and r["model"] == "vexat" and r["tendon"] == "elastic":
-                    ax_l.plot(t, (path - path[0]) * 1e3 + kp.length_start_mm, color="k",
-                              lw=0.8, ls=":", label="simulated path")  # fmt: skip
-            if r["model"] == "hill" and (
-                hill_kmin is None or r["min_stiffness_ramp_N_per_mm"] < hill_kmin[1]
-            ):
-                hill_kmin = (r["time_min_stiffness_s"], r["min_stiffness_ramp_N_per_mm"])
+            path = arr.get("path_length_m")
+            if path is not None and r["tendon"] == "elastic" and not path_drawn:
+                # the path's length change is the same for every model: drawn once
+                ax_l.plot(t, (path - path[0]) * 1e3 + kp.length_start_mm, color="k",
+                          lw=0.8, ls=":", label="simulated path")  # fmt: skip
+                path_drawn = True
+            if kmin is None or r["min_stiffness_ramp_N_per_mm"] < kmin[1]:
+                kmin = (r["time_min_stiffness_s"], r["min_stiffness_ramp_N_per_mm"])
         elif r["kind"] == "passive":
             ax_f.plot(t, arr["tendon_force_N"], color=st["color"], ls=st["ls"], lw=0.7,
                       alpha=0.7, label=f"{st['label']} passive")  # fmt: skip
-    if hill_kmin is not None and hill_kmin[1] < 0:
-        ax_k.annotate("Negative stiffness!", hill_kmin, xytext=(hill_kmin[0] + 0.8, hill_kmin[1]),
+    if kmin is not None and kmin[1] < 0:
+        ax_k.annotate("Negative stiffness!", kmin, xytext=(kmin[0] + 0.8, kmin[1]),
                       arrowprops=dict(arrowstyle="->"), fontsize=8)  # fmt: skip
     for ax in axes:
         ax.axvspan(kp.ramp_start_s, kp.ramp_end_s, color="yellow", alpha=0.15, lw=0)
@@ -483,8 +481,9 @@ def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
         "output_rate_hz": OUTPUT_RATE_HZ,
         "solver": {
             f"{m}/{t}": common.model_settings(m, t, NAME)
-            for m in common.MODELS
+            for m in options.get("models", common.MODELS)
             for t in common.TENDONS
+            if common.can_run(REQUIRES, m, t)
         },  # fmt: skip
         "force_before_ramp": f"F(t0 - {BEFORE_RAMP_S} s)",
         "static_comparison": "the experimental static trace (F43/F51/F59) is at 0 mm; the "

@@ -13,10 +13,16 @@ Protocol (spec experiments.md (b), ``runLeonardJoumaaHerzog2010Simulations*.m``)
   ramp).
 * Solver rtol = atol = 1e-6, max step 1 ms; Hill fibre damping 0.01.
 
-Models: VEXAT with linear titin (``tunedRabbitPsoasFibril``, β_A = 975) and WLC titin
-(``rabbitPsoasFibrilWLC``, β_A = 65), both with the ECM switched off (``scale_ecm = 0``); the
-Hill model with the fibril's f^PE scaled in force so that f^PE(2.86) = 1.31 (the passive
-failure point; spec (b)).
+Models (default VEXAT and Hill; any registered model that has what :data:`REQUIRES` names and
+a rigid tendon, else "not applicable" with the reason):
+
+* a model with a titin-actin bond (capability ``titin_actin``: VEXAT) runs twice, with linear
+  titin (``NAME-linear``: ``tunedRabbitPsoasFibril``, β_A = 975) and WLC titin (``NAME-wlc``:
+  ``rabbitPsoasFibrilWLC``, β_A = 65), both with the ECM switched off (``scale_ecm = 0``);
+* another model on the MuscleParameters schema (Hill) runs the fibril with its f^PE scaled in
+  force so that f^PE(2.86) = 1.31 (the passive failure point; spec (b));
+* a model on another schema with ``architecture_scaling`` (De Groote 2016) runs its own cat
+  soleus curves rescaled to the fibril's architecture (ℓ_o, f_o, v_max; α = 0).
 
 Metrics (spec (b) annotations):
 
@@ -24,7 +30,10 @@ Metrics (spec (b) annotations):
   samples earlier; its CE length and force;
 * WLC titin: the CE length where the titin contour length is reached,
   2(L_C^IgP + L_C^PEVK + L_C^IgD + L̃^T12 + L̃^IgD), and the force there;
-* Hill: the longest CE length at which the active force exceeds 1e-3 f_o.
+* a model without titin (Hill): the longest CE length at which the active force exceeds 1e-2
+  (and 1e-3) f_o (columns ``hill_active_end_*``);
+* a metric a model cannot give (slip-off without a titin-actin bond) is NaN and its row's
+  ``not_applicable`` column says why.
 
 References
 ----------
@@ -45,6 +54,8 @@ import numpy as np
 import pandas as pd
 
 from vexatlab.experiments import common
+from vexatlab.models import registry
+from vexatlab.models.contract import not_applicable_reason
 from vexatlab.params import MuscleParameters
 from vexatlab.refdata.leonard2010 import FailurePoint, ljh2010_envelopes, ljh2010_failure_points
 from vexatlab.study import TrialResult
@@ -53,16 +64,14 @@ NAME = "leonard-2010"
 TITLE = "Leonard, Joumaa & Herzog 2010: myofibril stretched to failure (paper Fig. 10)"
 DESCRIPTION = (
     "Rabbit psoas myofibril stretched from 1.0 to 3.38 lo at 0.045 lo/s, active and passive. "
-    "VEXAT with linear titin (beta_A 975) and WLC titin (beta_A 65), and the Hill model with "
-    "the refitted passive curve. Forces and lengths normalised by fo and lo (data: 2.2 um, "
-    "200 kPa)."
+    "The chosen models (default VEXAT with linear titin (beta_A 975) and WLC titin (beta_A 65), "
+    "and the Hill model with the refitted passive curve). Forces and lengths normalised by fo "
+    "and lo (data: 2.2 um, 200 kPa)."
 )
-#: variant -> (model, titin curve type or None)
-VARIANTS: dict[str, tuple[str, str | None]] = {
-    "vexat-linear": ("vexat", "linear"),
-    "vexat-wlc": ("vexat", "wlc"),
-    "hill": ("hill", None),
-}
+#: What a model must have (:data:`vexatlab.models.contract.CAPABILITIES`), besides a rigid
+#: tendon and a fibril parameter set (:func:`not_applicable`).
+REQUIRES = frozenset({"activation", "muscle_architecture", "fiber_length", "fiber_force"})
+TITIN_TYPES = ("linear", "wlc")
 START_NORM = 1.0
 END_NORM = 3.3786  # mean active failure length, 7.433 µm / 2.2 µm
 SPEED_NORM_PER_S = 0.1 / 2.2  # 0.045455 lo/s
@@ -105,18 +114,63 @@ SECTION_COLUMNS = [
 ]  # fmt: skip
 
 
+def variants_for(models: Sequence[str]) -> list[tuple[str, str, str | None]]:
+    """(variant, model, titin curve type or None) of the requested models, in their order: a
+    model with ``titin_actin`` gives ``NAME-linear`` and ``NAME-wlc``, any other ``NAME``."""
+    out: list[tuple[str, str, str | None]] = []
+    for model in dict.fromkeys(models):
+        if "titin_actin" in registry.get(model).capabilities:
+            out.extend((f"{model}-{titin}", model, titin) for titin in TITIN_TYPES)
+        else:
+            out.append((model, model, None))
+    return out
+
+
+def variant_of(variant: str) -> tuple[str, str | None]:
+    """(model, titin curve type or None) of a variant name (:func:`variants_for`)."""
+    for name, model, titin in variants_for(registry.names()):
+        if name == variant:
+            return model, titin
+    raise ValueError(f"variant = {variant!r}; allowed: "
+                     f"{', '.join(v for v, _, _ in variants_for(registry.names()))}")  # fmt: skip
+
+
+def not_applicable(model: str, tendon: str) -> str | None:
+    """Why a model cannot run the fibril (None if it can): its capabilities, its rigid tendon,
+    and a fibril set (the MuscleParameters schema's rabbit psoas preset, or
+    ``architecture_scaling``)."""
+    spec = registry.get(model)
+    reason = not_applicable_reason(spec, REQUIRES, "rigid")
+    if reason is None and not (issubclass(spec.parameter_type, MuscleParameters)
+                               or "architecture_scaling" in spec.capabilities):  # fmt: skip
+        reason = not_applicable_reason(spec, {"architecture_scaling"})
+    return reason
+
+
 @functools.lru_cache(maxsize=8)
 def parameters(variant: str):
     """The parameter set of a variant (see the module docstring)."""
     from vexatlab.presets import rabbit_psoas_fibril
 
-    model, titin = VARIANTS[variant]
-    if model == "vexat":
-        return rabbit_psoas_fibril(titin).replace(
+    model, titin = variant_of(variant)
+    spec = registry.get(model)
+    if not issubclass(spec.parameter_type, MuscleParameters):
+        arch = rabbit_psoas_fibril("wlc").architecture
+        return spec.with_architecture(
+            spec.default_parameters("rigid"),
+            optimal_fiber_length_m=arch.optimal_fiber_length_m,
+            max_isometric_force_N=arch.max_isometric_force_N,
+            tendon_slack_length_m=TENDON_SLACK_WORKAROUND_M,
+            pennation_angle_rad=arch.pennation_angle_rad,
+            max_contraction_velocity_lo_per_s=arch.max_contraction_velocity_lo_per_s,
+        )
+    if titin is not None:
+        p = rabbit_psoas_fibril(titin).replace(
             scale_ecm=0.0, tendon_slack_length_m=TENDON_SLACK_WORKAROUND_M
         )
+        return p if p.model == model else p.replace(model=model)
     base = rabbit_psoas_fibril("wlc").replace(
-        model="hill", tendon_slack_length_m=TENDON_SLACK_WORKAROUND_M
+        model=model, tendon_slack_length_m=TENDON_SLACK_WORKAROUND_M
     )
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
     return HillFibrilParameters(**fields, passive_force_scale=hill_passive_scale())
@@ -187,8 +241,8 @@ def trial_specs(
     """Active and passive runs of every variant of the requested models (rigid tendon)."""
     n = QUICK_N_POINTS if quick else N_POINTS
     specs = []
-    for variant, (model, titin) in VARIANTS.items():
-        if model not in models:
+    for variant, model, titin in variants_for(models):
+        if not_applicable(model, "rigid") is not None:
             continue
         for kind in ("active", "passive"):
             specs.append({
@@ -209,11 +263,12 @@ def inputs(lo_m: float, n_points: int):
 def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     """Simulate one stretch and compute its annotations."""
     p = parameters(spec["variant"])
-    lo_m = p.architecture.optimal_fiber_length_m
+    lo_m = registry.get(spec["model"]).optimal_fiber_length_m(p)
     time_s, path, vel = inputs(lo_m, int(spec["n_points"]))
     exc = common.StepExcitation(1.0, 1e-6, EXCITATION_OFF_S) if spec["kind"] == "active" else 0.0
     settings = common.model_settings(spec["model"], "rigid", NAME)
-    arrays = common.simulate_arrays(spec["model"], p, time_s, path, vel, exc, **settings)
+    arrays = common.simulate_arrays(spec["model"], p, time_s, path, vel, exc,
+                                    tendon=spec["tendon"], **settings)  # fmt: skip
     return TrialResult(row=annotations(spec, p, arrays), arrays=arrays)
 
 
@@ -238,8 +293,9 @@ def contour_length_norm(p: Any) -> float:
 
 def annotations(spec: Mapping[str, Any], p: Any, arrays: Mapping[str, np.ndarray]) -> dict:
     """Per-run metrics (module docstring)."""
-    lo_m = p.architecture.optimal_fiber_length_m
-    fo_N = p.architecture.max_isometric_force_N
+    model = registry.get(spec["model"])
+    lo_m = model.optimal_fiber_length_m(p)
+    fo_N = model.max_isometric_force_N(p)
     lce = np.asarray(arrays["fiber_length_m"], dtype=float) / lo_m
     force = np.asarray(arrays["fiber_force_N"], dtype=float) / fo_N
     nan = float("nan")
@@ -255,14 +311,15 @@ def annotations(spec: Mapping[str, Any], p: Any, arrays: Mapping[str, np.ndarray
         "hill_active_end_length_norm": nan,
         "hill_active_end_fine_length_norm": nan,
         "slip_off_time_s": nan,
+        "not_applicable": "",
     }
-    if spec["model"] == "vexat":
+    if "titin_actin" in model.capabilities:
         key = "state_titin1_length_half_m"
         if key not in arrays:
             raise common.SimulationError(f"the simulator table has no {key!r} column")
         l1 = np.asarray(arrays[key], dtype=float) / lo_m
-        s = p.sarcomere
-        i = slip_off_index(s.actin_length_norm, s.t12_length_norm, l1)
+        actin_norm, t12_norm = model.titin_actin_lengths_norm(p)
+        i = slip_off_index(actin_norm, t12_norm, l1)
         if i is not None:
             row["slip_off_length_norm"] = float(lce[i])
             row["slip_off_force_norm"] = float(force[i])
@@ -272,7 +329,10 @@ def annotations(spec: Mapping[str, Any], p: Any, arrays: Mapping[str, np.ndarray
             row["contour_length_norm"] = lc
             if lce.max() >= lc:
                 row["contour_force_norm"] = float(np.interp(lc, lce, force))
-    elif spec["kind"] == "active":
+        return row
+    row["not_applicable"] = (f"slip-off, contour length: not applicable: "
+                             f"{not_applicable_reason(model, {'titin_actin'})}")  # fmt: skip
+    if spec["kind"] == "active" and "active_fiber_force" in model.capabilities:
         active = np.asarray(arrays["active_force_N"], dtype=float) / fo_N
         for key, level in (
             ("hill_active_end_length_norm", HILL_ACTIVE_THRESHOLD_NORM),
@@ -338,19 +398,36 @@ def compute_metrics(ctx: common.ExperimentContext) -> pd.DataFrame:
         "hill_active_end_length_norm", "paper_hill_active_end_length_norm",
         "hill_active_end_fine_length_norm", "slip_off_time_s", "max_force_norm",
         "length_at_max_force_norm", "force_end_of_ramp_norm", "force_at_passive_failure_norm",
-        "failure_length_norm", "failure_force_norm", "status", "error", "wall_s", "trial_id",
+        "failure_length_norm", "failure_force_norm", "not_applicable", "status", "error",
+        "wall_s", "trial_id",
     ]  # fmt: skip
     return common.rows_frame(rows, columns)
 
 
-_COLOR = {"vexat-linear": "tab:blue", "vexat-wlc": "tab:green", "hill": "tab:red"}
-_LABEL = {"vexat-linear": "VEXAT linear titin", "vexat-wlc": "VEXAT WLC titin", "hill": "Hill"}
+_COLORS = ("tab:blue", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:olive")
+
+
+def _styles(rows: Sequence[Mapping[str, Any]]) -> dict[str, tuple[str, str]]:
+    """variant -> (colour, label), in the order of the rows (the paper's colours for the
+    default variants: VEXAT linear blue, VEXAT WLC green, Hill red)."""
+    out = {}
+    for r in rows:
+        v = r["variant"]
+        if v not in out and isinstance(r.get("titin", None) or "", str):
+            titin = r.get("titin")
+            title = registry.title(r["model"])
+            label = f"{title} {'WLC' if titin == 'wlc' else 'linear'} titin" \
+                if isinstance(titin, str) and titin else title  # fmt: skip
+            out[v] = (_COLORS[len(out) % len(_COLORS)], label)
+    return out
 
 
 def plot(ctx: common.ExperimentContext, metrics: pd.DataFrame):
     """Fig. 10: force vs length with failure points and annotations; titin segment lengths."""
     plt = common.pyplot()
     fig, (ax, axt) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [3, 2]})
+    styles = _styles(ctx.rows)
+    limit = None
     env = ctx.reference["envelopes"]
     for kind, color in (("active", "0.6"), ("passive", "0.8")):
         lo_, hi_ = env[f"{kind}_lower"], env[f"{kind}_upper"]
@@ -366,44 +443,41 @@ def plot(ctx: common.ExperimentContext, metrics: pd.DataFrame):
     for r in ctx.ok_rows():
         arr = ctx.arrays(r)
         p = parameters(r["variant"])
-        lo_m = p.architecture.optimal_fiber_length_m
-        fo_N = p.architecture.max_isometric_force_N
+        model = registry.get(r["model"])
+        color, label = styles[r["variant"]]
+        lo_m = model.optimal_fiber_length_m(p)
+        fo_N = model.max_isometric_force_N(p)
         x = arr["fiber_length_m"] / lo_m
         y = arr["fiber_force_N"] / fo_N
         ls = "-" if r["kind"] == "active" else "--"
-        ax.plot(x, y, ls=ls, color=_COLOR[r["variant"]], lw=1.1,
-                label=f"{_LABEL[r['variant']]} ({r['kind']})")  # fmt: skip
+        ax.plot(x, y, ls=ls, color=color, lw=1.1, label=f"{label} ({r['kind']})")
         if np.isfinite(r.get("slip_off_length_norm", np.nan)) and r["kind"] == "active":
             ax.plot([r["slip_off_length_norm"]], [r["slip_off_force_norm"]], "*",
-                    color=_COLOR[r["variant"]], ms=12, mec="k")  # fmt: skip
+                    color=color, ms=12, mec="k")  # fmt: skip
             ax.annotate(f"slip-off {r['slip_off_length_norm']:.2f} lo",
                         (r["slip_off_length_norm"], r["slip_off_force_norm"]),
                         textcoords="offset points", xytext=(-70, 8), fontsize=7)  # fmt: skip
         if np.isfinite(r.get("contour_force_norm", np.nan)) and r["kind"] == "active":
             ax.plot([r["contour_length_norm"]], [r["contour_force_norm"]], "o",
-                    color=_COLOR[r["variant"]], mfc="none", ms=9)  # fmt: skip
+                    color=color, mfc="none", ms=9)  # fmt: skip
             ax.annotate(f"contour length {r['contour_length_norm']:.2f} lo",
                         (r["contour_length_norm"], r["contour_force_norm"]),
                         textcoords="offset points", xytext=(5, -12), fontsize=7)  # fmt: skip
         if np.isfinite(r.get("hill_active_end_length_norm", np.nan)):
-            ax.axvline(r["hill_active_end_length_norm"], color=_COLOR["hill"], lw=0.6, ls=":")
-            ax.annotate(f"Hill f^L = 0 beyond {r['hill_active_end_length_norm']:.2f} lo",
+            ax.axvline(r["hill_active_end_length_norm"], color=color, lw=0.6, ls=":")
+            ax.annotate(f"{label} f^L = 0 beyond {r['hill_active_end_length_norm']:.2f} lo",
                         (r["hill_active_end_length_norm"], 4.0), fontsize=7,
-                        color=_COLOR["hill"])  # fmt: skip
-        if r["model"] == "vexat" and r["kind"] == "active":
+                        color=color)  # fmt: skip
+        if "titin_actin" in model.capabilities and r["kind"] == "active":
             l1 = arr["state_titin1_length_half_m"] / lo_m
             l2 = 0.5 * x - l1 - p.sarcomere.titin_fixed_length_norm
-            axt.plot(
-                x,
-                l1,
-                color=_COLOR[r["variant"]],
-                lw=1.1,
-                label=f"{_LABEL[r['variant']]}: " + r"$\ell^1$ (Z-line to PEVK bond)",
-            )
-            axt.plot(x, l2, color=_COLOR[r["variant"]], lw=1.1, ls="--",
-                     label=f"{_LABEL[r['variant']]}: " + r"$\ell^2$ (bond to IgD)")  # fmt: skip
-            limit = p.sarcomere.actin_length_norm - p.sarcomere.t12_length_norm
-    if any(r["model"] == "vexat" for r in ctx.ok_rows()):
+            axt.plot(x, l1, color=color, lw=1.1,
+                     label=f"{label}: " + r"$\ell^1$ (Z-line to PEVK bond)")  # fmt: skip
+            axt.plot(x, l2, color=color, lw=1.1, ls="--",
+                     label=f"{label}: " + r"$\ell^2$ (bond to IgD)")  # fmt: skip
+            actin_norm, t12_norm = model.titin_actin_lengths_norm(p)
+            limit = actin_norm - t12_norm
+    if limit is not None:
         axt.axhline(limit, color="k", lw=0.7, ls=":", label=r"$L^A - L^{T12}$ (actin end)")
     ax.set_xlabel(r"CE length $\ell^M/\ell_o$ (–)  [data: SL / 2.2 µm]")
     ax.set_ylabel(r"CE force $f/f_o$ (–)  [data: stress / 200 kPa]")
@@ -429,31 +503,38 @@ def finalize(ctx: common.ExperimentContext) -> common.Finalized:
                         "dashed: passive; *: bond slip-off, o: WLC contour length) and the "
                         "titin segment lengths of the active runs."))  # fmt: skip
     notes, summary = [], {}
-    act = metrics[metrics["kind"] == "active"].set_index("variant")
-    if "vexat-linear" in act.index:
-        r = act.loc["vexat-linear"]
-        summary["linear_slip_off"] = [float(r.slip_off_length_norm), float(r.slip_off_force_norm)]
-        notes.append(
-            f"VEXAT linear titin: bond slip-off at {r.slip_off_length_norm:.3f} lo "
-            f"with {r.slip_off_force_norm:.3f} fo at t = {r.slip_off_time_s:.2f} s (paper 3.38 lo, "
-            f"5.14 fo; excitation off at {EXCITATION_OFF_S:.2f} s)."
-        )
-    if "vexat-wlc" in act.index:
-        r = act.loc["vexat-wlc"]
-        summary["wlc_slip_off_length_norm"] = float(r.slip_off_length_norm)
-        summary["wlc_contour_length_norm"] = float(r.contour_length_norm)
-        notes.append(f"VEXAT WLC titin: bond slip-off at {r.slip_off_length_norm:.3f} lo "
-                     f"(paper 1.99), contour length at {r.contour_length_norm:.3f} lo "
-                     "(paper 2.32).")  # fmt: skip
-    if "hill" in act.index:
-        r = act.loc["hill"]
-        summary["hill_active_end_length_norm"] = float(r.hill_active_end_length_norm)
-        notes.append(
-            f"Hill: no active force (> {HILL_ACTIVE_THRESHOLD_NORM:g} fo) beyond "
-            f"{r.hill_active_end_length_norm:.3f} lo (> {HILL_ACTIVE_FINE_THRESHOLD_NORM:g} fo: "
-            f"{r.hill_active_end_fine_length_norm:.3f} lo; paper 1.62; the f^L Bezier tail is "
-            "positive up to its end knot 1.700 lo)."
-        )
+    styles = _styles(ctx.rows)
+    act = metrics[(metrics["kind"] == "active") & (metrics["status"] == "ok")]
+    for _, r in act.iterrows():
+        variant, label = r["variant"], styles[r["variant"]][1]
+        paper = PAPER.get(variant, {})
+        if isinstance(r["titin"], str) and r["titin"] == "linear":
+            summary[variant] = {"slip_off": [float(r.slip_off_length_norm),
+                                             float(r.slip_off_force_norm)]}  # fmt: skip
+            cite = (f" (paper {paper['slip_off_length_norm']} lo, {paper['slip_off_force_norm']} "
+                    "fo") if paper else " ("  # fmt: skip
+            notes.append(
+                f"{label}: bond slip-off at {r.slip_off_length_norm:.3f} lo "
+                f"with {r.slip_off_force_norm:.3f} fo at t = {r.slip_off_time_s:.2f} s{cite}; "
+                f"excitation off at {EXCITATION_OFF_S:.2f} s)."
+            )
+        elif isinstance(r["titin"], str) and r["titin"] == "wlc":
+            summary[variant] = {"slip_off_length_norm": float(r.slip_off_length_norm),
+                                "contour_length_norm": float(r.contour_length_norm)}  # fmt: skip
+            cite = [f" (paper {paper[k]})" if k in paper else ""
+                    for k in ("slip_off_length_norm", "contour_length_norm")]  # fmt: skip
+            notes.append(f"{label}: bond slip-off at {r.slip_off_length_norm:.3f} lo{cite[0]}, "
+                         f"contour length at {r.contour_length_norm:.3f} lo{cite[1]}.")  # fmt: skip
+        else:
+            summary[variant] = {"active_end_length_norm": float(r.hill_active_end_length_norm)}
+            cite = (f"paper {paper['hill_active_end_length_norm']}; the f^L Bezier tail is "
+                    "positive up to its end knot 1.700 lo" if paper else "")  # fmt: skip
+            notes.append(
+                f"{label}: no active force (> {HILL_ACTIVE_THRESHOLD_NORM:g} fo) beyond "
+                f"{r.hill_active_end_length_norm:.3f} lo (> {HILL_ACTIVE_FINE_THRESHOLD_NORM:g} "
+                f"fo: {r.hill_active_end_fine_length_norm:.3f} lo{'; ' if cite else ''}{cite}); "
+                f"{r['not_applicable']}."
+            )
     return common.Finalized(metrics=metrics, figures=figures, notes=notes, summary=summary)
 
 
@@ -470,10 +551,15 @@ def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
         "excitation_active": f"1 on [1e-6, {EXCITATION_OFF_S:.3f}] s (initial activation 0)",
         "t_end_s": T_END_S,
         "n_points": QUICK_N_POINTS if options.get("quick") else N_POINTS,
-        "solver": {v: common.model_settings(m, "rigid", NAME) for v, (m, _) in VARIANTS.items()},
-        "vexat": "rabbit_psoas_fibril(titin).replace(scale_ecm=0.0)",
-        "hill": f"rabbit_psoas_fibril('wlc') as Hill, f^PE x {hill_passive_scale():.6f} "
-        "(f^PE(2.86) = 1.31)",
+        "solver": {
+            v: common.model_settings(m, "rigid", NAME)
+            for v, m, _ in variants_for(options.get("models", common.MODELS))
+        },
+        "titin_actin_models": "rabbit_psoas_fibril(titin).replace(scale_ecm=0.0)",
+        "other_muscle_parameters_models": f"rabbit_psoas_fibril('wlc'), f^PE x "
+        f"{hill_passive_scale():.6f} (f^PE(2.86) = 1.31)",
+        "other_schemas": "the model's cat soleus with_architecture(the fibril's lo, fo, vmax; "
+        f"alpha = 0; tendon slack {TENDON_SLACK_WORKAROUND_M} m)",
         "slip_off_rule": "first sample with L^A - (l^1 + L^T12) <= 0, minus 10 samples",
         "hill_active_threshold_norm": [HILL_ACTIVE_THRESHOLD_NORM, HILL_ACTIVE_FINE_THRESHOLD_NORM],
     }

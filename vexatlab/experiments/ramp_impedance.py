@@ -44,6 +44,13 @@ WINDOW_S = 0.02
 IDENTIFY_FROM_S = 1.9
 #: cosine tapers of the perturbation at the record's start and end [s]
 TAPER_S = 0.2
+#: What a model must have: the Herzog & Leonard (2002) stretch (:data:`hl.REQUIRES`).
+REQUIRES = hl.REQUIRES
+
+
+def tendons_used(tendons: Sequence[str], options: Mapping[str, Any]) -> list[str]:
+    """The tendons the run matrix has (``quick``: the elastic tendon only)."""
+    return ["elastic"] if options.get("quick") else list(tendons)
 
 
 def trial_specs(
@@ -55,7 +62,7 @@ def trial_specs(
     n = int(realisations or (QUICK_REALISATIONS if quick else N_REALISATIONS))
     if n < 3:
         raise ValueError(f"realisations = {n}; allowed at least 3 (two unknowns per time)")
-    tendon_list = ["elastic"] if quick else list(tendons)
+    tendon_list = tendons_used(tendons, {"quick": quick})
     return [
         {"experiment": NAME, "version": common.PROTOCOL_VERSION, "model": model,
          "tendon": tendon, "realisation": r, "n_realisations": n,
@@ -63,6 +70,7 @@ def trial_specs(
          "perturbation_rms_mm": PERTURBATION_RMS_MM,
          "perturbation_bandwidth_hz": PERTURBATION_BANDWIDTH_HZ}
         for tendon in tendon_list for model in models for r in range(n)
+        if common.can_run(REQUIRES, model, tendon)
     ]  # fmt: skip
 
 
@@ -104,7 +112,7 @@ def run_trial(spec: Mapping[str, Any]) -> TrialResult:
     exc = common.StepExcitation(1.0, kp.stim_on_s, kp.stim_off_s)
     settings = common.model_settings(spec["model"], spec["tendon"], hl.NAME)
     arrays = common.simulate_arrays(spec["model"], p, time_s, path + dx, vel + dv, exc,
-                                    **settings)  # fmt: skip
+                                    tendon=spec["tendon"], **settings)  # fmt: skip
     keep = {k: arrays[k] for k in ("time_s", "tendon_force_N") if k in arrays}
     keep["path_length_m"] = path + dx
     keep["path_velocity_m_per_s"] = vel + dv

@@ -133,6 +133,94 @@ class CurveFunction:
     evaluate: Callable[[float], tuple[float, float]]
 
 
+#: The capabilities every model has by the contract itself (its inputs, its required outputs
+#: and :meth:`Model.operating_point`).
+CORE_CAPABILITIES: frozenset[str] = frozenset(
+    {"path_input", "tendon_force", "impedance", "operating_point"}
+)
+
+#: Every capability name an experiment may ask for (:attr:`Model.capabilities`) and what a model
+#: that declares it promises. Experiments ask for these, never for model names; a model that
+#: lacks one is "not applicable: MODEL has no <QUANTITY>" (:data:`CAPABILITY_QUANTITY`).
+CAPABILITIES: Mapping[str, str] = {
+    "path_input": "takes the path length ℓ^P [m] and velocity ℓ̇^P [m/s] (every model)",
+    "tendon_force": "writes the output tendon_force_N (every model)",
+    "impedance": "writes musculotendon_stiffness_N_per_m and musculotendon_damping_Ns_per_m "
+    "(every model)",
+    "operating_point": "Model.operating_point: a static hold at a target force (every model)",
+    "activation": "its force responds to the excitation u(t) (activation dynamics, or a = u)",
+    "muscle_architecture": "Model.optimal_fiber_length_m, max_isometric_force_N, "
+    "max_contraction_velocity_lo_per_s, fiber_length_along_tendon_m, tendon_length_m and "
+    "isometric_fiber_force_norm: the scales and static geometry experiments build paths from",
+    "fiber_length": "writes fiber_length_m, the fibre (CE) length ℓ^M (an own output or an "
+    "entry of Model.output_aliases)",
+    "fiber_velocity": "writes fiber_velocity_m_per_s, the fibre (CE) velocity ℓ̇^M",
+    "fiber_force": "writes fiber_force_N, the active + passive fibre force along the fibre",
+    "active_fiber_force": "writes active_force_N, the active (contractile) fibre force",
+    "force_length_curve": "Model.active_force_length_curve and active_force_length_domain_norm: "
+    "the embedded active force-length relation f^L(ℓ^M/ℓo)",
+    "force_velocity_curve": "Model.force_velocity_curve: the embedded force-velocity relation "
+    "f^V(ℓ̇^M/(ℓo v_max))",
+    "titin_actin": "a titin segment state titin1_length_half_m and Model.titin_actin_lengths_norm "
+    "(actin and T12 lengths): the titin-actin bond's slip-off",
+    "curve_calibration": "Model.uncalibrated(params): the same set with its uncalibrated f^L and "
+    "f^V (VEXAT model.md §7)",
+    "architecture_scaling": "Model.with_architecture(params, ...): the set rescaled to another "
+    "fibre length, maximum force, tendon slack length, pennation and v_max",
+}
+
+#: capability -> the quantity a model without it "has no" (the not-applicable reason).
+CAPABILITY_QUANTITY: Mapping[str, str] = {
+    "path_input": "path-length input",
+    "tendon_force": "tendon force output",
+    "impedance": "impedance outputs",
+    "operating_point": "static operating point",
+    "activation": "activation (its force does not respond to the excitation)",
+    "muscle_architecture": "muscle architecture (optimal fibre length, maximum force, fibre "
+    "geometry, tendon length)",
+    "fiber_length": "fibre length output",
+    "fiber_velocity": "fibre velocity output",
+    "fiber_force": "fibre force output",
+    "active_fiber_force": "active fibre force output",
+    "force_length_curve": "embedded active force-length curve",
+    "force_velocity_curve": "embedded force-velocity curve",
+    "titin_actin": "titin-actin bond (titin segment state)",
+    "curve_calibration": "calibrated/uncalibrated curve choice",
+    "architecture_scaling": "architecture scaling (Model.with_architecture)",
+}
+
+
+class NotApplicable(ValueError):
+    """A model cannot serve what is asked of it (the message: "MODEL has no QUANTITY")."""
+
+
+def missing_capabilities(model: Model, requires: frozenset[str] | set[str]) -> list[str]:
+    """The capabilities of ``requires`` that ``model`` does not declare, in sorted order.
+
+    Raises
+    ------
+    ValueError
+        If ``requires`` names a capability that is not in :data:`CAPABILITIES`.
+    """
+    unknown = sorted(set(requires) - set(CAPABILITIES))
+    if unknown:
+        allowed = ", ".join(CAPABILITIES)
+        raise ValueError(f"unknown capability name(s) {unknown}; allowed: {allowed}")
+    return sorted(set(requires) - set(model.capabilities))
+
+
+def not_applicable_reason(model: Model, requires: frozenset[str] | set[str],
+                          tendon: str | None = None) -> str | None:  # fmt: skip
+    """``"MODEL has no QUANTITY"`` for the first missing requirement (the tendon variant
+    first), or None when ``model`` can serve ``requires`` with ``tendon``."""
+    if tendon is not None and tendon not in model.tendons:
+        return f"{model.name} has no {tendon} tendon"
+    missing = missing_capabilities(model, requires)
+    if missing:
+        return f"{model.name} has no {'; no '.join(CAPABILITY_QUANTITY[c] for c in missing)}"
+    return None
+
+
 @dataclass(frozen=True)
 class OperatingPoint:
     """A static operating point: a path length held at a constant excitation."""
@@ -187,6 +275,16 @@ class Model(abc.ABC):
     cache_size: ClassVar[int] = 0
     options: ClassVar[Mapping[str, float]] = {}
     presets: ClassVar[Mapping[str, Callable[[], Any]]] = {}
+    #: What experiments may ask of the model (names of :data:`CAPABILITIES`); a model declares
+    #: ``CORE_CAPABILITIES | {...}``.
+    capabilities: ClassVar[frozenset[str]] = CORE_CAPABILITIES
+    #: Standard output names experiments read (``fiber_length_m``, ``fiber_force_N``, ...) that
+    #: the model writes under other names: standard name -> the outputs whose sum it is.
+    output_aliases: ClassVar[Mapping[str, tuple[str, ...]]] = {}
+    #: The reference implementation's integrator tolerances (rtol, atol) for this model where
+    #: they depart from the experiments' default: key ``"EXPERIMENT/TENDON"`` or
+    #: ``"EXPERIMENT"``.
+    solver_tolerances: ClassVar[Mapping[str, tuple[float, float]]] = {}
 
     def curve_functions(self, params: Any) -> tuple[CurveFunction, ...]:
         """The model's normalised curves for ``vexatlab curves`` (empty: it has none to show;
@@ -255,6 +353,90 @@ class Model(abc.ABC):
         the fiber at ℓo under passive force and the excitation reaching the force; spec
         kirsch1994 §2.2)."""
 
+    # ---- capabilities (see CAPABILITIES; a model without one raises NotApplicable) -----------
+    def _lacks(self, capability: str) -> NotApplicable:
+        return NotApplicable(f"{self.name} has no {CAPABILITY_QUANTITY[capability]}")
+
+    def optimal_fiber_length_m(self, params: Any) -> float:
+        """ℓo [m], the length that normalises fibre lengths (``muscle_architecture``)."""
+        raise self._lacks("muscle_architecture")
+
+    def max_isometric_force_N(self, params: Any) -> float:
+        """f_o [N], the force that normalises forces (``muscle_architecture``)."""
+        raise self._lacks("muscle_architecture")
+
+    def max_contraction_velocity_lo_per_s(self, params: Any) -> float:
+        """v_max [ℓo/s], the speed that normalises fibre velocities (``muscle_architecture``)."""
+        raise self._lacks("muscle_architecture")
+
+    def fiber_length_along_tendon_m(
+        self, params: Any, fiber_length_norm: float
+    ) -> tuple[float, float]:
+        """(ℓ^M cos α [m], cos α) of a fibre at ``fiber_length_norm`` ℓo
+        (``muscle_architecture``)."""
+        raise self._lacks("muscle_architecture")
+
+    def tendon_length_m(self, params: Any, tendon_force_norm: float, elastic: bool) -> float:
+        """Tendon length [m] carrying ``tendon_force_norm`` f_o: the inverse tendon curve if
+        ``elastic`` (the slack length at or below zero force), else the slack length
+        (``muscle_architecture``)."""
+        raise self._lacks("muscle_architecture")
+
+    def isometric_fiber_force_norm(self, params: Any, fiber_length_norm: float) -> float:
+        """The static, fully active fibre force along the fibre at ``fiber_length_norm`` ℓo, in
+        f_o (f^L + f^PE with the uncalibrated curves; ``muscle_architecture``)."""
+        raise self._lacks("muscle_architecture")
+
+    def active_force_length_curve(self, params: Any) -> Callable[[Any], Any]:
+        """The embedded active force-length relation: a function ℓ^M/ℓo -> f^L (arrays in,
+        arrays out; ``force_length_curve``)."""
+        raise self._lacks("force_length_curve")
+
+    def active_force_length_domain_norm(self, params: Any) -> tuple[float, float]:
+        """The fibre lengths [ℓo] bounding the active force-length relation, where the active
+        force vanishes (``force_length_curve``)."""
+        raise self._lacks("force_length_curve")
+
+    def force_velocity_curve(self, params: Any) -> Callable[[Any], Any]:
+        """The embedded force-velocity relation: a function ℓ̇^M/(ℓo v_max) -> f^V (arrays in,
+        arrays out; ``force_velocity_curve``)."""
+        raise self._lacks("force_velocity_curve")
+
+    def titin_actin_lengths_norm(self, params: Any) -> tuple[float, float]:
+        """(actin length, titin T12 segment length) [ℓo] of the titin-actin bond
+        (``titin_actin``)."""
+        raise self._lacks("titin_actin")
+
+    def uncalibrated(self, params: Any) -> Any:
+        """The set with its uncalibrated f^L and f^V (``curve_calibration``)."""
+        raise self._lacks("curve_calibration")
+
+    def with_architecture(
+        self,
+        params: Any,
+        *,
+        optimal_fiber_length_m: float,
+        max_isometric_force_N: float,
+        tendon_slack_length_m: float,
+        pennation_angle_rad: float,
+        max_contraction_velocity_lo_per_s: float,
+    ) -> Any:
+        """The set rescaled to another architecture, its normalised curves unchanged
+        (``architecture_scaling``)."""
+        raise self._lacks("architecture_scaling")
+
+    def standard_outputs(self, arrays: Mapping[str, Any]) -> dict[str, Any]:
+        """The simulator table ``arrays`` with the standard names of :attr:`output_aliases`
+        added (each the sum of its outputs); a name the table has already is kept as it is."""
+        out = dict(arrays)
+        for name, parts in self.output_aliases.items():
+            if name not in out and all(p in out for p in parts):
+                total = np.asarray(out[parts[0]], dtype=float).copy()
+                for p in parts[1:]:
+                    total = total + np.asarray(out[p], dtype=float)
+                out[name] = total
+        return out
+
     # ---- helpers ---------------------------------------------------------------------------
     def resolve_options(self, given: Mapping[str, float]) -> dict[str, float]:
         """``options`` with the given values; an unknown name is an error naming the allowed."""
@@ -266,11 +448,17 @@ class Model(abc.ABC):
 
 
 __all__ = [
+    "CAPABILITIES",
+    "CAPABILITY_QUANTITY",
+    "CORE_CAPABILITIES",
     "ActivationConstants",
     "CurveFunction",
     "Model",
+    "NotApplicable",
     "OperatingPoint",
     "PackedModel",
+    "missing_capabilities",
+    "not_applicable_reason",
     "unit_of",
 ]
 
@@ -380,6 +568,19 @@ def named_preset(presets: Mapping[str, Callable[[], Any]], name: str) -> Any:
     if name not in presets:
         raise ValueError(f"preset = {name!r}; allowed values: {', '.join(presets)}")
     return presets[name]()
+
+
+def elementwise(fun: Callable[[float], float]) -> Callable[[Any], Any]:
+    """``fun`` applied element by element: an array in gives an array of its shape out, a
+    float in a float out (for a curve of the capability methods, e.g.
+    :meth:`Model.active_force_length_curve`)."""
+
+    def curve(x: Any) -> Any:
+        a = np.asarray(x, dtype=float)
+        values = np.array([float(fun(float(v))) for v in a.ravel()]).reshape(a.shape)
+        return values if a.ndim else float(values)
+
+    return curve
 
 
 def brent_root(fun: Callable[[float], float], lo: float, hi: float) -> float:

@@ -87,6 +87,7 @@ from numba import njit
 
 from vexatlab.models import ModelError
 from vexatlab.models.contract import (
+    CORE_CAPABILITIES,
     ActivationConstants,
     CurveFunction,
     FlatParameterFile,
@@ -94,6 +95,7 @@ from vexatlab.models.contract import (
     OperatingPoint,
     PackedModel,
     brent_root,
+    elementwise,
     named_preset,
 )
 
@@ -582,9 +584,72 @@ class DeGroote2016(Model):
     has_analytic_jacobian = False
     output_names = OUTPUT_NAMES
     presets = PRESETS
+    capabilities = CORE_CAPABILITIES | {
+        "activation", "muscle_architecture", "fiber_length", "fiber_velocity", "fiber_force",
+        "active_fiber_force", "force_length_curve", "force_velocity_curve",
+        "architecture_scaling",
+    }  # fmt: skip
+    output_aliases = {"active_force_N": ("active_fiber_force_N",)}
 
     def state_names(self, tendon: str) -> tuple[str, ...]:
         return ("normalized_tendon_force",) if tendon == "elastic" else ()
+
+    # ---- capabilities ----------------------------------------------------------------------
+    def optimal_fiber_length_m(self, params) -> float:
+        return float(params.optimal_fiber_length_m)
+
+    def max_isometric_force_N(self, params) -> float:
+        return float(params.max_isometric_force_N)
+
+    def max_contraction_velocity_lo_per_s(self, params) -> float:
+        return float(params.max_contraction_velocity_lo_per_s)
+
+    def fiber_length_along_tendon_m(self, params, fiber_length_norm: float) -> tuple[float, float]:
+        """Constant fibre height h = ℓo sin α_o: (√(ℓ^M² − h²), cos α)."""
+        lm = fiber_length_norm * params.optimal_fiber_length_m
+        lat = math.sqrt(max(lm * lm - params.fiber_width_m**2, 0.0))
+        return lat, (lat / lm if lm > 0 else 1.0)
+
+    def tendon_length_m(self, params, tendon_force_norm: float, elastic: bool) -> float:
+        lts = params.tendon_slack_length_m
+        if not elastic or tendon_force_norm <= 0.0:
+            return lts
+        ltn = float(tendon_force_length_inverse(float(tendon_force_norm),
+                                                params.tendon_stiffness_parameter))  # fmt: skip
+        return lts * max(1.0, ltn)
+
+    def isometric_fiber_force_norm(self, params, fiber_length_norm: float) -> float:
+        """a f^L f^V(0) + f^PE at a = 1."""
+        fal, _ = active_force_length(fiber_length_norm, params.active_force_width_scale)
+        fpe, _ = passive_force_length(fiber_length_norm,
+                                      params.passive_fiber_strain_at_one_norm_force)  # fmt: skip
+        fv0, _ = force_velocity(0.0)
+        return float(fal * fv0 + fpe)
+
+    def active_force_length_curve(self, params):
+        s = float(params.active_force_width_scale)
+        return elementwise(lambda x: active_force_length(x, s)[0])
+
+    def active_force_length_domain_norm(self, params) -> tuple[float, float]:
+        """OpenSim's fibre-length domain [0.2, 1.8] ℓo, narrowed to where f^L ≥ 1 %."""
+        x = np.linspace(MIN_NORM_FIBER_LENGTH, 1.8, 1601)
+        on = x[self.active_force_length_curve(params)(x) >= 0.01]
+        return float(on[0]), float(on[-1])
+
+    def force_velocity_curve(self, params):
+        return elementwise(lambda v: force_velocity(v)[0])
+
+    def with_architecture(self, params, *, optimal_fiber_length_m: float,
+                          max_isometric_force_N: float, tendon_slack_length_m: float,
+                          pennation_angle_rad: float,
+                          max_contraction_velocity_lo_per_s: float):  # fmt: skip
+        return params.replace(
+            optimal_fiber_length_m=float(optimal_fiber_length_m),
+            max_isometric_force_N=float(max_isometric_force_N),
+            tendon_slack_length_m=float(tendon_slack_length_m),
+            pennation_angle_at_optimal_rad=float(pennation_angle_rad),
+            max_contraction_velocity_lo_per_s=float(max_contraction_velocity_lo_per_s),
+        )
 
     def curve_functions(self, params) -> tuple[CurveFunction, ...]:
         """The four closed-form curves, over OpenSim's fibre-length domain [0.2, 1.8] ℓo,

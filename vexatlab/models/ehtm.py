@@ -81,6 +81,7 @@ from numba import njit
 
 from vexatlab.models import ModelError
 from vexatlab.models.contract import (
+    CORE_CAPABILITIES,
     ActivationConstants,
     CurveFunction,
     FlatParameterFile,
@@ -88,6 +89,7 @@ from vexatlab.models.contract import (
     OperatingPoint,
     PackedModel,
     brent_root,
+    elementwise,
     named_preset,
 )
 
@@ -637,9 +639,65 @@ class Ehtm(Model):
     has_analytic_jacobian = False
     output_names = OUTPUT_NAMES
     presets = PRESETS
+    capabilities = CORE_CAPABILITIES | {
+        "activation", "muscle_architecture", "fiber_length", "fiber_velocity", "fiber_force",
+        "active_fiber_force", "force_length_curve", "force_velocity_curve",
+    }  # fmt: skip
+    #: the fibre of the experiments is the CE with the PEE beside it (no pennation)
+    output_aliases = {
+        "fiber_length_m": ("ce_length_m",),
+        "fiber_velocity_m_per_s": ("ce_velocity_m_per_s",),
+        "fiber_force_N": ("ce_force_N", "pee_force_N"),
+        "active_force_N": ("ce_force_N",),
+    }
 
     def state_names(self, tendon: str) -> tuple[str, ...]:
         return ("ce_length_m",)
+
+    # ---- capabilities: the CE is the fibre (ℓ_CE,opt, F_max; no pennation), the SEE the tendon
+    def optimal_fiber_length_m(self, params) -> float:
+        return float(params.optimal_ce_length_m)
+
+    def max_isometric_force_N(self, params) -> float:
+        return float(params.max_isometric_force_N)
+
+    def max_contraction_velocity_lo_per_s(self, params) -> float:
+        """v_max = B_rel,0/A_rel,0 [ℓ_CE,opt/s]: the concentric hyperbola's zero at q = 1."""
+        return float(params.hill_b_rel0_per_s / params.hill_a_rel0)
+
+    def fiber_length_along_tendon_m(self, params, fiber_length_norm: float) -> tuple[float, float]:
+        return float(fiber_length_norm * params.optimal_ce_length_m), 1.0
+
+    def tendon_length_m(self, params, tendon_force_norm: float, elastic: bool) -> float:
+        """The SEE length at the force (:func:`see_length_m`); ℓ_SEE,0 if not ``elastic``."""
+        if not elastic:
+            return float(params.see_rest_length_m)
+        return see_length_m(params, tendon_force_norm * params.max_isometric_force_N)
+
+    def isometric_fiber_force_norm(self, params, fiber_length_norm: float) -> float:
+        """F_isom + F_PEE/F_max at q = 1."""
+        c = pack_constants(params)
+        lce = fiber_length_norm * params.optimal_ce_length_m
+        return float(isometric_force(lce, c) + pee_force(lce, c)[0] / params.max_isometric_force_N)
+
+    def active_force_length_curve(self, params):
+        """F_isom(ℓ_CE/ℓ_CE,opt)."""
+        c = pack_constants(params)
+        lopt = params.optimal_ce_length_m
+        return elementwise(lambda x: float(isometric_force(x * lopt, c)))
+
+    def active_force_length_domain_norm(self, params) -> tuple[float, float]:
+        """F_isom never vanishes: the lengths where it falls to 1 % of F_max, within the range
+        of :meth:`curve_functions` (0.4-1.6 ℓ_CE,opt)."""
+        ln100 = math.log(100.0)
+        lo = 1.0 - params.ascending_width_norm * ln100 ** (1.0 / params.ascending_exponent)
+        hi = 1.0 + params.descending_width_norm * ln100 ** (1.0 / params.descending_exponent)
+        return max(lo, 0.4), min(hi, 1.6)
+
+    def force_velocity_curve(self, params):
+        """F_CE/F_max at ℓ_CE,opt and q = 1 against v_CE/v_max (:meth:`curve_functions`)."""
+        fv = next(f for f in self.curve_functions(params) if f.name == "force_velocity")
+        return elementwise(lambda v: fv.evaluate(float(v))[0])
 
     def curve_functions(self, params) -> tuple[CurveFunction, ...]:
         """The CE's isometric force-length F_isom, the PEE and SEE forces and the CE's

@@ -19,7 +19,13 @@ from vexatlab.models import ModelError
 from vexatlab.models import hill as _hill
 from vexatlab.models import vexat as _vx
 from vexatlab.models._curve_cache import STRIDE
-from vexatlab.models.contract import ActivationConstants, Model, OperatingPoint, PackedModel
+from vexatlab.models.contract import (
+    CORE_CAPABILITIES,
+    ActivationConstants,
+    Model,
+    OperatingPoint,
+    PackedModel,
+)
 from vexatlab.models.initialisation import hill_initial_state, vexat_initial_state
 from vexatlab.models.kinematics import fiber_from_along_tendon, fixed_width_m
 from vexatlab.params.muscle import MuscleParameters
@@ -90,11 +96,65 @@ class MuscleModel(Model):
     parameter_file_keys = ("format_version", "muscle", "architecture", "sarcomere", "activation",
                            "curve_settings")  # fmt: skip
     has_activation_dynamics = True
+    capabilities = CORE_CAPABILITIES | {
+        "activation", "muscle_architecture", "fiber_length", "fiber_velocity", "fiber_force",
+        "active_fiber_force", "force_length_curve", "force_velocity_curve",
+    }  # fmt: skip
+    #: Which cat soleus set of :func:`vexatlab.presets.cat_soleus` is the model's default:
+    #: ``"fitted"`` (the VEXAT's Kirsch crossbridge fit, calibrated curves) or
+    #: ``"default-feline-soleus"`` (``defaultFelineSoleus``, uncalibrated curves).
+    cat_soleus_set: str = "fitted"
 
     def default_parameters(self, tendon: str) -> MuscleParameters:
         from vexatlab.presets import cat_soleus
 
-        return cat_soleus(tendon=tendon, model=self.name)
+        return cat_soleus(tendon=tendon, model=self.name, cat_set=self.cat_soleus_set)
+
+    # ---- capabilities ----------------------------------------------------------------------
+    def optimal_fiber_length_m(self, params) -> float:
+        return float(params.architecture.optimal_fiber_length_m)
+
+    def max_isometric_force_N(self, params) -> float:
+        return float(params.architecture.max_isometric_force_N)
+
+    def max_contraction_velocity_lo_per_s(self, params) -> float:
+        return float(params.architecture.max_contraction_velocity_lo_per_s)
+
+    def fiber_length_along_tendon_m(self, params, fiber_length_norm: float) -> tuple[float, float]:
+        """Fixed-width pennation: (ℓ^M cos α [m], cos α)."""
+        arch = params.architecture
+        lce_m = fiber_length_norm * arch.optimal_fiber_length_m
+        h_m = arch.optimal_fiber_length_m * math.sin(arch.pennation_angle_rad)
+        lat_m = math.sqrt(max(lce_m**2 - h_m**2, 0.0))
+        return lat_m, (lat_m / lce_m if lce_m > 0 else 1.0)
+
+    def tendon_length_m(self, params, tendon_force_norm: float, elastic: bool) -> float:
+        """ℓ_s^T ℓ̃^T(f) with ℓ̃^T ≥ 1 (elastic), or ℓ_s^T (rigid)."""
+        lst = params.architecture.tendon_slack_length_m
+        if not elastic or tendon_force_norm <= 0.0:
+            return lst
+        lt_norm = params.curves["tendon_force_length"].x_given_y(float(tendon_force_norm))
+        return lst * max(1.0, lt_norm)
+
+    def isometric_fiber_force_norm(self, params, fiber_length_norm: float) -> float:
+        """f^L + f^PE at the fibre length (the uncalibrated f^L)."""
+        f_norm = params.curves["active_force_length"](fiber_length_norm)
+        f_norm += params.curves["fiber_force_length"](fiber_length_norm)
+        return f_norm
+
+    def active_force_length_curve(self, params):
+        """The uncalibrated f^L of the set (the Bézier curve ``curves["active_force_length"]``)."""
+        return params.curves["active_force_length"]
+
+    def active_force_length_domain_norm(self, params) -> tuple[float, float]:
+        """From the filament geometry: the zero-force length and 2(L^A + L^M + z)."""
+        sm = params.sarcomere
+        upper = 2.0 * (sm.actin_length_norm + sm.myosin_half_length_norm + sm.z_line_length_norm)
+        return float(sm.zero_force_length_norm), float(upper)
+
+    def force_velocity_curve(self, params):
+        """The raw f^V of the set (the Bézier curve ``curves["force_velocity"]``)."""
+        return params.curves["force_velocity"]
 
     def operating_point(self, params, tendon: str, target_force_N: float) -> OperatingPoint:
         lp0 = passive_operating_point_m(params, tendon)
@@ -120,6 +180,14 @@ class Vexat(MuscleModel):
     has_analytic_jacobian = True
     output_names = _vx.OUTPUT_NAMES
     cache_size = STRIDE * _vx.N_CURVES
+    capabilities = MuscleModel.capabilities | {"titin_actin", "curve_calibration"}
+    #: the reference implementation's tolerances (spec experiments.md (a), (c))
+    solver_tolerances = {
+        "herzog-leonard-2002/elastic": (1e-5, 1e-6),
+        "herzog-leonard-2002/rigid": (1e-6, 1e-7),
+        "force-length": (1e-8, 1e-10),
+        "force-velocity": (1e-8, 1e-10),
+    }
     _state_names = {
         "elastic": (
             "fiber_length_m",
@@ -136,6 +204,13 @@ class Vexat(MuscleModel):
 
     def state_names(self, tendon: str) -> tuple[str, ...]:
         return self._state_names[tendon]
+
+    def titin_actin_lengths_norm(self, params) -> tuple[float, float]:
+        return float(params.sarcomere.actin_length_norm), float(params.sarcomere.t12_length_norm)
+
+    def uncalibrated(self, params):
+        """The raw f^L with f^V at 0.95 ṽ (``use_calibrated_curves = False``, model.md §7.2)."""
+        return params.replace(use_calibrated_curves=False)
 
     def pack(self, params, tendon: str, **options: float) -> PackedModel:
         self.resolve_options(options)
@@ -167,6 +242,7 @@ class Hill(MuscleModel):
     #: normalised fiber damping β (0.1 Kirsch ET, 0 Kirsch RT; β = 0 sets a_min = 0.001)
     options = {"fiber_damping": 0.1}
     _state_names = {"elastic": ("fiber_length_along_tendon_m",), "rigid": ()}
+    cat_soleus_set = "default-feline-soleus"
 
     def state_names(self, tendon: str) -> tuple[str, ...]:
         return self._state_names[tendon]

@@ -127,8 +127,12 @@ def test_compare_params_file_of_another_model_is_an_error(tmp_path, spring_file)
     assert res.exit_code == 2 and "cannot parameterise model 'vexat'" in res.output
 
 
-def test_ramp_protocol_refuses_models_it_cannot_run(tmp_path):
+def test_ramp_protocol_refuses_when_no_model_can_run_it(tmp_path):
+    """A model that cannot serve the protocol is listed "not applicable" (issue 25; see
+    tests/test_experiments_capabilities.py); with no model able to, nothing runs."""
     res = CliRunner().invoke(main, ["compare", "--protocol", "herzog-leonard-2002", "--models",
-                                    "vexat,spring-damper", "--out", str(tmp_path / "c")])
-    assert res.exit_code == 2 and "spring-damper: herzog-leonard-2002 runs the muscle" in res.output
+                                    "spring-damper", "--out", str(tmp_path / "c")])
+    assert res.exit_code == 2
+    assert "no chosen model can run herzog-leonard-2002" in res.output
+    assert "spring-damper (rigid): not applicable: spring-damper has no activation" in res.output
     assert not (tmp_path / "c").exists()

@@ -161,7 +161,7 @@ def cat_soleus(
         Elastic-tendon (ET) or rigid-tendon (RT) model.
     fit : {"fig12", "fig3"}
         Crossbridge (XE) stiffness/damping fitted to Kirsch Fig. 12 (Tables 4/5, Figs 7, 8) or
-        Kirsch Fig. 3 (Figs 6, 16). Ignored for ``model="hill"``.
+        Kirsch Fig. 3 (Figs 6, 16). Ignored for the ``default-feline-soleus`` set.
     model : str
         The registered model on this schema the set is for (its ``model`` field).
     cat_set : {"fitted", "default-feline-soleus"}, optional

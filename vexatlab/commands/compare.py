@@ -57,11 +57,13 @@ def parse_params(values: tuple[str, ...], models: list[str]) -> dict[str, str]:
               help="Comma list of registered models [default: every registered model].")
 @click.option("--tendons", default="elastic,rigid", show_default=True,
               help="Comma list: elastic,rigid (a model runs the variants it has).")
-@click.option("--protocol", type=click.Choice(["kirsch1994", *EXPERIMENTS]),
+@click.option("--protocol", type=click.Choice(["kirsch1994", *EXPERIMENTS, "all"]),
               default="kirsch1994", show_default=True,
               help="The protocol every model runs (herzog-leonard-2002: the lengthening ramps, "
               "force traces against the experiment; the others: `vexatlab experiment NAME`); a "
-              "model that lacks what it needs is listed 'not applicable' with the reason.")
+              "model that lacks what it needs is listed 'not applicable' with the reason; "
+              "all: kirsch1994, herzog-leonard-2002, force-length, force-velocity and "
+              "leonard-2010, one ranking per experiment and one overall, in one report.html).")
 @click.option("--params", "params", multiple=True, metavar="NAME=FILE",
               help="A parameter file for one model (repeatable) in place of its preset.")
 @click.option("--forces-n", default="2.5:1:11.5", show_default=True,
@@ -94,6 +96,10 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
     from vexatlab.models import registry
     from vexatlab.refdata import ReferenceDataError
 
+    if protocol == "all":
+        _benchmark(models, tendons, params, quick, forces_n, variant, seed, reference_data, jobs,
+                   progress, out_dir)  # fmt: skip
+        return
     if protocol != "kirsch1994":
         _experiment_comparison(protocol, models, tendons, params, quick, reference_data, jobs,
                                progress, out_dir)  # fmt: skip
@@ -166,14 +172,10 @@ def _experiment_comparison(protocol, models, tendons, params, quick, reference_d
         # --quick: 9 mm/s trial 3 (the experiment's quick set), else every speed and trial
         options |= {"speeds": None if quick else [3, 9, 27], "rt_prestretch": "reference",
                     "trials": None if quick else [1, 2, 3]}  # fmt: skip
-    used = getattr(experiment, "tendons_used", lambda t, o: list(t))(tendon_list, options)
-    unable = common.not_applicable_rows(experiment, chosen, used)
-    if len(unable) == len(chosen) * len(used):
-        raise click.BadParameter(
-            f"no chosen model can run {protocol}: "
-            + "; ".join(f"{r['model']} ({r['tendon']}): {r['error']}" for r in unable),
-            param_hint="--models",
-        )
+    try:
+        common.require_some_model(experiment, chosen, tendon_list, options)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--models") from None
     try:
         manifest = common.run_experiment(
             experiment, out_dir, models=chosen, tendons=tendon_list,
@@ -202,3 +204,45 @@ def _experiment_comparison(protocol, models, tendons, params, quick, reference_d
                f"{len(manifest.get('not_applicable', []))} model/tendon pairs not applicable) in "
                f"{manifest['wall_s']:.1f} s -> {out_dir}")  # fmt: skip
     exit_if_trials_failed(c, "simulations")
+
+
+def _benchmark(models, tendons, params, quick, forces_n, variant, seed, reference_data, jobs,
+               progress, out_dir) -> None:  # fmt: skip
+    """``--protocol all``: every chosen model on every experiment it can run, ranked per
+    experiment and overall, in one report (:mod:`vexatlab.experiments.benchmark`)."""
+    from vexatlab.experiments import benchmark
+    from vexatlab.experiments.kirsch1994_study import QUICK_FORCES_N, run_study
+    from vexatlab.models import registry
+    from vexatlab.refdata import ReferenceDataError
+
+    chosen = models or ",".join(registry.names())
+    models_l, tendons_l = models_and_tendons(chosen, tendons)
+    forces = list(QUICK_FORCES_N) if quick else parse_forces(forces_n)
+    params_files = parse_params(params, models_l)
+    n_jobs = resolve_jobs(jobs)
+    command_line = " ".join(["vexatlab", *sys.argv[1:]])
+
+    def kirsch(out: Path) -> dict:
+        return run_study(out, models=models_l, tendons=tendons_l, forces_N=forces, jobs=n_jobs,
+                         seed=seed, variant=variant, reference_data=reference_data,
+                         params_files=params_files, progress=progress, command=command_line,
+                         build_report=False)  # fmt: skip
+
+    try:
+        record = benchmark.run_all(
+            Path(out_dir), models=models_l, tendons=tendons_l, quick=quick, jobs=n_jobs,
+            reference_data=reference_data, progress=progress, command=command_line,
+            kirsch=kirsch, echo=click.echo,
+        )  # fmt: skip
+    except ReferenceDataError as exc:
+        raise reference_data_error(exc, reference_data) from None
+    for _, r in record["overall"].iterrows():
+        ranks = ", ".join(f"{p} {r[p]}" for p in benchmark.SCORES if p in r.index and r[p])
+        click.echo(f"{registry.title(r['model'])} ({r['tendon']} tendon): mean rank "
+                   f"{r['mean_rank']:.2f} over {r['n_ranked']} experiments ({ranks})")  # fmt: skip
+    split = ", ".join(f"{p} {t:.1f} s" for p, t in record["parts_wall_s"].items())
+    click.echo(f"compare (all): {len(models_l)} models in {record['wall_s']:.1f} s ({split}) -> "
+               f"{out_dir}/report.html")  # fmt: skip
+    failed = sum(c.get("failed", 0) for c in record["counts"].values())
+    exit_if_trials_failed({"failed": failed, "total": sum(c.get("total", 0) for c in
+                           record["counts"].values())}, "trials")  # fmt: skip

@@ -150,6 +150,10 @@ def command(
         )
     experiment = importlib.import_module(EXPERIMENTS[name])
     try:
+        common.require_some_model(experiment, model_list, tendon_list, options)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--models") from None
+    try:
         manifest = common.run_experiment(
             experiment,
             out_dir,

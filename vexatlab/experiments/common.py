@@ -17,6 +17,11 @@ trials is :func:`vexatlab.study.run_trials`)
 * ``run_trial(spec) -> vexatlab.study.TrialResult`` (module-level; runs in worker processes);
 * ``finalize(ctx: ExperimentContext) -> Finalized`` (metrics table, figures, notes);
 * ``protocol(options) -> dict`` (settings written to the manifest);
+* ``REQUIRES``: the capabilities a model must declare (:data:`vexatlab.models.contract.
+  CAPABILITIES`); optionally ``not_applicable(model, tendon) -> str | None`` for further
+  conditions and ``tendons_used(tendons, options)``; a (model, tendon) that cannot run is
+  listed in ``metrics.csv``, the notes and the manifest as "not applicable: MODEL has no
+  QUANTITY" (:func:`not_applicable_rows`), never dropped silently;
 * optionally ``read_reference(root: Path, specs) -> object``: the experimental data it compares
   with, parsed from the reference-data folder ``root`` (:mod:`vexatlab.refdata`) before any
   trial runs, so that a missing or malformed file stops the run at once; ``finalize`` finds
@@ -120,15 +125,33 @@ def not_applicable_rows(
     """One row per (model, tendon) that ``experiment`` cannot run, with its reason
     (``error = "not applicable: MODEL has no QUANTITY"``, ``status = "not applicable"``)."""
     requires = getattr(experiment, "REQUIRES", frozenset())
+    own = getattr(experiment, "not_applicable", None)
     rows = []
     for model in models:
         for tendon in tendons:
             reason = not_applicable_reason(registry.get(model), requires, tendon)
+            if reason is None and own is not None:
+                reason = own(model, tendon)
             if reason is not None:
                 rows.append({"name": f"{experiment.NAME}_{model}_{tendon}_not_applicable",
                              "model": model, "tendon": tendon, "status": NOT_APPLICABLE,
                              "error": f"{NOT_APPLICABLE}: {reason}"})  # fmt: skip
     return rows
+
+
+def require_some_model(
+    experiment: ModuleType, models: Sequence[str], tendons: Sequence[str],
+    options: Mapping[str, Any] | None = None,
+) -> None:  # fmt: skip
+    """``ValueError`` naming every reason when no chosen (model, tendon) can run
+    ``experiment`` (before any output is written)."""
+    used = getattr(experiment, "tendons_used", lambda t, o: list(t))(list(tendons), options or {})
+    unable = not_applicable_rows(experiment, list(models), used)
+    if len(unable) == len(models) * len(used):
+        raise ValueError(
+            f"no chosen model can run {experiment.NAME}: "
+            + "; ".join(f"{r['model']} ({r['tendon']}): {r['error']}" for r in unable)
+        )
 
 
 def model_of(params: Any) -> Model:
@@ -533,6 +556,9 @@ def with_not_applicable(metrics: pd.DataFrame, rows: Sequence[Mapping[str, Any]]
     for col in ("config", "variant"):
         if col in metrics.columns:
             extra[col] = extra["model"]
+    if "status" not in metrics.columns and len(metrics):
+        # a table of results only (ramp-impedance's identified courses): each row is one
+        metrics = metrics.assign(status="ok", error="")
     columns = list(metrics.columns) + [c for c in extra.columns if c not in metrics.columns]
     if metrics.empty:
         return extra.reindex(columns=columns)

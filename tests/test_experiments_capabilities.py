@@ -86,8 +86,9 @@ def test_a_new_model_on_the_muscle_schema_gets_a_cat_soleus_preset():
 
     p = cat_soleus("elastic", model="my-muscle", cat_set="default-feline-soleus")
     assert p.model == "my-muscle" and not p.use_calibrated_curves
-    assert cat_soleus("rigid", model="hill") == cat_soleus("rigid", model="hill",
-                                                           cat_set="default-feline-soleus")
+    assert cat_soleus("rigid", model="hill") == cat_soleus(
+        "rigid", model="hill", cat_set="default-feline-soleus"
+    )
 
 
 def test_force_length_keeps_every_model():
@@ -168,7 +169,8 @@ def test_leonard_2010_every_model(tmp_path):
     _check_every_model_present(metrics, manifest, {"vexat", "hill", "degroote2016"})
     dg = metrics[(metrics["model"] == "degroote2016") & (metrics["kind"] == "active")].iloc[0]
     assert dg["not_applicable"].startswith(
-        "slip-off, contour length: not applicable: degroote2016 has no titin-actin bond")
+        "slip-off, contour length: not applicable: degroote2016 has no titin-actin bond"
+    )
     assert dg["slip_off_length_norm"] == ""  # NaN: no titin
     assert float(dg["hill_active_end_length_norm"]) > 1.0
     vx = metrics[(metrics["variant"] == "vexat-linear") & (metrics["kind"] == "active")].iloc[0]
@@ -212,8 +214,18 @@ def test_compare_protocol_lists_models_it_cannot_run(tmp_path):
 
 
 def test_compare_protocol_with_no_model_able_is_an_error(tmp_path):
-    res = CliRunner().invoke(main, ["compare", "--protocol", "leonard-2010", "--models",
-                                    "ehtm,spring-damper", "--out", str(tmp_path / "c")])
+    res = CliRunner().invoke(
+        main,
+        [
+            "compare",
+            "--protocol",
+            "leonard-2010",
+            "--models",
+            "ehtm,spring-damper",
+            "--out",
+            str(tmp_path / "c"),
+        ],
+    )
     assert res.exit_code == 2
     assert "no chosen model can run leonard-2010" in res.output
     assert "ehtm has no rigid tendon" in res.output

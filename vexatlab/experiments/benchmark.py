@@ -168,8 +168,12 @@ def section_html(rankings: pd.DataFrame, overall: pd.DataFrame, timings: Mapping
         sub = rankings[rankings["experiment"] == part]
         if len(sub):
             cols = ["tendon", "rank", "entry", "score", "detail"]
-            shown = sub[cols].assign(rank=[("" if na else str(int(r))) for r, na in
-                                           zip(sub["rank"], sub["not_applicable"], strict=True)])
+            shown = sub[cols].assign(
+                rank=[
+                    ("" if na else str(int(r)))
+                    for r, na in zip(sub["rank"], sub["not_applicable"], strict=True)
+                ]
+            )
             parts.append(table(shown, f"{part}: {what}"))  # fmt: skip
     for part, why in skipped.items():
         parts.append(f"<p>{html.escape(part)}: not run ({html.escape(why)}).</p>")

@@ -6,6 +6,7 @@ Usage::
 
     python benchmarks/bench_commands.py [--repeats 3] [--what compare,paper,study,compile]
     python benchmarks/bench_commands.py --what compile,compile-serial   # the two-process split
+    python benchmarks/bench_commands.py --what compare-all --repeats 1  # issue 25 item 6
 
 Each repeat runs the command as a subprocess into a fresh temporary folder (an empty trial
 cache, a warm numba cache: the compile is measured separately). ``compile`` runs a fresh
@@ -33,6 +34,9 @@ COMMANDS: dict[str, list[str]] = {
     "compare": ["compare", "--models", "vexat,hill,ehtm", "--no-progress"],
     "paper": ["paper", "--no-progress"],
     "study": ["study", "kirsch1994", "--no-progress"],
+    # issue 25 item 6: every built-in model on every experiment it can run, one report
+    "compare-all": ["compare", "--protocol", "all", "--models",
+                    "vexat,hill,ehtm,degroote2016,spring-damper", "--quick", "--no-progress"],
 }
 
 
@@ -71,6 +75,13 @@ def main() -> None:
                     cmd = [sys.executable, "-m", "vexatlab.cli", *COMMANDS[what],
                            "--out", os.path.join(tmp, "out")]  # fmt: skip
                     wall, cpu = _wall(cmd)
+                    bench = os.path.join(tmp, "out", "benchmark", "benchmark.json")
+                    if what == "compare-all" and os.path.isfile(bench):
+                        with open(bench) as fh:
+                            split = json.load(fh)["parts_wall_s"]
+                        # the parts run one after another: they add up to the wall time
+                        print("    per part: " + ", ".join(
+                            f"{k} {v:.1f} s" for k, v in split.items()))  # fmt: skip
                     record = os.path.join(tmp, "out", "paper.json")
                     if what == "paper" and os.path.isfile(record):
                         with open(record) as fh:

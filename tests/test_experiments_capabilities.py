@@ -238,3 +238,46 @@ def test_experiment_with_no_model_able_is_an_error(tmp_path):
     assert res.exit_code == 2 and "ehtm (rigid): not applicable: ehtm has no rigid tendon" in (
         res.output)  # fmt: skip
     assert not (tmp_path / "e").exists()
+
+
+def test_every_experiment_states_known_requirements():
+    import importlib
+
+    from vexatlab.commands.experiment import EXPERIMENTS
+
+    for module in EXPERIMENTS.values():
+        requires = importlib.import_module(module).REQUIRES
+        assert requires and requires <= set(CAPABILITIES), module
+
+
+def test_compare_protocol_all_ranks_every_experiment_in_one_report(tmp_path):
+    """Issue 25 item 6: every chosen model on every experiment it can run, one ranking per
+    experiment and one overall table, in one report."""
+    out = tmp_path / "all"
+    res = CliRunner().invoke(main, ["compare", "--protocol", "all", "--models",
+                                    "hill,spring-damper", "--tendons", "rigid", "--quick",
+                                    "--jobs", "2", "--no-progress", "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    rankings = pd.read_csv(out / "benchmark" / "rankings.csv", keep_default_na=False)
+    assert set(rankings["experiment"]) == {
+        "kirsch1994", "herzog-leonard-2002", "force-length", "force-velocity"}  # fmt: skip
+    kirsch = rankings[rankings["experiment"] == "kirsch1994"]
+    assert set(kirsch["entry"]) == {"hill", "spring-damper"}
+    assert (kirsch["not_applicable"].astype(str) == "False").all()
+    for part in ("herzog-leonard-2002", "force-length", "force-velocity"):
+        sd = rankings[(rankings["experiment"] == part) & (rankings["entry"] == "spring-damper")]
+        assert sd["detail"].iloc[0].startswith("not applicable: spring-damper has no activation")
+        hill = rankings[(rankings["experiment"] == part) & (rankings["entry"] == "hill")]
+        assert int(hill["rank"].iloc[0]) == 1 and float(hill["score"].iloc[0]) > 0
+    overall = pd.read_csv(out / "benchmark" / "overall.csv", keep_default_na=False)
+    hill = overall[overall["model"] == "hill"].iloc[0]
+    assert hill["n_ranked"] == 4 and hill["herzog-leonard-2002"] == "1/1"
+    sd = overall[overall["model"] == "spring-damper"].iloc[0]
+    assert sd["n_ranked"] == 1 and sd["force-length"] == "not applicable"
+    report = (out / "report.html").read_text()
+    assert "Benchmark: every model on every experiment" in report
+    for title in ("Herzog &amp; Leonard 2002", "Force-length", "Force-velocity", "Leonard"):
+        assert title in report
+    split = json.loads((out / "benchmark" / "benchmark.json").read_text())["parts_wall_s"]
+    assert set(split) == {"kirsch1994", "herzog-leonard-2002", "force-length",
+                          "force-velocity", "leonard-2010", "report"}  # fmt: skip

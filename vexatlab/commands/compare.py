@@ -239,7 +239,8 @@ def _benchmark(models, tendons, params, quick, forces_n, variant, seed, referenc
     for _, r in record["overall"].iterrows():
         ranks = ", ".join(f"{p} {r[p]}" for p in benchmark.SCORES if p in r.index and r[p])
         click.echo(f"{registry.title(r['model'])} ({r['tendon']} tendon): mean rank "
-                   f"{r['mean_rank']:.2f} over {r['n_ranked']} experiments ({ranks})")  # fmt: skip
+                   f"{r['mean_rank']:.2f} over {r['n_ranked']} ranked experiment(s) "
+                   f"({ranks}){' [reference model]' if r['reference'] else ''}")  # fmt: skip
     split = ", ".join(f"{p} {t:.1f} s" for p, t in record["parts_wall_s"].items())
     click.echo(f"compare (all): {len(models_l)} models in {record['wall_s']:.1f} s ({split}) -> "
                f"{out_dir}/report.html")  # fmt: skip

@@ -124,7 +124,8 @@ def overall_table(rankings: pd.DataFrame, models: Sequence[str],
     parts = [p for p in SCORES if p in set(rankings["experiment"])]
     for model in models:
         for tendon in (t for t in registry.get(model).tendons if t in tendons):
-            row: dict[str, Any] = {"model": model, "tendon": tendon}
+            row: dict[str, Any] = {"model": model, "tendon": tendon,
+                                   "reference": is_reference(model)}  # fmt: skip
             ranks = []
             for part in parts:
                 sel = rankings[(rankings["experiment"] == part) & (rankings["entry"] == model)
@@ -142,8 +143,15 @@ def overall_table(rankings: pd.DataFrame, models: Sequence[str],
             row["mean_rank"] = float(np.mean(ranks)) if ranks else math.nan
             rows.append(row)
     df = pd.DataFrame(rows)
-    return df.sort_values(["tendon", "mean_rank", "model"], na_position="last",
+    # reference (known-answer) models apart from the muscle models: after them
+    return df.sort_values(["tendon", "reference", "mean_rank", "model"], na_position="last",
                           kind="mergesort").reset_index(drop=True)  # fmt: skip
+
+
+def is_reference(model: str) -> bool:
+    """Whether a model is a reference (known-answer) model, shown apart from the muscle models
+    (``Model.is_reference`` where the model declares it)."""
+    return bool(getattr(registry.get(model), "is_reference", False))
 
 
 def section_html(rankings: pd.DataFrame, overall: pd.DataFrame, timings: Mapping[str, float],

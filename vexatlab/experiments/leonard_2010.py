@@ -489,7 +489,8 @@ def plot(ctx: common.ExperimentContext, metrics: pd.DataFrame):
     axt.set_ylabel(r"titin segment length (half sarcomere) $/\ell_o$ (–)")
     axt.set_title("active runs: titin segment lengths", fontsize=9)
     axt.grid(alpha=0.3)
-    axt.legend(fontsize=6)
+    if limit is not None:  # a model with titin drew its segment lengths
+        axt.legend(fontsize=6)
     fig.tight_layout()
     return common.save_figure(fig, ctx.out_dir / "leonard_2010.png")
 

@@ -29,6 +29,33 @@ Compiled kernels (allocation-free, ``@njit(cache=True, _nrt=False)``)::
 
 The worked example is :mod:`vexatlab.models.spring_damper` (no states, no activation, no
 curves).
+
+Capabilities: what experiments ask of a model. A model declares the names of
+:data:`CAPABILITIES` it serves in :attr:`Model.capabilities` (``CORE_CAPABILITIES | {...}``)
+and implements the methods they name (``muscle_architecture``: ℓo, f_o, v_max, the fibre along
+the tendon, the tendon at a force, the isometric fibre force; ``force_length_curve``,
+``force_velocity_curve``, ``titin_actin``, ``curve_calibration``, ``architecture_scaling``);
+standard outputs it writes under other names are mapped by :attr:`Model.output_aliases`. Each
+experiment states what it ``REQUIRES`` (``vexatlab.experiments.*.REQUIRES``):
+
+====================  =====================================================================
+experiment            requires (besides the core: path in, tendon force and impedance out)
+====================  =====================================================================
+kirsch1994            the core only (``operating_point``)
+herzog-leonard-2002   activation, muscle_architecture
+ramp-impedance        activation, muscle_architecture
+force-length          activation, muscle_architecture, fiber_length, fiber_force,
+                      force_length_curve (curve_calibration: also run uncalibrated)
+force-velocity        activation, muscle_architecture, fiber_length, fiber_velocity,
+                      force_velocity_curve (curve_calibration: also run uncalibrated)
+leonard-2010          activation, muscle_architecture, fiber_length, fiber_force, a rigid
+                      tendon and a fibril set (the MuscleParameters schema or
+                      architecture_scaling); optional: titin_actin (slip-off),
+                      active_fiber_force (the end of the active force)
+====================  =====================================================================
+
+A model without a requirement is listed "not applicable: MODEL has no QUANTITY"
+(:func:`not_applicable_reason`); a method it does not implement raises :class:`NotApplicable`.
 """
 
 from __future__ import annotations
@@ -261,6 +288,18 @@ class Model(abc.ABC):
         Named parameter sets besides :meth:`default_parameters` (name → factory; ``vexatlab
         simulate --preset NAME``); empty for VEXAT and Hill, whose cat soleus fits are chosen
         by the simulate command's ``--preset fig12|fig3``.
+    capabilities : frozenset of str
+        Names of :data:`CAPABILITIES` the model serves (experiments ask for these).
+    output_aliases : Mapping[str, tuple of str]
+        Standard output name -> the model's outputs whose sum it is
+        (:meth:`standard_outputs`).
+    solver_tolerances : Mapping[str, tuple of float]
+        The reference implementation's (rtol, atol) per ``"EXPERIMENT/TENDON"`` or
+        ``"EXPERIMENT"`` where they depart from the experiments' default.
+
+    The default parameters are the model's cat soleus: the experiments on the cat soleus
+    (Herzog & Leonard, force-length, force-velocity, ramp-impedance) run
+    :meth:`default_parameters`.
     """
 
     name: ClassVar[str]

@@ -154,7 +154,10 @@ def test_by_name():
     [
         (lambda: cat_soleus(tendon="soft"), "tendon = 'soft'; allowed values: elastic, rigid"),
         (lambda: cat_soleus(fit="fig7"), "fit = 'fig7'; allowed values: fig12, fig3"),
-        (lambda: cat_soleus(model="opus"), "model = 'opus'"),
+        # any model name is a preset's (issue 25: a new model on the schema); the registry
+        # checks it where the set enters a simulation or a file is read
+        (lambda: cat_soleus(cat_set="opus"),
+         "cat_set = 'opus'; allowed values: fitted, default-feline-soleus"),
         (lambda: rabbit_psoas_fibril(titin="x"), "titin = 'x'; allowed values: wlc, linear"),
     ],
 )

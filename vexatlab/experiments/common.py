@@ -55,7 +55,7 @@ from numpy.typing import NDArray
 from vexatlab import protocols
 from vexatlab._io import csv_text, json_text, output_lock
 from vexatlab.models import registry
-from vexatlab.models.contract import Model, not_applicable_reason
+from vexatlab.models.contract import Model, NotApplicable, not_applicable_reason
 from vexatlab.params import MuscleParameters
 from vexatlab.provenance import versions
 from vexatlab.study import TrialCache, TrialResult, atomic_write_bytes, atomic_write_text
@@ -139,13 +139,22 @@ def not_applicable_rows(
     return rows
 
 
+def tendons_used(
+    experiment: ModuleType, tendons: Sequence[str], options: Mapping[str, Any]
+) -> list[str]:
+    """The tendons the experiment's run matrix has for the asked ``tendons`` (its own
+    ``tendons_used``, e.g. ramp-impedance's ``--quick``: elastic only; else all of them)."""
+    own = getattr(experiment, "tendons_used", None)
+    return list(own(list(tendons), options)) if own is not None else list(tendons)
+
+
 def require_some_model(
     experiment: ModuleType, models: Sequence[str], tendons: Sequence[str],
     options: Mapping[str, Any] | None = None,
 ) -> None:  # fmt: skip
     """``ValueError`` naming every reason when no chosen (model, tendon) can run
     ``experiment`` (before any output is written)."""
-    used = getattr(experiment, "tendons_used", lambda t, o: list(t))(list(tendons), options or {})
+    used = tendons_used(experiment, tendons, options or {})
     unable = not_applicable_rows(experiment, list(models), used)
     if len(unable) == len(models) * len(used):
         raise ValueError(
@@ -174,16 +183,23 @@ def cat_soleus(model: str, tendon: str, calibrated: bool = True, beta_a: float |
     tendon : {"elastic", "rigid"}
     calibrated : bool
         False: the model's uncalibrated f^L / f^V (model.md §7; capability
-        ``curve_calibration``, ignored by a model without it).
+        ``curve_calibration``).
     beta_a : float, optional
         Active titin-actin damping β_A^PEVK (f_o/(ℓ_o/s)) to impose (capability
-        ``titin_actin``; ignored by a model without it).
+        ``titin_actin``).
+
+    Raises
+    ------
+    vexatlab.models.contract.NotApplicable
+        For a variation the model does not have ("MODEL has no QUANTITY").
     """
     spec = registry.get(model)
     p = spec.default_parameters(tendon)
-    if not calibrated and "curve_calibration" in spec.capabilities:
+    if not calibrated:
         p = spec.uncalibrated(p)
-    if beta_a is not None and "titin_actin" in spec.capabilities:
+    if beta_a is not None:
+        if "titin_actin" not in spec.capabilities:
+            raise NotApplicable(not_applicable_reason(spec, {"titin_actin"}))
         p = p.replace(titin_actin_damping_active_max=float(beta_a))
     return p
 
@@ -468,7 +484,7 @@ def run_experiment(
     if unknown:
         raise ValueError(f"models = {','.join(models)!r}; {', '.join(unknown)} not registered; "
                          f"allowed a subset of {','.join(allowed_models())}")  # fmt: skip
-    used_tendons = getattr(experiment, "tendons_used", lambda t, o: list(t))(list(tendons), opts)
+    used_tendons = tendons_used(experiment, tendons, opts)
     not_applicable = not_applicable_rows(experiment, list(models), used_tendons)
     specs = experiment.trial_specs(models=list(models), tendons=list(tendons), **opts)
     root = reference_data_root(reference_data)

@@ -265,10 +265,14 @@ def test_bad_osim_files(tmp_path):
     with pytest.raises(OsimError, match="no such file"):
         read_osim_muscle(tmp_path / "missing.osim", "cat_soleus")
     f = _edit(tmp_path, "<optimal_fiber_length>0.042857142857142858</optimal_fiber_length>", "")
-    with pytest.raises(OsimError, match="has no <optimal_fiber_length>"):
-        read_osim_muscle(f, "cat_soleus")
-    used = read_osim_muscle(f, "cat_soleus", use_opensim_defaults=True).defaults_used
-    assert used["optimal_fiber_length"] == 0.1 and "max_isometric_force" not in used
+    # as OpenSim: an omitted property takes the class default, which is said (and warned about
+    # for the muscle's size)
+    m = read_osim_muscle(f, "cat_soleus")
+    assert m.defaults_used["optimal_fiber_length"] == 0.1
+    assert "max_isometric_force" not in m.defaults_used
+    assert m.origins["optimal_fiber_length"] == "class default"
+    assert m.origins["max_isometric_force"].startswith("file (line ")
+    assert any("optimal_fiber_length" in w and "class default 0.1" in w for w in m.warnings)
     f = _edit(tmp_path, "<tendon_slack_length>0.030451127819548875<", "<tendon_slack_length>-0.03<")
     with pytest.raises(OsimError, match=r"tendon_slack_length = -0.03 m .*\(0, inf\)"):
         read_osim_muscle(f, "cat_soleus")

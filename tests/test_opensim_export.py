@@ -69,6 +69,8 @@ def test_round_trip_is_exact(tmp_path, name, cls):
             "fiber_damping",
             "active_force_width_scale",
             "passive_fiber_strain_at_one_norm_force",
+            "activation_dynamics_smoothing",
+            "tendon_compliance_dynamics_mode",
         }
         for p in extra
     ), extra

@@ -118,8 +118,8 @@ def test_activation_dynamics_switch_is_carried(tmp_path):
          "<ignore_passive_fiber_force>true</ignore_passive_fiber_force><activation_time_constant>",
          "ignore_passive_fiber_force = true"),
         ("degroote_cat", "<activation_time_constant>",
-         "<activation_dynamics_smoothing>5</activation_dynamics_smoothing>"
-         "<activation_time_constant>", "activation_dynamics_smoothing = 5.0"),
+         "<ignore_activation_dynamics>true</ignore_activation_dynamics>"
+         "<activation_time_constant>", "ignore_activation_dynamics = true"),
     ],
 )  # fmt: skip
 def test_a_property_that_cannot_be_mapped_is_an_error(tmp_path, name, old, new, match):
@@ -201,3 +201,14 @@ def test_curves_of_an_opensim_muscle_are_its_own(tmp_path):
     fv = table[table["curve"] == "force_velocity"]
     i = int(np.argmin(np.abs(fv["x"].to_numpy())))
     assert fv["slope"].iloc[i] == pytest.approx(6.0, rel=1e-6)  # the file's isometric_slope
+
+
+def test_degroote_activation_smoothing_is_carried(tmp_path):
+    """OpenSim's tanh steepness is carried with OpenSim's activation rule (it was refused as
+    unmapped while vexatlab ran its own rule)."""
+    f = _edit(tmp_path, "degroote_cat", "<activation_time_constant>",
+              "<activation_dynamics_smoothing>5</activation_dynamics_smoothing>"
+              "<activation_time_constant>")  # fmt: skip
+    p, record = muscle_parameters_from_osim(f, "degroote_cat")
+    assert not record.unmapped
+    assert p.activation_dynamics == "opensim" and p.activation_dynamics_smoothing == 5.0

@@ -195,6 +195,8 @@ def build_problem(
         excitation=ex,
         breaks_s=brk,
         n_outputs=len(spec.output_names),
+        activation_rule=int(act.rule) if act is not None else 0,
+        activation_smoothing=float(act.smoothing) if act is not None else 0.0,
     )
     return problem, packed
 

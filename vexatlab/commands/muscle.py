@@ -204,7 +204,9 @@ def new_cmd(
 @click.option(
     "--use-opensim-defaults",
     is_flag=True,
-    help="Fill architectural properties the file omits with OpenSim's class defaults.",
+    hidden=True,
+    help="No effect (kept for old scripts): OpenSim's own rule always applies, a property the "
+    "muscle omits comes from the file's <defaults> block, else from the class default.",
 )
 @click.option(
     "--allow-unmapped",
@@ -218,7 +220,9 @@ def from_opensim_cmd(
 ) -> None:
     """Read a Millard2012EquilibriumMuscle, DeGrooteFregly2016Muscle or Thelen2003Muscle from
     MODEL_FILE (.osim, plain XML; no OpenSim needed) and write the vexatlab parameter set that
-    runs it: every property that changes a simulation is carried, or named as an error."""
+    runs it: every property that changes a simulation is carried, or named as an error. A
+    property the muscle omits comes from the file's <defaults> block, else from OpenSim's class
+    default, as in OpenSim; the output and the JSON record say which."""
     from vexatlab.muscle_io import muscle_parameters_from_osim
     from vexatlab.provenance import file_record
 
@@ -249,15 +253,16 @@ def from_opensim_cmd(
         f"-> {out} ({model_name} model; {json_path.name})"
     )
     for k, v in m.values.items():
-        origin = "default " if k in m.defaults_used else "mapped  "
         if k not in m.unmapped:
-            click.echo(f"  {origin} {k} = {v!r}")
+            click.echo(f"  mapped   {k} = {v!r} ({m.origins.get(k, 'file')})")
     for k, v in m.ignored.items():
         click.echo(f"  ignored  {k}: {v}")
     for k, v in m.unmapped.items():
         click.echo(f"  UNMAPPED {k} = {v} (not carried: --allow-unmapped)", err=True)
     for note in m.notes:
         click.echo(f"  note: {note}")
+    for warning in m.warnings:
+        click.echo(f"  WARNING {warning}", err=True)
 
 
 @command.command(name="to-opensim")
@@ -274,7 +279,7 @@ def from_opensim_cmd(
     "--tendon",
     type=click.Choice(["elastic", "rigid"]),
     default=None,
-    help="Tendon model of a degroote2016 set [default: elastic]; a hill set states its own.",
+    help="Tendon model; must be the set's own (every set states its tendon) [default: it].",
 )
 @click.option(
     "--opensim-curves",

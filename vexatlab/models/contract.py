@@ -71,11 +71,16 @@ def unit_of(name: str) -> str:
 
 @dataclass(frozen=True)
 class ActivationConstants:
-    """First-order activation dynamics (reference ``calcFirstOrderActivationDerivative``)."""
+    """Activation dynamics: by default the first-order rule (reference
+    ``calcFirstOrderActivationDerivative``); ``rule`` selects another of
+    :mod:`vexatlab.models.activation` (``ACTIVATION_DEGROOTE2016``: OpenSim's
+    ``DeGrooteFregly2016Muscle`` rule, with ``smoothing`` its tanh steepness)."""
 
     activation_time_constant_s: float
     deactivation_time_constant_s: float
     minimum_activation: float
+    rule: int = 0
+    smoothing: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -86,6 +86,7 @@ import numpy as np
 from numba import njit
 
 from vexatlab.models import ModelError
+from vexatlab.models.activation import ACTIVATION_DEGROOTE2016, ACTIVATION_FIRST_ORDER
 from vexatlab.models.contract import (
     ActivationConstants,
     CurveFunction,
@@ -123,7 +124,17 @@ C_KT = 6  # tendon kT
 C_SCALE = 7  # active force width scale
 C_BETA = 8  # fibre damping (normalised)
 C_ELASTIC = 9  # 1 elastic tendon, 0 rigid
-N_CONSTANTS = 10
+C_VDAMP = 10  # 1: the elastic-tendon velocity solve includes the damping; 0: OpenSim's explicit
+N_CONSTANTS = 11
+
+#: Tendon models, fibre-velocity solves and activation rules a parameter set can name.
+TENDONS = ("elastic", "rigid")
+#: "with-damping": a f^L f^V(ṽ) + f^PE + β ṽ = f̃^T/cos α (the paper, OpenSim's implicit form);
+#: "without-damping": a f^L f^V(ṽ) + f^PE = f̃^T/cos α (OpenSim's explicit form).
+FIBER_VELOCITY_SOLVES = ("with-damping", "without-damping")
+#: "first-order": the simulator's rule shared by every muscle (Millard et al. 2013);
+#: "opensim": OpenSim's DeGrooteFregly2016Muscle rule (tanh-smoothed, both time constants).
+ACTIVATION_RULES = ("first-order", "opensim")
 
 OUTPUT_NAMES = (
     "tendon_force_N",
@@ -177,7 +188,15 @@ _RANGES: tuple[tuple[str, float, bool, float, bool], ...] = (
     ("deactivation_time_constant_s", 0.0, True, math.inf, True),
     # the explicit elastic-tendon form divides by a f^L: the activation stays above a floor
     ("minimum_activation", 0.0, True, 1.0, True),
+    ("activation_dynamics_smoothing", 0.0, True, math.inf, True),
 )
+#: Keys a parameter file may omit (added after the format's first files), with their defaults.
+_LATER_KEYS = {
+    "tendon": "elastic",
+    "fiber_velocity_solve": "with-damping",
+    "activation_dynamics": "first-order",
+    "activation_dynamics_smoothing": 0.1,
+}
 
 
 @dataclass(frozen=True)
@@ -210,9 +229,21 @@ class DeGroote2016Parameters(FlatParameterFile):
     fiber_damping : float
         β ≥ 0, normalised fibre damping: the damping force is β ṽ f_o [1] (default 0).
     activation_time_constant_s, deactivation_time_constant_s : float
-        > 0, time constants of the simulator's first-order activation dynamics [s].
+        > 0, time constants of the activation dynamics [s].
     minimum_activation : float
         In (0, 1), the floor of the activation [1].
+    tendon : {"elastic", "rigid"}
+        The tendon the set is for (OpenSim's ``ignore_tendon_compliance`` true: rigid).
+    fiber_velocity_solve : {"with-damping", "without-damping"}
+        Elastic tendon: whether the fibre-velocity solve includes the damping β ṽ
+        (:data:`FIBER_VELOCITY_SOLVES`; OpenSim's explicit form leaves it out).
+    activation_dynamics : {"first-order", "opensim"}
+        :data:`ACTIVATION_RULES`: the simulator's first-order rule, or OpenSim's De Groote rule.
+    activation_dynamics_smoothing : float
+        > 0, the tanh steepness b of OpenSim's rule (OpenSim's default 0.1) [1].
+
+    A file written before the last four keys existed loads with their defaults (elastic,
+    with-damping, first-order, 0.1): the muscle it described then.
     """
 
     MODEL_NAME: ClassVar[str] = MODEL_NAME
@@ -231,9 +262,29 @@ class DeGroote2016Parameters(FlatParameterFile):
     activation_time_constant_s: float = 0.015
     deactivation_time_constant_s: float = 0.060
     minimum_activation: float = 0.01
+    tendon: str = "elastic"
+    fiber_velocity_solve: str = "with-damping"
+    activation_dynamics: str = "first-order"
+    activation_dynamics_smoothing: float = 0.1
 
     def __post_init__(self) -> None:
         self.check_ranges(_RANGES)
+        for key, allowed in (("tendon", TENDONS), ("fiber_velocity_solve", FIBER_VELOCITY_SOLVES),
+                             ("activation_dynamics", ACTIVATION_RULES)):  # fmt: skip
+            if getattr(self, key) not in allowed:
+                raise ValueError(
+                    f"DeGroote2016Parameters.{key} = {getattr(self, key)!r}; allowed "
+                    f"{', '.join(allowed)}"
+                )
+
+    @classmethod
+    def from_dict(cls, data, source: str = "parameters"):
+        """As :meth:`FlatParameterFile.from_dict`; a file without the keys added with the
+        tendon and the OpenSim forms (``_LATER_KEYS``) takes their defaults."""
+        table = data.get("parameters") if isinstance(data, dict) else None
+        if isinstance(table, dict):
+            data = {**data, "parameters": {**_LATER_KEYS, **table}}
+        return super().from_dict(data, source)
 
     @property
     def tendon_stiffness_parameter(self) -> float:
@@ -427,6 +478,8 @@ def evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off):
     vmax = c[C_VMAX]
     h = c[C_H]
     beta = c[C_BETA]
+    # the damping the elastic-tendon velocity solve sees (0: OpenSim's explicit form)
+    beta_solve = beta if c[C_VDAMP] > 0.5 else 0.0
     kt = c[C_KT]
     elastic = c[C_ELASTIC] > 0.5
     if elastic:
@@ -445,7 +498,7 @@ def evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off):
     fpe, dfpe = passive_force_length(lmn, c[C_E0])
     afl = a * fal
     if elastic:
-        vn, fv, dfv = solve_velocity(afl, ftn / cos_a - fpe, beta)
+        vn, fv, dfv = solve_velocity(afl, ftn / cos_a - fpe, beta_solve)
         dlm = vn * vmax
         dlat = dlm / cos_a
         dlt = dlp - dlat
@@ -464,7 +517,8 @@ def evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off):
     fat = ffn * fiso * cos_a
     ft = ftn * fiso if elastic else fat
     kf = fiso * (a * dfal * fv + dfpe) / lo
-    df = fiso * (afl * dfv + beta) / vmax
+    # the damping the dynamics see: without β when the velocity solve leaves it out
+    df = fiso * (afl * dfv + (beta_solve if elastic else beta)) / vmax
     # along-tendon projection: ∂(F cos α)/∂ℓ_AT with dℓ^M/dℓ_AT = cos α, dα/dℓ^M = −tan α/ℓ^M
     kfat = kf * cos_a * cos_a + ffn * fiso * sin_a * sin_a / lm
     dfat = df * cos_a * cos_a
@@ -545,6 +599,7 @@ def pack_constants(params: DeGroote2016Parameters, tendon: str) -> np.ndarray:
     c[C_SCALE] = params.active_force_width_scale
     c[C_BETA] = params.fiber_damping
     c[C_ELASTIC] = 1.0 if tendon == "elastic" else 0.0
+    c[C_VDAMP] = 1.0 if params.fiber_velocity_solve == "with-damping" else 0.0
     return c
 
 
@@ -607,14 +662,17 @@ class DeGroote2016(Model):
     def default_parameters(self, tendon: str) -> DeGroote2016Parameters:
         """The cat soleus (:func:`cat_soleus_kbr1994`), the muscle of the Kirsch study;
         OpenSim's class defaults are ``preset("opensim-defaults")``."""
-        return cat_soleus_kbr1994()
+        return cat_soleus_kbr1994().replace(tendon=tendon)
 
     def pack(self, params, tendon: str, **options: float) -> PackedModel:
         self.resolve_options(options)
+        opensim = params.activation_dynamics == "opensim"
         act = ActivationConstants(
             float(params.activation_time_constant_s),
             float(params.deactivation_time_constant_s),
             float(params.minimum_activation),
+            ACTIVATION_DEGROOTE2016 if opensim else ACTIVATION_FIRST_ORDER,
+            float(params.activation_dynamics_smoothing),
         )
         n = 1 if tendon == "elastic" else 0
         return PackedModel(pack_constants(params, tendon), np.zeros((1, 1)), n, act)

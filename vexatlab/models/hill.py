@@ -4,7 +4,13 @@
 * elastic tendon (ET): one state, the fiber length along the tendon ℓ^M_AT [m]; the fiber
   velocity solves the damped equilibrium
   (a f^L(ℓ̃^M) f^V(v̂) + f^PE(ℓ̃^M) + β v̂) cos α − f^T(ℓ̃^T) = 0 for v̂ = ℓ̇^M/(ℓo vmax);
-* rigid tendon (RT): no state; ℓ^M_AT = ℓ^P − ℓsT, ℓ̇^M = ℓ̇^P cos α.
+* rigid tendon (RT): no state; ℓ^M_AT = ℓ^P − ℓsT, ℓ̇^M = ℓ̇^P cos α. For an OpenSim muscle
+  (an ``[opensim]`` table with ``clamp_compressive_fiber_force``, the default) a fibre force
+  below 0 is 0, as OpenSim's ``Millard2012EquilibriumMuscle::calcMuscleDynamicsInfo`` saturates
+  the damping force with a rigid tendon (the elastic tendon's velocity solve never pushes);
+  the force is then 0 whatever the length and velocity, and so are its stiffness and damping
+  outputs (OpenSim still reports the unclamped fibre's stiffness there). The 2023 reference's
+  rigid tendon does not clamp.
 
 Uncalibrated f^L and f^V, purely elastic tendon. The fiber damping β is a parameter (0.1 Kirsch
 ET and HL2002, 0.01 classic FL/FV and Leonard 2010, 0 Kirsch RT); whenever β = 0 the minimum
@@ -51,7 +57,8 @@ H_LMIN = 8
 H_ELASTIC = 9
 H_TAUA = 10
 H_TAUD = 11
-N_CONSTANTS = 12
+H_NO_COMPRESSION = 12  # 1: a rigid-tendon fibre force below 0 is 0 (OpenSim's Millard model)
+N_CONSTANTS = 13
 
 #: Minimum activation the reference uses whenever the fiber damping is 0.
 UNDAMPED_MINIMUM_ACTIVATION = 0.001
@@ -145,6 +152,7 @@ def build_hill_system(params, tendon: str | None = None, fiber_damping: float = 
         lmin, lat_min = opensim.minimum_fiber_length_m(lo, float(arch.pennation_angle_rad))
         c[H_LATMIN] = lat_min / 1.5
         c[H_LMIN] = lmin
+        c[H_NO_COMPRESSION] = 1.0 if opensim.clamp_compressive_fiber_force else 0.0
     c[H_ELASTIC] = 1.0 if elastic else 0.0
     c[H_TAUA] = params.activation.activation_time_constant_s
     c[H_TAUD] = params.activation.deactivation_time_constant_s
@@ -339,6 +347,13 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs, o
     if not want_outputs:
         return
     ffN = a * fal * fv + fpe + beta * vhat
+    damping_force_n = beta * vhat
+    saturated = False
+    if not elastic and ffN < 0.0 and c[H_NO_COMPRESSION] > 0.5:
+        # OpenSim: the damper gives at most the force that leaves the fibre at 0
+        saturated = True
+        damping_force_n = -(a * fal * fv + fpe)
+        ffN = 0.0
     if elastic:
         ftN = ft
     else:
@@ -364,6 +379,9 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs, o
         kt = math.inf
         km = kfAT
         dm = dfAT
+        if saturated:
+            km = 0.0
+            dm = 0.0
     out[0] = ftN * fiso
     out[1] = ffN * fiso * cosA
     out[2] = ffN * fiso
@@ -379,7 +397,7 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs, o
     out[12] = fal
     out[13] = fv
     out[14] = vhat
-    out[15] = beta * vhat * fiso
+    out[15] = damping_force_n * fiso
     out[16] = km
     out[17] = dm
     out[18] = kf

@@ -26,9 +26,13 @@ since every vexatlab trial starts from the static equilibrium; the actuator's op
 any curve property imported onto the VEXAT model). Unmapped properties are an error naming them,
 unless ``allow_unmapped=True``; then they are listed in the record.
 
-OpenSim omits properties that equal the class default when it prints a model. The five
-architectural properties are required unless ``use_opensim_defaults=True``; every other
-property falls back to the OpenSim class default, reported in :attr:`OpenSimMuscle.defaults_used`.
+OpenSim omits properties that equal the class default when it prints a model, and fills a
+muscle's missing properties from the template of its class in the model's ``<defaults>`` block,
+else from the class default. The reader does the same, and records where each value came from
+(:attr:`OpenSimMuscle.origins`); a maximum isometric force, optimal fibre length or tendon slack
+length from the class default is also a warning. The file is read as a stream (bounded memory),
+a property given twice or a number OpenSim would misread (``21_5``) is an error naming its line,
+and an optimal fibre or tendon slack length no muscle can have (a file in millimetres) is refused.
 
 References
 ----------
@@ -45,20 +49,24 @@ study human and animal movement. PLoS Comput. Biol. 14:e1006223.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from vexatlab.muscle_io._osim_xml import Node, OsimError, OsimScan, parse_number, scan_osim
+
 __all__ = [
     "ARCHITECTURE_PROPERTIES",
     "CLASS_DEFAULTS",
+    "MAX_PLAUSIBLE_LENGTH_M",
     "NATIVE_MODEL",
     "SUPPORTED_TYPES",
     "OpenSimMuscle",
     "OsimError",
+    "check_length_magnitudes",
     "list_muscles",
     "muscle_parameters_from_osim",
     "read_osim_muscle",
@@ -147,8 +155,6 @@ IGNORED = {
     "equilibrium at its excitation",
     "default_normalized_tendon_force": "an initial-state guess: every vexatlab trial starts from "
     "the static equilibrium at its excitation",
-    "tendon_compliance_dynamics_mode": "explicit or implicit: the same equations, solved in a "
-    "different form",
 }
 _THELEN_CURVES = ("FmaxTendonStrain", "FmaxMuscleStrain", "KshapeActive", "KshapePassive", "Af",
                   "Flen", "fv_linear_extrap_threshold")  # fmt: skip
@@ -162,10 +168,6 @@ _MODEL_SPECIFIC = (
 )
 _MILLARD_CURVES = ("ActiveForceLengthCurve", "ForceVelocityCurve", "FiberForceLengthCurve",
                    "TendonForceLengthCurve")  # fmt: skip
-
-
-class OsimError(ValueError):
-    """An ``.osim`` file cannot be read or does not hold the requested muscle."""
 
 
 @dataclass(frozen=True)
@@ -184,7 +186,11 @@ class OpenSimMuscle:
         OpenSim property -> value (numbers, booleans, strings) of every scalar property, from
         the file or the class default; curve properties as ``"Curve/property"``.
     defaults_used : dict
-        OpenSim property -> class default filled in because the file omits it.
+        OpenSim property -> class default filled in because neither the muscle's element nor
+        the ``<defaults>`` block states it.
+    origins : dict
+        OpenSim property -> where its value came from: ``"file (line N)"``,
+        ``"defaults block (line N)"`` or ``"class default"``.
     ignored : dict
         OpenSim property -> why it does not change a vexatlab trial.
     unmapped : dict
@@ -192,6 +198,9 @@ class OpenSimMuscle:
         and that the chosen vexatlab model cannot carry.
     notes : tuple of str
         Departures and OpenSim's own parameter updates, in words.
+    warnings : tuple of str
+        What the user must not miss (printed on stderr): e.g. a maximum isometric force taken
+        from the class default.
     """
 
     name: str
@@ -200,9 +209,11 @@ class OpenSimMuscle:
     opensim_version: str
     values: dict[str, Any]
     defaults_used: dict[str, Any] = field(default_factory=dict)
+    origins: dict[str, str] = field(default_factory=dict)
     ignored: dict[str, str] = field(default_factory=dict)
     unmapped: dict[str, str] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
 
     @property
     def ignore_tendon_compliance(self) -> bool:
@@ -216,92 +227,89 @@ class OpenSimMuscle:
             "opensim_version": self.opensim_version,
             "values": dict(self.values),
             "defaults_used": dict(self.defaults_used),
+            "origins": dict(self.origins),
             "ignored": dict(self.ignored),
             "unmapped": dict(self.unmapped),
             "notes": list(self.notes),
+            "warnings": list(self.warnings),
         }
 
 
-#: Largest .osim file read [bytes] (full-body models are a few MB).
+#: Largest .osim file read [bytes] (full-body models are a few MB). The file is read as a stream
+#: (:mod:`vexatlab.muscle_io._osim_xml`): the memory used is bounded by one muscle's properties,
+#: not by the file's size (a 250 MB file took 2.15 GB when the whole tree was kept).
 MAX_FILE_BYTES = 256 * 1024 * 1024
 #: Deepest element nesting read (OpenSim models nest ~10-15 levels).
 MAX_DEPTH = 200
+#: Longest optimal fibre and tendon slack lengths a muscle can have [m]: the longest human
+#: fibres (sartorius) are ~0.5 m and the longest tendons well under 1 m, so a value above these
+#: is a file in millimetres (an optimal fibre length of 42 mm written as 42), not a muscle.
+MAX_PLAUSIBLE_LENGTH_M = {"optimal_fiber_length": 2.0, "tendon_slack_length": 5.0}
+#: Architectural properties whose class default (1000 N, 0.1 m, 0.2 m) is no real muscle's:
+#: taking one from the class default, as OpenSim does, is warned about.
+_SIZE_PROPERTIES = ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length")
+_MUSCLE_TYPES = frozenset(SUPPORTED_TYPES) | frozenset(_OTHER_MUSCLE_TYPES)
 
 
-def _parse(path: str | os.PathLike) -> ET.Element:
-    """The XML tree of an .osim file, read with a size and a nesting-depth limit.
-
-    Entities are not expanded beyond what expat allows (no external entities; expat's
-    amplification limits apply), and a file nested deeper than :data:`MAX_DEPTH` is refused
-    while it is read, before any recursive walk could exhaust the stack.
-    """
+def _scan(path: str | os.PathLike, wanted: str | None) -> OsimScan:
+    """The streamed scan of an .osim file (see :func:`scan_osim`), after a size check."""
     p = Path(path)
     if not p.is_file():
         raise OsimError(f"{p}: no such file")
     size = p.stat().st_size
     if size > MAX_FILE_BYTES:
         raise OsimError(f"{p}: {size} bytes; allowed at most {MAX_FILE_BYTES} for an .osim file")
-    depth = 0
-    root: ET.Element | None = None
     try:
-        for event, element in ET.iterparse(p, events=("start", "end")):
-            if event == "start":
-                depth += 1
-                if root is None:
-                    root = element
-                if depth > MAX_DEPTH:
-                    raise OsimError(
-                        f"{p}: elements nested {depth} deep; allowed at most {MAX_DEPTH}"
-                    )
-            else:
-                depth -= 1
-    except ET.ParseError as exc:
-        raise OsimError(f"{p}: not an XML file ({exc})") from None
+        return scan_osim(p, _MUSCLE_TYPES, wanted, max_depth=MAX_DEPTH)
     except UnicodeDecodeError as exc:
         raise OsimError(f"{p}: not an XML file (undecodable text: {exc.reason})") from None
-    if root is None:
-        raise OsimError(f"{p}: not an XML file (no root element)")
-    if root.tag != "OpenSimDocument" and root.tag != "Model":
-        raise OsimError(
-            f"{p}: root element <{root.tag}> is not an OpenSim model (expected <OpenSimDocument>)"
-        )
-    return root
-
-
-def _muscle_elements(root: ET.Element) -> list[ET.Element]:
-    known = set(SUPPORTED_TYPES) | set(_OTHER_MUSCLE_TYPES)
-    return [el for el in root.iter() if el.tag in known and el.get("name") is not None]
 
 
 def list_muscles(path: str | os.PathLike) -> list[tuple[str, str]]:
-    """(name, OpenSim class) of every muscle in the file."""
-    return [(el.get("name"), el.tag) for el in _muscle_elements(_parse(path))]  # type: ignore[misc]
+    """(name, OpenSim class) of every muscle in the file (not the ``<defaults>`` templates)."""
+    return [(name, cls) for name, cls, _line in _scan(path, None).muscles]
 
 
-def _scalar(el: ET.Element, prop: str, default: Any, muscle: str, src: str) -> Any:
+def _where(src: str, el: Node, muscle: str) -> str:
+    return f"{src}:{el.line}: muscle {muscle!r}"
+
+
+def _scalar(el: Node, prop: str, default: Any, muscle: str, src: str) -> Any:
     """The text of <prop> parsed like the default (float, bool or str)."""
-    text = (el.text or "").strip()
-    where = f"{src}: muscle {muscle!r}: <{prop}> = {text!r}"
+    text = el.text.strip()
+    where = f"{_where(src, el, muscle)}: <{prop}> = {text!r}"
     if isinstance(default, bool):
         if text.lower() not in ("true", "false"):
             raise OsimError(f"{where}; allowed true or false")
         return text.lower() == "true"
     if isinstance(default, float):
-        try:
-            value = float(text)
-        except ValueError:
-            raise OsimError(f"{where} is not a number") from None
+        value = parse_number(text)
+        if value is None:
+            raise OsimError(f"{where} is not a number (a decimal number such as 21.5 or 2.15e1)")
         if not math.isfinite(value):
             raise OsimError(f"{where} is not finite")
         return value
     return text
 
 
-def _check_range(prop: str, value: float, muscle: str, src: str) -> None:
+def _check_unique(el: Node, muscle: str, src: str) -> None:
+    """A property given twice is an error naming it and both lines (OpenSim silently takes the
+    first, a plain XML reader the last)."""
+    first: dict[str, Node] = {}
+    for child in el:
+        if child.tag in first:
+            raise OsimError(
+                f"{_where(src, child, muscle)}: <{child.tag}> is given twice (lines "
+                f"{first[child.tag].line} and {child.line}) in <{el.tag}>; give it once"
+            )
+        first[child.tag] = child
+
+
+def _check_range(prop: str, value: float, muscle: str, where: str) -> None:
     if prop == "pennation_angle_at_optimal":
         if not 0.0 <= value < 0.5 * math.pi:
             raise OsimError(
-                f"{src}: muscle {muscle!r}: pennation_angle_at_optimal = {value!r} rad is "
+                f"{where}: muscle {muscle!r}: pennation_angle_at_optimal = {value!r} rad is "
                 "outside the allowed range [0, pi/2)"
             )
         return
@@ -309,37 +317,79 @@ def _check_range(prop: str, value: float, muscle: str, src: str) -> None:
         if not value > 0.0:
             unit = ARCHITECTURE_PROPERTIES.get(prop, (None, "s"))[1]
             raise OsimError(
-                f"{src}: muscle {muscle!r}: {prop} = {value!r} {unit} is outside the allowed "
+                f"{where}: muscle {muscle!r}: {prop} = {value!r} {unit} is outside the allowed "
                 "range (0, inf)"
             )
 
 
-def _curve_properties(el: ET.Element, curve: str, muscle: str, src: str) -> dict[str, float]:
+def check_length_magnitudes(values: dict[str, Any], muscle: str, where: dict[str, str]) -> None:
+    """Refuse an optimal fibre or tendon slack length no muscle can have (a file in mm).
+
+    Parameters
+    ----------
+    values : dict
+        OpenSim property -> value [m].
+    muscle : str
+        The muscle's name (for the message).
+    where : dict
+        Property -> "file:line" it came from.
+
+    Raises
+    ------
+    OsimError
+        Naming the muscle, the property, its value and the likely unit.
+    """
+    for prop, limit_m in MAX_PLAUSIBLE_LENGTH_M.items():
+        value = values.get(prop)
+        if value is not None and value > limit_m:
+            raise OsimError(
+                f"{where[prop]}: muscle {muscle!r}: {prop} = {value!r} m is longer than any "
+                f"muscle's (allowed at most {limit_m} m); the file is likely in millimetres "
+                f"({value!r} mm = {value / 1000.0!r} m): OpenSim lengths are in metres"
+            )
+
+
+def _curve_properties(el: Node, muscle: str, src: str) -> dict[str, float]:
     """The properties a Millard curve element states (OpenSim omits those at their default)."""
     from vexatlab.params.opensim import CURVE_TABLES
 
-    cls = CURVE_TABLES[curve][1]
+    cls = CURVE_TABLES[el.tag][1]
     names = set(cls.__dataclass_fields__)
-    child = el.find(curve)
+    _check_unique(el, muscle, src)
     out: dict[str, float] = {}
-    if child is None:
-        return out
-    for prop in child:
-        if not isinstance(prop.tag, str):
-            continue  # a comment
+    for prop in el:
         if prop.tag not in names:
             raise OsimError(
-                f"{src}: muscle {muscle!r}: <{curve}> has a property <{prop.tag}> that OpenSim's "
-                f"{curve} does not have; allowed {sorted(names)}"
+                f"{_where(src, prop, muscle)}: <{el.tag}> has a property <{prop.tag}> that "
+                f"OpenSim's {el.tag} does not have; allowed {sorted(names)}"
             )
         out[prop.tag] = _scalar(prop, prop.tag, 0.0, muscle, src)
     return out
 
 
+def _stated_properties(el: Node, template: Node | None, muscle: str, src: str):
+    """(element, origin) of every property the muscle has: its own, then those of the
+    ``<defaults>`` template of its class that it does not state (OpenSim's rule: a muscle is a
+    copy of its class's template, updated from its own element; a curve element it states is
+    read onto the class's default curve, so only whole curve elements come from the template)."""
+    _check_unique(el, muscle, src)
+    out = [(child, f"file (line {child.line})") for child in el]
+    if template is not None:
+        _check_unique(template, "default", src)
+        own = {child.tag for child in el}
+        out += [(c, f"defaults block (line {c.line})") for c in template if c.tag not in own]
+    return out
+
+
 def read_osim_muscle(
-    path: str | os.PathLike, muscle: str, use_opensim_defaults: bool = False
+    path: str | os.PathLike, muscle: str, use_opensim_defaults: bool = True
 ) -> OpenSimMuscle:
-    """Read one muscle's properties from an OpenSim model file.
+    """Read one muscle's properties from an OpenSim model file, as OpenSim fills them.
+
+    A property the muscle's element omits takes the value of the template of its class in the
+    model's ``<defaults>`` block, else the OpenSim class default, as OpenSim itself does; where
+    each came from is in :attr:`OpenSimMuscle.origins`. A maximum isometric force, optimal fibre
+    length or tendon slack length taken from the class default is also a warning.
 
     Parameters
     ----------
@@ -348,80 +398,90 @@ def read_osim_muscle(
     muscle : str
         The muscle's ``name`` attribute.
     use_opensim_defaults : bool
-        Fill architectural properties the file omits with the OpenSim class defaults instead
-        of raising.
+        Kept for old callers: OpenSim's own rule now always applies.
 
     Returns
     -------
     OpenSimMuscle
-        Every scalar property (the file's value or the class default), each curve property
-        the file states, the properties that are ignored and why, and those that no vexatlab
-        model can carry for this class (``unmapped``; Thelen's curve properties).
+        Every scalar property (the file's value, the defaults block's or the class default),
+        each curve property the file states, the properties that are ignored and why, and those
+        that no vexatlab model can carry for this class (``unmapped``; Thelen's curve
+        properties).
 
     Raises
     ------
     OsimError
         (a ``ValueError``) not XML, not an OpenSim document, no such muscle, an unsupported
-        muscle class, a missing or malformed property, a value out of range, or a property
-        this class does not have.
+        muscle class, a malformed property (naming its line), a property given twice, a value
+        out of range, a length no muscle has (a file in millimetres), or a property this class
+        does not have.
     """
+    del use_opensim_defaults  # OpenSim's rule (defaults block, then class default) applies
     src = str(path)
-    root = _parse(path)
-    elements = _muscle_elements(root)
-    matches = [el for el in elements if el.get("name") == muscle]
-    if not matches:
-        available = ", ".join(f"{el.get('name')} ({el.tag})" for el in elements) or "none"
+    scan = _scan(path, muscle)
+    if not scan.wanted:
+        available = ", ".join(f"{n} ({c})" for n, c, _l in scan.muscles) or "none"
         raise OsimError(f"{src}: no muscle named {muscle!r}; muscles in the file: {available}")
-    if len(matches) > 1:
-        raise OsimError(f"{src}: {len(matches)} muscles are named {muscle!r}")
-    el = matches[0]
+    if len(scan.wanted) > 1:
+        lines = ", ".join(str(el.line) for el in scan.wanted)
+        raise OsimError(f"{src}: {len(scan.wanted)} muscles are named {muscle!r} (lines {lines})")
+    el = scan.wanted[0]
     if el.tag not in SUPPORTED_TYPES:
         raise OsimError(
-            f"{src}: muscle {muscle!r} is a {el.tag}; supported types: {', '.join(SUPPORTED_TYPES)}"
+            f"{_where(src, el, muscle)} is a {el.tag}; supported types: "
+            f"{', '.join(SUPPORTED_TYPES)}"
         )
     defaults = CLASS_DEFAULTS[el.tag]
     values: dict[str, Any] = {}
+    origins: dict[str, str] = {}
+    lines: dict[str, str] = {}
     used: dict[str, Any] = {}
     ignored: dict[str, str] = {}
     unmapped: dict[str, str] = {}
+    curves: list[tuple[Node, str]] = []
     curve_tags = set(_MILLARD_CURVES) if el.tag == "Millard2012EquilibriumMuscle" else set()
-    for child in el:
-        if not isinstance(child.tag, str) or child.tag in curve_tags:
-            continue
+    for child, origin in _stated_properties(el, scan.defaults.get(el.tag), muscle, src):
         tag = child.tag
-        if tag in IGNORED:
+        if tag in curve_tags:
+            curves.append((child, origin))
+        elif tag in IGNORED:
             ignored[tag] = IGNORED[tag]
         elif tag == "appliesForce":
             if _scalar(child, tag, True, muscle, src) is False:
                 unmapped[tag] = "false (the muscle is disabled; vexatlab always applies it)"
             else:
                 ignored[tag] = "true: the muscle applies its force"
-        elif tag in ("min_control", "max_control"):
-            values[tag] = _scalar(child, tag, 0.0, muscle, src)
-        elif tag in defaults:
-            values[tag] = _scalar(child, tag, defaults[tag], muscle, src)
+        elif tag in ("min_control", "max_control") or tag in defaults:
+            values[tag] = _scalar(child, tag, defaults.get(tag, 0.0), muscle, src)
+            origins[tag] = origin
+            lines[tag] = f"{src}:{child.line}"
         else:
             raise OsimError(
-                f"{src}: muscle {muscle!r} ({el.tag}) has a property <{tag}> this reader does "
-                "not know; it may change the simulation, so it is not skipped"
+                f"{_where(src, child, muscle)} ({el.tag}) has a property <{tag}> this reader "
+                "does not know; it may change the simulation, so it is not skipped"
             )
+    warnings: list[str] = []
     for prop, default in defaults.items():
         if prop in values:
             continue
-        if prop in ARCHITECTURE_PROPERTIES and not use_opensim_defaults:
-            raise OsimError(
-                f"{src}: muscle {muscle!r} ({el.tag}) has no <{prop}> property (OpenSim "
-                f"omits properties at their default {default!r}; pass "
-                "--use-opensim-defaults to accept it)"
-            )
         values[prop] = default
         used[prop] = default
+        origins[prop] = "class default"
+        lines[prop] = src
+        if prop in _SIZE_PROPERTIES:
+            unit = ARCHITECTURE_PROPERTIES[prop][1]
+            warnings.append(
+                f"muscle {muscle!r} states no {prop}: OpenSim's class default {default!r} "
+                f"{unit} applies (as in OpenSim), which is no real muscle's"
+            )
     for prop, value in values.items():
         if isinstance(value, float):
-            _check_range(prop, value, muscle, src)
-    for curve in sorted(curve_tags):
-        for prop, value in _curve_properties(el, curve, muscle, src).items():
-            values[f"{curve}/{prop}"] = value
+            _check_range(prop, value, muscle, lines[prop])
+    check_length_magnitudes(values, muscle, lines)
+    for child, origin in sorted(curves, key=lambda c: c[0].tag):
+        for prop, value in _curve_properties(child, muscle, src).items():
+            values[f"{child.tag}/{prop}"] = value
+            origins[f"{child.tag}/{prop}"] = origin
     notes: list[str] = []
     if el.tag == "Thelen2003Muscle":
         for prop in _THELEN_CURVES:
@@ -437,12 +497,14 @@ def read_osim_muscle(
         name=muscle,
         type=el.tag,
         source=src,
-        opensim_version=root.get("Version", "unknown"),
+        opensim_version=scan.version,
         values=values,
         defaults_used=used,
+        origins=origins,
         ignored=ignored,
         unmapped=unmapped,
         notes=tuple(notes),
+        warnings=tuple(warnings),
     )
 
 
@@ -459,8 +521,6 @@ def _control_range(m: OpenSimMuscle, floor: float) -> dict[str, str]:
 
 def _millard_set(m: OpenSimMuscle, tendon: str):
     """The hill parameter set of a Millard2012EquilibriumMuscle, with its [opensim] table."""
-    import dataclasses
-
     from vexatlab.params.opensim import CURVE_TABLES, OpenSimMillard
 
     v = m.values
@@ -506,10 +566,19 @@ def _architecture_set(m: OpenSimMuscle, tendon: str, model: str, tendon_strain: 
     )
 
 
-def _degroote_set(m: OpenSimMuscle):
+def _degroote_set(m: OpenSimMuscle, tendon: str):
+    """The degroote2016 set of a DeGrooteFregly2016Muscle, run as OpenSim runs it: its tendon,
+    OpenSim's activation rule and, in the explicit mode, the fibre-velocity solve without the
+    damping (the implicit mode's balance includes it)."""
     from vexatlab.models.degroote2016 import DeGroote2016Parameters
 
     v = m.values
+    mode = v["tendon_compliance_dynamics_mode"]
+    if mode not in ("explicit", "implicit"):
+        raise OsimError(
+            f"{m.source}: muscle {m.name!r}: tendon_compliance_dynamics_mode = {mode!r}; "
+            "allowed explicit, implicit"
+        )
     try:
         return DeGroote2016Parameters(
             name=f"{m.name} (OpenSim {m.type})",
@@ -524,6 +593,10 @@ def _degroote_set(m: OpenSimMuscle):
             fiber_damping=v["fiber_damping"],
             activation_time_constant_s=v["activation_time_constant"],
             deactivation_time_constant_s=v["deactivation_time_constant"],
+            tendon=tendon,
+            fiber_velocity_solve="without-damping" if mode == "explicit" else "with-damping",
+            activation_dynamics="opensim",
+            activation_dynamics_smoothing=v["activation_dynamics_smoothing"],
         )
     except ValueError as exc:
         raise OsimError(f"{m.source}: muscle {m.name!r}: {exc}") from None
@@ -534,7 +607,7 @@ def muscle_parameters_from_osim(
     muscle: str,
     tendon: str | None = None,
     model: str | None = None,
-    use_opensim_defaults: bool = False,
+    use_opensim_defaults: bool = True,
     allow_unmapped: bool = False,
 ):
     """A vexatlab parameter set for one OpenSim muscle, plus the mapping record.
@@ -586,15 +659,20 @@ def muscle_parameters_from_osim(
             unmapped["ignore_passive_fiber_force"] = "true (degroote2016 always has it)"
         if v["ignore_activation_dynamics"]:
             unmapped["ignore_activation_dynamics"] = "true (degroote2016 always has them)"
-        if v["activation_dynamics_smoothing"] != CLASS_DEFAULTS[m.type][
-                "activation_dynamics_smoothing"]:  # fmt: skip
-            unmapped["activation_dynamics_smoothing"] = repr(v["activation_dynamics_smoothing"])
-        params = _degroote_set(m)
+        params = _degroote_set(m, tendon)
         notes.append(
-            "activation dynamics: vexatlab's first-order rule with these time constants and a "
-            "floor of 0.01, not OpenSim's tanh-smoothed form without a floor (the same at a "
-            "constant excitation above 0.01)"
+            "activation dynamics: OpenSim's tanh-smoothed De Groote rule (smoothing "
+            f"{params.activation_dynamics_smoothing!r}) with these time constants, and a floor "
+            f"of {params.minimum_activation!r} that OpenSim does not have (its explicit form "
+            "divides by the activation); vexatlab's first-order rule is activation_dynamics = "
+            '"first-order"'
         )
+        if params.tendon == "elastic":
+            notes.append(
+                f"fibre velocity: {params.fiber_velocity_solve} the damping, as OpenSim's "
+                f"{v['tendon_compliance_dynamics_mode']} mode (fiber_damping "
+                f"{params.fiber_damping!r})"
+            )
     elif model in ("vexat", "hill"):
         # the architecture only, onto the cat soleus normalised curves
         for prop, value in v.items():
@@ -632,9 +710,5 @@ def muscle_parameters_from_osim(
             f"would change the simulation and cannot be carried: {listed}. Pass "
             "--allow-unmapped to import it without them"
         )
-    record = OpenSimMuscle(
-        name=m.name, type=m.type, source=m.source, opensim_version=m.opensim_version,
-        values=m.values, defaults_used=m.defaults_used, ignored=m.ignored, unmapped=unmapped,
-        notes=tuple(notes),
-    )  # fmt: skip
+    record = dataclasses.replace(m, unmapped=unmapped, notes=tuple(notes))
     return params, record

@@ -131,6 +131,11 @@ def _millard(parent: ET.Element, name: str, params, own, notes: list[str]) -> No
             value = getattr(curve, f.name)
             if value is not None:
                 _sub(el, f.name, _num(value))
+    if params.tendon == "rigid" and not own.clamp_compressive_fiber_force:
+        notes.append(
+            "clamp_compressive_fiber_force is false: OpenSim always clamps a rigid-tendon fibre "
+            "force below 0 at 0, so the file pulls less where the damping pushes"
+        )
     if act.minimum_activation < 0.01 and params.tendon == "elastic" and not own.damped:
         notes.append(
             f"minimum_activation {act.minimum_activation!r} is below 0.01: OpenSim refuses it "
@@ -159,11 +164,24 @@ def _degroote(parent: ET.Element, name: str, params, tendon: str, notes: list[st
     _sub(m, "passive_fiber_strain_at_one_norm_force",
          _num(params.passive_fiber_strain_at_one_norm_force))  # fmt: skip
     _sub(m, "tendon_strain_at_one_norm_force", _num(params.tendon_strain_at_one_norm_force))
+    _sub(m, "activation_dynamics_smoothing", _num(params.activation_dynamics_smoothing))
+    _sub(m, "tendon_compliance_dynamics_mode", "explicit")
     notes.append(
         f"vexatlab's activation floor {params.minimum_activation!r} has no OpenSim counterpart "
-        "(DeGrooteFregly2016Muscle's activation is bounded by min_control = 0); OpenSim's "
-        "activation dynamics are its own tanh-smoothed form"
+        "(DeGrooteFregly2016Muscle's activation is bounded by min_control = 0)"
     )
+    if params.activation_dynamics != "opensim":
+        notes.append(
+            f"the set's activation rule is {params.activation_dynamics!r}; OpenSim runs its own "
+            'tanh-smoothed De Groote rule (activation_dynamics = "opensim" here)'
+        )
+    if tendon == "elastic" and params.fiber_damping > 0.0 and (
+            params.fiber_velocity_solve == "with-damping"):  # fmt: skip
+        notes.append(
+            f"fiber_damping {params.fiber_damping!r} with the velocity solve with the damping: "
+            "OpenSim's explicit mode leaves the damping out of the fibre velocity "
+            '(fiber_velocity_solve = "without-damping" here)'
+        )
 
 
 def _curve_gap(a, b, lo: float, hi: float) -> float:
@@ -206,7 +224,7 @@ def osim_document(params, *, muscle_name: str = "muscle", tendon: str | None = N
     muscle_name : str
         The muscle's ``name`` in the model.
     tendon : {"elastic", "rigid"}, optional
-        For a De Groote set (a Hill set states its own tendon). Default elastic.
+        Must be the set's own tendon if given (every set states its own).
     opensim_curves : bool
         Write a Hill set without an ``[opensim]`` table on OpenSim's default curve families
         (reported as differences), instead of refusing it.
@@ -230,7 +248,11 @@ def osim_document(params, *, muscle_name: str = "muscle", tendon: str | None = N
     gaps: dict[str, float] = {}
     doc, forces = _model_skeleton(f"vexatlab_{muscle_name}")
     if isinstance(params, DeGroote2016Parameters):
-        tendon = tendon or "elastic"
+        if tendon is not None and tendon != params.tendon:
+            raise OsimExportError(
+                f"{params.name}: the set is for the {params.tendon} tendon, not {tendon!r}"
+            )
+        tendon = params.tendon
         _degroote(forces, muscle_name, params, tendon, notes)
         cls = "DeGrooteFregly2016Muscle"
     elif isinstance(params, MuscleParameters):

@@ -10,6 +10,8 @@ model runs it with OpenSim's semantics (see :meth:`OpenSimMillard.kernel_setting
 * its ``minimum_activation`` (the ``[activation]`` table), also without damping (the 2023
   reference's undamped Hill model uses 0.001 instead; that rule is not applied here);
 * no activation dynamics when ``ignore_activation_dynamics`` is true (activation = excitation);
+* with a rigid tendon, no compressive fibre force (``clamp_compressive_fiber_force``, OpenSim's
+  saturation of the damping force; false gives the 2023 reference's unclamped form);
 * OpenSim's minimum fibre length, max(``min_norm_active_fiber_length`` ℓo,
   h / sin(``maximum_pennation_angle``)).
 
@@ -59,6 +61,7 @@ _SCALARS = {
     "fiber_damping": float,
     "ignore_activation_dynamics": bool,
     "maximum_pennation_angle": float,
+    "clamp_compressive_fiber_force": bool,
 }
 
 
@@ -76,6 +79,10 @@ class OpenSimMillard:
         True: the activation is the excitation (OpenSim default false).
     maximum_pennation_angle : float
         [rad], sets the minimum fibre length (OpenSim default acos(0.1)).
+    clamp_compressive_fiber_force : bool
+        Rigid tendon: a fibre force below 0 (a damping force pushing) is 0, as OpenSim does
+        (default true); false is the 2023 reference's unclamped rigid tendon. Not an OpenSim
+        property: OpenSim always clamps.
     active_force_length, force_velocity, fiber_force_length, tendon_force_length
         The curves' properties as the file states them (before OpenSim's parameter updates).
     """
@@ -84,6 +91,7 @@ class OpenSimMillard:
     fiber_damping: float = 0.1
     ignore_activation_dynamics: bool = False
     maximum_pennation_angle: float = math.acos(0.1)
+    clamp_compressive_fiber_force: bool = True
     active_force_length: ActiveForceLengthCurve = field(default_factory=ActiveForceLengthCurve)
     force_velocity: ForceVelocityCurve = field(default_factory=ForceVelocityCurve)
     fiber_force_length: FiberForceLengthCurve = field(default_factory=FiberForceLengthCurve)
@@ -109,6 +117,11 @@ class OpenSimMillard:
             raise ValueError(
                 f"[opensim] maximum_pennation_angle = {self.maximum_pennation_angle!r} rad is "
                 "outside the allowed range [0, pi/2]"
+            )
+        if not isinstance(self.clamp_compressive_fiber_force, bool):
+            raise ValueError(
+                f"[opensim] clamp_compressive_fiber_force = "
+                f"{self.clamp_compressive_fiber_force!r}; allowed true or false"
             )
         for table, (attr, cls) in CURVE_TABLES.items():
             if not isinstance(getattr(self, attr), cls):

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from vexatlab.models.activation import activation_derivative
+from vexatlab.models.activation import activation_rate
 from vexatlab.models.registry import model_evaluate, model_jacobian
 
 
@@ -53,6 +53,9 @@ class Problem(NamedTuple):
         Times inside the trial at which a step must end (excitation discontinuities).
     n_outputs : int
         Number of model outputs (size of the output scratch buffer).
+    activation_rule, activation_smoothing : int, float
+        Which activation dynamics (:func:`vexatlab.models.activation.activation_rate`; 0 the
+        first-order rule) and the De Groote rule's tanh steepness.
     """
 
     kind: int
@@ -68,6 +71,8 @@ class Problem(NamedTuple):
     excitation: np.ndarray
     breaks_s: np.ndarray
     n_outputs: int
+    activation_rule: int = 0
+    activation_smoothing: float = 0.0
 
 
 #: Relative perturbation of a forward difference (√eps), shared by the finite-difference
@@ -177,7 +182,8 @@ def system_eval(p, t, y, dy, out, cache, want_outputs):
     u = excitation_at(t, p.excitation)
     off = p.offset
     if off == 1:
-        dadt, ac = activation_derivative(u, y[0], p.tau_act_s, p.tau_deact_s, p.min_activation)
+        dadt, ac = activation_rate(p.activation_rule, p.activation_smoothing, u, y[0],
+                                   p.tau_act_s, p.tau_deact_s, p.min_activation)  # fmt: skip
         dy[0] = dadt
     else:
         ac = min(max(u, 0.0), 1.0)
@@ -216,10 +222,11 @@ def system_jacobian(p, t, y, J, ft, dfda, dfdlp, dfddlp, cache):
     if off == 1:
         u = excitation_at(t, p.excitation)
         a = y[0]
-        dadt, ac = activation_derivative(u, a, p.tau_act_s, p.tau_deact_s, p.min_activation)
+        dadt, ac = activation_rate(p.activation_rule, p.activation_smoothing, u, a,
+                                   p.tau_act_s, p.tau_deact_s, p.min_activation)  # fmt: skip
         delta = _SQRT_EPS * max(abs(a), 1e-5)
-        dadt_p, _ = activation_derivative(u, a + delta, p.tau_act_s, p.tau_deact_s,
-                                          p.min_activation)  # fmt: skip
+        dadt_p, _ = activation_rate(p.activation_rule, p.activation_smoothing, u, a + delta,
+                                    p.tau_act_s, p.tau_deact_s, p.min_activation)  # fmt: skip
         if n == 1:
             # the activation is the only state: ȧ depends on a and u alone
             J[0, 0] = (dadt_p - dadt) / delta

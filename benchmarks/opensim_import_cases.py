@@ -33,6 +33,17 @@ The Kirsch trial's path is the Kirsch waveform (seed 0, reference variant) made 
 a natural cubic spline through the 333 Hz samples (OpenSim: ``SimmSpline`` through the same
 knots; vexatlab: scipy's natural ``CubicSpline``, sampled 32 x denser with its exact
 derivative), as ``benchmarks/millard_opensim.py`` does. OpenSim integrates with accuracy 1e-9.
+
+Measured (OpenSim 4.6-2026-06-22-85aaf64, 2026-12-24, 2 shared cores), before (``--code`` at
+748e80f) -> after the issue 24 changes:
+
+* dg_rigid: saved set elastic -> rigid; static force -3.1 %..+1.9 % -> within 3.3e-16; Kirsch
+  RMS difference 80 % -> 7e-12 of the response RMS (K +429 % -> -5e-13); to-opensim wrote
+  ``ignore_tendon_compliance`` false -> true;
+* millard_rigid: smallest force -5.98 N (OpenSim 0) -> 0; RMS difference 28 % -> 2.7e-12;
+  K -24.7 % -> -4e-12, B +21.3 % -> -3e-14;
+* dg_damped: RMS difference 38 % -> 0.021 %; K +126 % -> -0.0095 %, B +8.9 % -> -0.013 %;
+* dg_step: activation difference 0.0435 -> 5.0e-7; force difference 7.4 % -> 7.0e-7 of peak.
 """
 
 from __future__ import annotations

@@ -9,8 +9,13 @@ points. Then, in a fresh interpreter each, ``read_osim_muscle(file, "cat_soleus"
     python benchmarks/osim_memory.py --size-mb 250
     python benchmarks/osim_memory.py --size-mb 250 --code /work/main   # another checkout
 
-Measured (2 shared cores, 2026-12-24): 250 MB of muscles took 2.15 GB before the reader streamed
-the file; see the closing note of issue 24 for today's numbers.
+Measured (2 shared cores under load, 2026-12-24), peak RSS with the imports (131 MB) included,
+before (whole tree kept, 748e80f) -> after (streamed):
+
+* 250 MB of muscles: read_osim_muscle 1028 MB -> 140 MB (wall 50 s -> 26 s), list_muscles
+  914 MB -> 27 MB;
+* 250 MB in one muscle's path points: read_osim_muscle 1575 MB -> 131 MB (wall 72 s -> 97 s),
+  list_muscles 1457 MB -> 14 MB (the issue's 2.15 GB was another file of the same size).
 """
 
 from __future__ import annotations

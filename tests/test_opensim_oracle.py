@@ -164,7 +164,31 @@ def test_degroote_activation_step_matches_opensim(tmp_path):
     assert np.max(np.abs(np.asarray(sim.tendon_force_N) - theirs_f)) < 1e-3 * theirs_f.max()
 
 
+def test_thelen_printed_by_opensim_imports_without_a_flag(tmp_path):
+    """OpenSim omits max_contraction_velocity at its class default (10) when it prints a
+    Thelen2003Muscle; the import takes the same value, as OpenSim does, and says so."""
+    model = osim.Model()
+    block = osim.Body("block", 1.0, osim.Vec3(0), osim.Inertia(0.01))
+    model.addBody(block)
+    model.addJoint(osim.SliderJoint("slider", model.getGround(), block))
+    m = osim.Thelen2003Muscle("th", 800.0, 0.09, 0.2, 0.1)
+    m.addNewPathPoint("origin", model.getGround(), osim.Vec3(0.0))
+    m.addNewPathPoint("insertion", block, osim.Vec3(0.0))
+    model.addForce(m)
+    model.finalizeConnections()
+    f = tmp_path / "th.osim"
+    model.printToXML(str(f))
+    assert "<max_contraction_velocity>" not in f.read_text()
+    p, record = muscle_parameters_from_osim(f, "th", allow_unmapped=True)
+    reloaded = osim.Model(str(f))  # kept alive: its muscles belong to it
+    loaded = reloaded.getMuscles().get("th").getMaxContractionVelocity()
+    assert p.architecture.max_contraction_velocity_lo_per_s == loaded == 10.0
+    assert record.origins["max_contraction_velocity"] == "class default"
+
+
 def test_defaults_block_as_opensim_reads_it(tmp_path):
+    """Last in the file: OpenSim keeps a file's <defaults> templates registered for the rest of
+    the process (a later file's omitted max_contraction_velocity then reads 6, not 10)."""
     text = (HERE / "two_muscle_model.osim").read_text()
     block = (
         '<defaults><Millard2012EquilibriumMuscle name="default">'

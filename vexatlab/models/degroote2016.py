@@ -45,22 +45,32 @@ the fibre length instead, which is cos α times smaller in the fibre branch; see
 series, not OpenSim's ``calcMuscleStiffness`` k_fAT k_T/(k_fAT + k_T), which drops the damping.
 Exact at static states (a velocity times the derivative of a velocity coefficient is dropped).
 
-Departures from OpenSim, all stated:
+Departures from OpenSim, all stated, and the named options that remove them (a set imported
+from an ``.osim`` file by ``muscle from-opensim`` runs OpenSim's forms; the presets keep
+vexatlab's):
 
-* activation dynamics: the simulator's first-order dynamics (Millard et al. 2013, shared by
-  every muscle here) with OpenSim's time constants, not OpenSim's tanh-smoothed De Groote
-  dynamics (``.cpp`` l. 218-238); at a constant excitation both rest at a = u. A floor
-  ``minimum_activation`` > 0 keeps a f^L away from 0 (the explicit form divides by it);
-* fibre damping with the elastic tendon: OpenSim's explicit form inverts f^V from
-  (f̃^T/cos α − f^PE)/(a f^L), leaving the damping force out of the balance (``.cpp``
-  l. 314-320), so with β > 0 its fibre force along the tendon differs from its tendon force.
-  Here the balance includes β ṽ (solved by a safeguarded Newton iteration; the residual is
+* activation dynamics, ``activation_dynamics``: ``"first-order"`` (the presets) is the
+  simulator's rule shared by every muscle here (Millard et al. 2013) with OpenSim's time
+  constants; ``"opensim"`` is OpenSim's tanh-smoothed De Groote rule (``.cpp``
+  ``computeStateVariableDerivatives``, :func:`vexatlab.models.activation.
+  degroote2016_activation_derivative`) with ``activation_dynamics_smoothing``. At a constant
+  excitation both rest at a = u. Either keeps the floor ``minimum_activation`` > 0, which
+  OpenSim does not have (the explicit form divides by a f^L);
+* fibre damping with the elastic tendon, ``fiber_velocity_solve``: OpenSim's explicit form
+  inverts f^V from (f̃^T/cos α − f^PE)/(a f^L), leaving the damping force out of the balance
+  (``.cpp`` l. 314-320), so with β > 0 its fibre force along the tendon differs from its tendon
+  force and β does not change the tendon force at all (``"without-damping"``; the fibre damping
+  output then has no β either, being what the dynamics see). ``"with-damping"`` (the presets)
+  includes β ṽ in the balance (solved by a safeguarded Newton iteration; the residual is
   monotone because f^V' > 0 and β ≥ 0), as OpenSim's implicit form and the paper do. With β = 0
   (OpenSim's default) the two are identical and the closed-form inverse is used;
+* the tendon, ``tendon``: the set states the tendon it is for (OpenSim's
+  ``ignore_tendon_compliance``); a trial may still run the other one when asked;
 * OpenSim's bounds on the state ([0, 5], ``.h`` l. 997-998) and its fibre-length domain
   [0.2, 1.8] ℓo are not enforced (OpenSim does not enforce them in forward simulation either);
-* ``ignore_passive_fiber_force``, ``tendon_compliance_dynamics_mode = "implicit"`` (Moco only)
-  and the potential-energy outputs are not offered.
+* ``ignore_passive_fiber_force`` and the potential-energy outputs are not offered; a file's
+  ``tendon_compliance_dynamics_mode = "implicit"`` (for direct collocation, Moco) is imported
+  as the balance that mode enforces, ``"with-damping"``.
 
 Differences between ``sympy.physics.biomechanics`` (the test oracle) and OpenSim: sympy's
 ``with_defaults`` constants are the paper's rounded values (b11 = 0.814, d1 = −0.318,

@@ -362,3 +362,19 @@ def test_lengths_in_millimetres_are_refused(tmp_path, old, new, prop):
         read_osim_muscle(f, "degroote_cat")
     res = _from_opensim(f, "degroote_cat", tmp_path / "x.toml")
     assert res.exit_code == 2 and "millimetres" in res.output
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('<?xml version="1.0" encoding="nan" ?><OpenSimDocument/>', "cannot be decoded"),
+        ('<!DOCTYPE d [<!ENTITY a "aaaa">]><OpenSimDocument>&a;</OpenSimDocument>',
+         "entity declarations are not allowed"),
+        ("<html><body/></html>", r":1: root element <html> is not an OpenSim model"),
+    ],
+)  # fmt: skip
+def test_streamed_reader_refuses_what_is_not_an_osim_file(tmp_path, text, match):
+    f = tmp_path / "x.osim"
+    f.write_text(text)
+    with pytest.raises(OsimError, match=match):
+        list_muscles(f)

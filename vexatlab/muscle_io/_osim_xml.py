@@ -199,6 +199,8 @@ def scan_osim(
             parser.ParseFile(f)
     except expat.ExpatError as exc:
         raise OsimError(f"{p}: not an XML file ({exc})") from None
+    except (LookupError, UnicodeError) as exc:  # an unknown or wrong declared encoding
+        raise OsimError(f"{p}: not an XML file (its text cannot be decoded: {exc})") from None
     if not scan.root_tag:
         raise OsimError(f"{p}: not an XML file (no root element)")
     return scan

@@ -259,10 +259,7 @@ def _scan(path: str | os.PathLike, wanted: str | None) -> OsimScan:
     size = p.stat().st_size
     if size > MAX_FILE_BYTES:
         raise OsimError(f"{p}: {size} bytes; allowed at most {MAX_FILE_BYTES} for an .osim file")
-    try:
-        return scan_osim(p, _MUSCLE_TYPES, wanted, max_depth=MAX_DEPTH)
-    except UnicodeDecodeError as exc:
-        raise OsimError(f"{p}: not an XML file (undecodable text: {exc.reason})") from None
+    return scan_osim(p, _MUSCLE_TYPES, wanted, max_depth=MAX_DEPTH)
 
 
 def list_muscles(path: str | os.PathLike) -> list[tuple[str, str]]:

@@ -378,3 +378,19 @@ def test_streamed_reader_refuses_what_is_not_an_osim_file(tmp_path, text, match)
     f.write_text(text)
     with pytest.raises(OsimError, match=match):
         list_muscles(f)
+
+
+def test_rigid_millard_damping_output_includes_the_fibre_damping():
+    """An OpenSim muscle's rigid-tendon force has β v̂, so its damping output has β (the 2023
+    reference's rigid tendon leaves it out): the output is the force's derivative."""
+    from vexatlab.models import hill as H
+
+    p, _ = muscle_parameters_from_osim(HERE / "millard_rigid.osim", "millard_rigid")
+    held = registry.get("hill").operating_point(p, "rigid", 5.0)
+    system = H.build_hill_system(p, "rigid", p.opensim.fiber_damping)
+    lp, v, dv = held.path_length_m, -0.005, 1e-7
+    _, out = H.hill_derivative(p, [], held.excitation, lp, v, system=system)
+    _, up = H.hill_derivative(p, [], held.excitation, lp, v + dv, system=system)
+    fd = (up["tendon_force_N"] - out["tendon_force_N"]) / dv
+    cos_a = math.cos(out["pennation_angle_rad"])
+    assert fd == pytest.approx(cos_a * out["musculotendon_damping_Ns_per_m"], rel=1e-5)

@@ -9,8 +9,9 @@
   below 0 is 0, as OpenSim's ``Millard2012EquilibriumMuscle::calcMuscleDynamicsInfo`` saturates
   the damping force with a rigid tendon (the elastic tendon's velocity solve never pushes);
   the force is then 0 whatever the length and velocity, and so are its stiffness and damping
-  outputs (OpenSim still reports the unclamped fibre's stiffness there). The 2023 reference's
-  rigid tendon does not clamp.
+  outputs (OpenSim still reports the unclamped fibre's stiffness there); elsewhere its damping
+  output includes β, as its force does. The 2023 reference's rigid tendon does not clamp, and
+  leaves β out of the damping output.
 
 Uncalibrated f^L and f^V, purely elastic tendon. The fiber damping β is a parameter (0.1 Kirsch
 ET and HL2002, 0.01 classic FL/FV and Leonard 2010, 0 Kirsch RT); whenever β = 0 the minimum
@@ -57,8 +58,9 @@ H_LMIN = 8
 H_ELASTIC = 9
 H_TAUA = 10
 H_TAUD = 11
-H_NO_COMPRESSION = 12  # 1: a rigid-tendon fibre force below 0 is 0 (OpenSim's Millard model)
-N_CONSTANTS = 13
+H_OPENSIM = 12  # 1: an OpenSim muscle (its rigid-tendon damping output includes β)
+H_NO_COMPRESSION = 13  # 1: a rigid-tendon fibre force below 0 is 0 (OpenSim's Millard model)
+N_CONSTANTS = 14
 
 #: Minimum activation the reference uses whenever the fiber damping is 0.
 UNDAMPED_MINIMUM_ACTIVATION = 0.001
@@ -152,6 +154,7 @@ def build_hill_system(params, tendon: str | None = None, fiber_damping: float = 
         lmin, lat_min = opensim.minimum_fiber_length_m(lo, float(arch.pennation_angle_rad))
         c[H_LATMIN] = lat_min / 1.5
         c[H_LMIN] = lmin
+        c[H_OPENSIM] = 1.0
         c[H_NO_COMPRESSION] = 1.0 if opensim.clamp_compressive_fiber_force else 0.0
     c[H_ELASTIC] = 1.0 if elastic else 0.0
     c[H_TAUA] = params.activation.activation_time_constant_s
@@ -361,8 +364,9 @@ def hill_evaluate_cached(x, a, lp, dlp, c, bank, dx, out, cache, want_outputs, o
     dal = dalpha_dlce(lce, cosA, sinA)
     # linearised stiffness and damping (reference l.470-500, 760-850; experiments.md §0)
     kf = fiso * (a * kal * fv + kpe) / lo
-    # the rigid-tendon variant omits β from the damping output although its force has β v̂
-    df = fiso * (a * fal * kfv + (beta if elastic else 0.0)) / (lo * vmax)
+    # the reference's rigid-tendon variant omits β from the damping output although its force
+    # has β v̂; an OpenSim muscle's does not
+    df = fiso * (a * fal * kfv + (beta if elastic or c[H_OPENSIM] > 0.5 else 0.0)) / (lo * vmax)
     kfAT = kf * cosA - fiso * ffN * sinA * dal
     dfAT = df * cosA
     if elastic:

@@ -44,6 +44,10 @@ Measured (OpenSim 4.6-2026-06-22-85aaf64, 2026-12-24, 2 shared cores), before (`
   K -24.7 % -> -4e-12, B +21.3 % -> -3e-14;
 * dg_damped: RMS difference 38 % -> 0.021 %; K +126 % -> -0.0095 %, B +8.9 % -> -0.013 %;
 * dg_step: activation difference 0.0435 -> 5.0e-7; force difference 7.4 % -> 7.0e-7 of peak.
+
+dg_damped's remaining 0.021 % is this script's input, not the model: vexatlab gets the spline
+sampled 32 x and interpolated linearly, and the same vexatlab run with the path sampled 256 x
+differs from it by 0.020 % of the response RMS (tight tolerances change it by 4e-8).
 """
 
 from __future__ import annotations

@@ -277,6 +277,10 @@ def test_omitted_max_contraction_velocity_is_the_class_default_without_a_flag(tm
 
     origins = json.loads(out.with_suffix(".json").read_text())["mapping"]["origins"]
     assert origins["max_contraction_velocity"] == "class default"
+    # old scripts that pass the flag get the same set (the flag is OpenSim's rule, now always on)
+    again = tmp_path / "again.toml"
+    assert _from_opensim(f, "degroote_cat", again, "--use-opensim-defaults").exit_code == 0
+    assert registry.load_parameters(again) == registry.load_parameters(out)
 
 
 # ---- 5. a property given twice, and numbers OpenSim would misread ------------------------------

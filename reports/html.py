@@ -34,6 +34,7 @@ from reports import paper_values as pv
 from reports import tables as tb
 from reports._io import atomic_write_text
 from reports.kirsch_data import KirschData
+from reports.labels import MUSCLE_NOTE_KEY, label_tables
 from reports.summary import read_trials, summarise, write_summary
 
 REPORT_FILE = "report.html"
@@ -205,6 +206,7 @@ def write_study_outputs(
     summary: pd.DataFrame | None = None,
     kirsch: KirschData | None = None,
     trials: pd.DataFrame | None = None,
+    muscle_note: str = "",
 ) -> list[Path]:
     """Write Tables 4/5, ``paper_comparison.csv`` and the figures of a study directory.
 
@@ -219,6 +221,9 @@ def write_study_outputs(
         (None: no overlay).
     trials : pandas.DataFrame, optional
         ``trials.csv`` contents; default read from ``study_dir/trials.csv``.
+    muscle_note : str, optional
+        Non-empty when the study's muscle is not the cat soleus: the tables laid beside the
+        cat soleus data and the paper end with it (:func:`reports.labels.label_tables`).
 
     Returns
     -------
@@ -237,6 +242,7 @@ def write_study_outputs(
     tables.extend(rk.write_comparison(trials, summary, study))
     if spread is not None:
         tables.extend(ens.write_ensemble(trials, summary, study, spread))
+    label_tables(tables, muscle_note)
     return tables + fk.write_kirsch_figures(study, summary, trials, kirsch, spread=spread)
 
 
@@ -295,7 +301,8 @@ def build_report(
     summary = summarise(trials)
     if rebuild_outputs:
         write_summary(summary, study / "summary.csv")
-        write_study_outputs(study, summary, kirsch, trials=trials)
+        write_study_outputs(study, summary, kirsch, trials=trials,
+                            muscle_note=manifest.get(MUSCLE_NOTE_KEY, ""))  # fmt: skip
     comparison = tb.paper_comparison(summary)
     ranking = rk.rank_models(summary)
     spread = ens.ensemble_summary(trials) if ens.is_ensemble(trials) else None
@@ -312,6 +319,7 @@ def build_report(
         "built_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%SZ"),
         "vexatlab_version": _version(),
         "manifest": manifest,
+        "muscle_note": manifest.get(MUSCLE_NOTE_KEY, ""),
         "options": _flat(manifest.get("options") or {}),
         "protocol": _flat({k: v for k, v in manifest.items() if k not in NOT_PROTOCOL}),
         "presets": _flat(manifest.get("presets") or {}),

@@ -16,12 +16,15 @@ import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
 from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
-from vexatlab.commands.study import models_and_tendons, parse_forces
+from vexatlab.commands.study import given, models_and_tendons, parse_forces
 
 
-def parse_params(values: tuple[str, ...], models: list[str]) -> dict[str, str]:
+def parse_params(
+    values: tuple[str, ...], models: list[str], tendons: list[str] | None = None
+) -> dict[str, str]:
     """``--params NAME=FILE`` (repeatable) -> {model: absolute path}, each file read and checked
-    against its model before any trial runs."""
+    against its model before any trial runs; what a muscle file gives the model's other tendon
+    (of ``tendons``) is printed (:func:`vexatlab.experiments.kirsch1994.params_file_use`)."""
     from vexatlab.experiments import kirsch1994 as k94
 
     out: dict[str, str] = {}
@@ -45,6 +48,8 @@ def parse_params(values: tuple[str, ...], models: list[str]) -> dict[str, str]:
         resolved = str(path.resolve())
         try:
             k94.check_params_file(resolved, [name])
+            for line in k94.params_file_use(resolved, [name], tendons or list(k94.TENDONS)):
+                click.echo(line, err=True)
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint="--params") from None
         out[name] = resolved
@@ -63,9 +68,13 @@ def parse_params(values: tuple[str, ...], models: list[str]) -> dict[str, str]:
 @click.option("--params", "params", multiple=True, metavar="NAME=FILE",
               help="A parameter file for one model (repeatable) in place of its preset.")
 @click.option("--forces-n", default="2.5:1:11.5", show_default=True,
-              help="Nominal forces in N: start:step:stop or a comma list.")
+              help="Nominal forces in N: start:step:stop or a comma list, run as given. Not "
+              "given, the cat soleus protocol's forces follow each model's muscle (the same "
+              "fractions of its maximum isometric force; the manifest lists them).")
 @click.option("--quick", is_flag=True,
-              help="Reduced set: 2 forces (those of `study --quick`), every chosen tendon.")
+              help="Reduced set: 2 forces (those of `study --quick`, scaled to each model's "
+              "muscle like the full set; a --forces-n given is run instead), every chosen "
+              "tendon.")
 @click.option("--variant", type=click.Choice(["reference", "paper"]), default="reference",
               show_default=True, help="Reproduce the reference code, or the paper text.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
@@ -88,22 +97,33 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
 
     from reports.comparison import headline
     from vexatlab.experiments import kirsch1994 as k94
-    from vexatlab.experiments.kirsch1994_study import QUICK_FORCES_N, run_study
+    from vexatlab.experiments.kirsch1994_study import run_study
     from vexatlab.models import registry
     from vexatlab.refdata import ReferenceDataError
 
     if protocol == "herzog-leonard-2002":
+        kirsch_only = [f"--{n.replace('_', '-')}" for n in ("forces_n", "variant", "seed")
+                       if given(n)]  # fmt: skip
+        if kirsch_only:
+            raise click.UsageError(
+                f"{', '.join(kirsch_only)} apply to --protocol kirsch1994 only "
+                "(herzog-leonard-2002 runs the reference's ramps)"
+            )
         _ramp_comparison(models, tendons, params, quick, reference_data, jobs, progress, out_dir)
         return
     models_l, tendons_l = models_and_tendons(models or ",".join(k94.MODELS), tendons)
-    forces = list(QUICK_FORCES_N) if quick else parse_forces(forces_n)
-    params_files = parse_params(params, models_l)
+    # --forces-n given is honoured (N, as given), also with --quick; not given, the protocol's
+    # forces (quick: those of `study --quick`) follow each model's muscle
+    forces = parse_forces(forces_n)
+    forces_arg = forces if given("forces_n") else None
+    params_files = parse_params(params, models_l, tendons_l)
     try:
         manifest = run_study(
             out_dir,
             models=models_l,
             tendons=tendons_l,
-            forces_N=forces,
+            forces_N=forces_arg,
+            quick=quick,
             jobs=resolve_jobs(jobs),
             seed=seed,
             variant=variant,
@@ -114,6 +134,8 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
         )
     except ReferenceDataError as exc:
         raise reference_data_error(exc, reference_data) from None
+    if manifest.get("muscle_note"):
+        click.echo(f"warning: {manifest['muscle_note']}", err=True)
     for line in headline(pd.read_csv(out_dir / "ranking.csv"), label=registry.title):
         click.echo(line)
     c = manifest["counts"]
@@ -155,8 +177,10 @@ def _ramp_comparison(models, tendons, params, quick, reference_data, jobs, progr
     if not tendon_list or any(t not in common.TENDONS for t in tendon_list):
         raise click.BadParameter(f"{tendons!r}: allowed a comma list of elastic,rigid",
                                  param_hint="--tendons")  # fmt: skip
-    options = {"quick": quick, "speeds": [3, 9, 27], "trials": [1, 2, 3],
-               "rt_prestretch": "reference"}  # fmt: skip
+    # --quick: the experiment's quick set (9 mm/s, trial 3); naming the speeds and trials
+    # would override it
+    options = {"quick": quick, "speeds": None if quick else [3, 9, 27],
+               "trials": None if quick else [1, 2, 3], "rt_prestretch": "reference"}  # fmt: skip
     try:
         manifest = common.run_experiment(
             hl, out_dir, models=chosen, tendons=tendon_list, reference_data=reference_data,

@@ -85,7 +85,9 @@ def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[i
     default=None,
     help="Worker processes [default: number of CPUs; capped at them].",
 )
-@click.option("--quick", is_flag=True, help="Coarse variant (fewer lengths/speeds/trials).")
+@click.option("--quick", is_flag=True, help="Coarse variant (fewer lengths/speeds/trials; "
+              "ramp-impedance: fewer realisations, elastic tendon unless --tendons is given). "
+              "A --speeds, --trials or --tendons given with it is honoured.")
 @click.option(
     "--speeds",
     default=None,
@@ -126,6 +128,11 @@ def command(
 
     model_list = _split(models, MODELS, "--models")
     tendon_list = _split(tendons, TENDONS, "--tendons")
+    ctx = click.get_current_context()
+    tendons_given = ctx.get_parameter_source("tendons") not in (
+        None, click.core.ParameterSource.DEFAULT)  # fmt: skip
+    if name == "ramp-impedance" and quick and not tendons_given:
+        tendon_list = ["elastic"]  # the quick set's tendon, unless --tendons says otherwise
     options: dict[str, object] = {"quick": quick}
     if name == "herzog-leonard-2002":
         options["speeds"] = _int_list(speeds, (3, 9, 27), "--speeds")
@@ -134,7 +141,7 @@ def command(
     elif speeds is not None or trials is not None:
         raise click.UsageError("--speeds and --trials apply to herzog-leonard-2002 only")
     if name == "leonard-2010":
-        if "elastic" in tendon_list and tendons != "elastic,rigid":
+        if "elastic" in tendon_list and tendons_given:
             raise click.BadParameter("leonard-2010 has a rigid tendon only", param_hint="--tendons")
         tendon_list = ["rigid"]
     from vexatlab.refdata import ReferenceDataError

@@ -91,6 +91,13 @@ def parse_seeds(text: str) -> list[int]:
     return values
 
 
+def given(name: str) -> bool:
+    """True when the user gave option ``name`` (a click parameter name) on the command line
+    (or through the environment), False when it kept its default."""
+    source = click.get_current_context().get_parameter_source(name)
+    return source not in (None, click.core.ParameterSource.DEFAULT)
+
+
 def _retried(counts: dict) -> str:
     n = counts.get("retried", 0)
     return f", of which {n} had failed before and were retried" if n else ""
@@ -146,9 +153,14 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
 @click.option("--tendons", default="elastic,rigid", show_default=True,
               help="Comma list: elastic,rigid.")
 @click.option("--forces-n", default="2.5:1:11.5", show_default=True,
-              help="Nominal forces in N: start:step:stop or a comma list.")
+              help="Nominal forces in N: start:step:stop or a comma list. Given, they are run "
+              "as given (N). Not given, the protocol's forces follow the muscle: the cat "
+              "soleus protocol's 2.5:1:11.5 N are the same fractions (0.116-0.535) of the "
+              "maximum isometric force of a --params muscle (written to the manifest).")
 @click.option("--quick", is_flag=True,
-              help="Reduced smoke-test set: 2 forces, elastic tendon (plus the Fig-3 trials).")
+              help="Reduced smoke-test set: 2 forces (3.5 and 8.5 N of the cat soleus, scaled "
+              "like the full set), elastic tendon (plus the Fig-3 trials); a --forces-n or "
+              "--tendons given with it is honoured.")
 @reference_data_option
 @click.option("--variant", type=click.Choice(["reference", "paper"]), default="reference",
               show_default=True, help="Reproduce the reference code, or the paper text.")
@@ -173,22 +185,27 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
 
     models_l, tendons_l = models_and_tendons(models, tendons)
     forces = parse_forces(forces_n)
+    # an option the user gave is honoured, with or without --quick (which only chooses the
+    # forces and the tendons the user left at their defaults)
+    forces_arg = forces if given("forces_n") else None
+    tendons_arg = tendons_l if given("tendons") else None
     seed_list = parse_seeds(seeds) if seeds is not None else None
-    if seed_list is not None and click.get_current_context().get_parameter_source(
-        "seed"
-    ) is not click.core.ParameterSource.DEFAULT:
+    if seed_list is not None and given("seed"):
         raise click.UsageError("give --seed or --seeds, not both")
     if params_file:
         try:
             k94.check_params_file(str(Path(params_file).resolve()), models_l)
+            run_tendons = tendons_arg or (["elastic"] if quick else list(k94.TENDONS))
+            for line in k94.params_file_use(params_file, models_l, run_tendons):
+                click.echo(line, err=True)
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint="--params") from None
     try:
         manifest = run_study(
             out_dir,
             models=models_l,
-            tendons=tendons_l,
-            forces_N=forces,
+            tendons=tendons_arg,
+            forces_N=forces_arg,
             quick=quick,
             jobs=resolve_jobs(jobs),
             seed=seed,
@@ -202,6 +219,8 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
         )
     except ReferenceDataError as exc:
         raise reference_data_error(exc, reference_data) from None
+    if manifest.get("muscle_note"):
+        click.echo(f"warning: {manifest['muscle_note']}", err=True)
     c = manifest["counts"]
     click.echo(
         f"kirsch1994: {c['total']} trials ({c['cached']} from cache, {c['computed']} computed"

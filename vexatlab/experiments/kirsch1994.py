@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from vexatlab.models import registry
+from vexatlab.params.validation import check_plausible_length
 from vexatlab.study import TrialResult
 
 NAME = "kirsch1994"
@@ -65,6 +66,9 @@ HILL_FIBER_DAMPING_ELASTIC = 0.1  # spec §2.5; rigid-tendon Hill runs without d
 FIG3_FORCE_N = 5.0
 FIG3_AMPLITUDE_MM = 1.6
 FIG3_BANDWIDTHS_HZ = (15.0, 90.0)
+#: A trial whose realised force (the tendon force at the last sample) misses its target by
+#: more than this fraction is a failed trial: its impedance is not the one at the force asked.
+FORCE_TOLERANCE = 0.05
 
 VARIANTS = ("reference", "paper")
 #: How the elastic-tendon VEXAT initial state is found: ``"greedy"`` = the reference's halving
@@ -112,6 +116,7 @@ def protocol_settings(variant: str) -> dict[str, Any]:
         "hill_fiber_damping": {"elastic": HILL_FIBER_DAMPING_ELASTIC, "rigid": 0.0},
         "greedy_iterations": GREEDY_ITERATIONS,
         "variant_settings": VARIANT_SETTINGS[variant],
+        "force_tolerance": FORCE_TOLERANCE,
     }
 
 
@@ -119,7 +124,20 @@ def protocol(options: Mapping[str, Any]) -> dict[str, Any]:
     """The protocol settings written to the study manifest (:class:`Experiment` contract): the
     hashed :func:`protocol_settings` of the run's variant and the force normalisation."""
     settings = protocol_settings(options.get("variant", "reference"))
-    return settings | {"normalisation": "F_end = tendon force at the last sample"}
+    out = settings | {"normalisation": "F_end = tendon force at the last sample"}
+    out["force_tolerance_rule"] = (
+        "a trial whose F_end misses its target force by more than "
+        f"{100 * FORCE_TOLERANCE:g} % is failed (status failed, the miss in its error)"
+    )
+    if "models" in options and "forces_N" in options:
+        out["forces"] = protocol_forces(
+            options["models"],
+            options["forces_N"],
+            scale=bool(options.get("forces_follow_the_muscle", False)),
+            params_file=options.get("params_file"),
+            params_files=options.get("params_files"),
+        )
+    return out
 
 
 def check_params_file(params_file: str, models: Sequence[str]) -> None:
@@ -149,6 +167,138 @@ def check_params_file(params_file: str, models: Sequence[str]) -> None:
             )
 
 
+#: The muscle the Kirsch protocol was written for: the cat soleus presets' maximum isometric
+#: force [N] and optimal fibre length [m] (:data:`vexatlab.presets.CAT_SOLEUS_ARCHITECTURE`).
+def _cat_architecture():
+    from vexatlab.presets import CAT_SOLEUS_ARCHITECTURE
+
+    return CAT_SOLEUS_ARCHITECTURE
+
+
+def muscle_size(params: Any) -> tuple[float | None, float | None]:
+    """(maximum isometric force [N], optimal fibre length [m]) of a parameter set, each None
+    where its schema has none (a spring-damper)."""
+    arch = getattr(params, "architecture", params)
+    force = getattr(arch, "max_isometric_force_N", None)
+    length = getattr(arch, "optimal_fiber_length_m", None)
+    if length is None:
+        length = getattr(arch, "optimal_ce_length_m", None)
+    return (
+        float(force) if force is not None else None,
+        float(length) if length is not None else None,
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def force_scale(params_file: str | None, params_sha256: str | None = None) -> float:
+    """The factor the protocol's forces take for a model's muscle: its maximum isometric force
+    over the cat soleus's, so that every trial holds the same fraction of f_o^M as the cat
+    protocol's (2.5:1:11.5 N = 0.116-0.535 f_o^M). 1.0 exactly for the presets (no file) and
+    for a file whose schema has no maximum isometric force (a spring-damper: the cat protocol
+    as written). ``params_sha256`` keys the cache on the file's content."""
+    if not params_file:
+        return 1.0
+    force, _ = muscle_size(registry.load_parameters(params_file))
+    if force is None:
+        return 1.0
+    cat = _cat_architecture().max_isometric_force_N
+    return 1.0 if force == cat else force / cat
+
+
+def protocol_forces(
+    models: Sequence[str],
+    forces_N: Sequence[float],
+    *,
+    scale: bool,
+    params_file: str | None = None,
+    params_files: Mapping[str, str] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """What the protocol's forces are for each model (the manifest's ``protocol.forces``).
+
+    ``scale`` False: ``forces_N`` as given (the user's, in N) for every model. True: the cat
+    soleus protocol's ``forces_N`` times :func:`force_scale` of the model's file.
+    """
+    cat = _cat_architecture()
+    out: dict[str, dict[str, Any]] = {}
+    for model in models:
+        file = (params_files or {}).get(model, params_file)
+        factor = force_scale(file, file_sha256(file) if file else None) if scale else 1.0
+        forces = [float(f) * factor if factor != 1.0 else float(f) for f in forces_N]
+        record: dict[str, Any] = {
+            "forces_N": forces,
+            "rule": (
+                "the cat soleus protocol's forces times f_o^M / f_o^M(cat soleus) = "
+                f"{factor:.10g} (the same fractions of the maximum isometric force)"
+                if scale
+                else "as given (--forces-n, N)"
+            ),
+        }
+        if file:
+            force, length = muscle_size(registry.load_parameters(file))
+            if force is not None:
+                record["max_isometric_force_N"] = force
+                record["fraction_of_max_isometric_force"] = [f / force for f in forces]
+            if length is not None:
+                record["optimal_fiber_length_m"] = length
+                record["amplitudes_fraction_of_optimal_fiber_length"] = [
+                    a * 1e-3 / length for a in AMPLITUDES_MM
+                ]
+        record["cat_soleus"] = {
+            "max_isometric_force_N": cat.max_isometric_force_N,
+            "optimal_fiber_length_m": cat.optimal_fiber_length_m,
+            "amplitudes_fraction_of_optimal_fiber_length": [
+                a * 1e-3 / cat.optimal_fiber_length_m for a in AMPLITUDES_MM
+            ],
+        }
+        out[model] = record
+    return out
+
+
+def not_cat_soleus(
+    models: Sequence[str],
+    params_file: str | None = None,
+    params_files: Mapping[str, str] | None = None,
+) -> dict[str, str]:
+    """model -> its muscle, for the models whose parameter file is not the cat soleus (a
+    maximum isometric force or optimal fibre length other than the presets'); the models on
+    a preset, and files without either (a spring-damper), are not listed."""
+    cat = _cat_architecture()
+    out: dict[str, str] = {}
+    for model in models:
+        file = (params_files or {}).get(model, params_file)
+        if not file:
+            continue
+        force, length = muscle_size(registry.load_parameters(file))
+        if force is None and length is None:
+            continue
+        if force != cat.max_isometric_force_N or length != cat.optimal_fiber_length_m:
+            parts = [f"f_o^M = {force:.4g} N" if force is not None else "",
+                     f"l_o = {1e3 * length:.4g} mm" if length is not None else ""]  # fmt: skip
+            out[model] = f"{file} ({', '.join(p for p in parts if p)})"
+    return out
+
+
+def muscle_note(
+    models: Sequence[str],
+    params_file: str | None = None,
+    params_files: Mapping[str, str] | None = None,
+) -> str:
+    """The label of every comparison with the cat soleus data and the paper's numbers when a
+    model's muscle is not the cat soleus ("" when every model's is)."""
+    other = not_cat_soleus(models, params_file, params_files)
+    if not other:
+        return ""
+    cat = _cat_architecture()
+    which = "; ".join(f"{m}: {what}" for m, what in other.items())
+    return (
+        "Not the cat soleus: the Kirsch et al. (1994) values and the paper's Tables 4/5 are "
+        f"cat soleus (f_o^M = {cat.max_isometric_force_N:.4g} N, l_o = "
+        f"{1e3 * cat.optimal_fiber_length_m:.4g} mm) numbers, and this study's muscle is "
+        f"another ({which}); the errors and ranking against them compare two different "
+        "muscles, not a model with its data."
+    )
+
+
 def file_sha256(path: str) -> str:
     """sha256 of a file's bytes (64 hex digits)."""
     with open(path, "rb") as fh:
@@ -168,6 +318,7 @@ def trial_specs(
     params_file: str | None = None,
     vexat_initialiser: str | None = None,
     params_files: Mapping[str, str] | None = None,
+    scale_forces: bool = False,
 ) -> list[dict[str, Any]]:
     """The run matrix of spec kirsch1994 §2.1 as JSON-able trial specifications.
 
@@ -183,6 +334,9 @@ def trial_specs(
     (``protocol_sha256``): an edited parameter file or protocol gives new trials.
     ``params_files`` (model name -> file) gives one model its own file, in place of
     ``params_file`` for that model (``vexatlab compare --params NAME=FILE``).
+    ``scale_forces`` True: ``forces_N`` are the cat soleus protocol's and each model's target
+    forces are those times :func:`force_scale` of its file (the same fractions of its maximum
+    isometric force); False: ``forces_N`` as given.
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant = {variant!r}; allowed {', '.join(VARIANTS)}")
@@ -213,6 +367,8 @@ def trial_specs(
                 f"{name} = {list(values)!r}; each must be a finite number in "
                 f"({lo:g}, {hi:g}) {unit}"
             )
+    for amp in amplitudes_mm:
+        check_plausible_length("perturbation_amplitude_m", float(amp), "amplitudes_mm: ", "mm")
     per_model = dict(params_files or {})
     unknown = sorted(set(per_model) - set(models))
     if unknown:
@@ -239,7 +395,9 @@ def trial_specs(
                 "protocol_sha256": shared["protocol_sha256"],
                 "vexat_initialiser": vexat_initialiser,
             }
+            factor = force_scale(model_file, common["params_sha256"]) if scale_forces else 1.0
             for force in forces_N:
+                force = float(force) * factor if factor != 1.0 else float(force)
                 for amp in amplitudes_mm:
                     for bw in bandwidths_hz:
                         specs.append(
@@ -320,13 +478,20 @@ def parameters(
     """The parameter set of one trial: a preset, or one derived from a user TOML file.
 
     A user file is used exactly as written for its own model and tendon. For the other
-    model/tendon combinations of the study, a set is built from the file's five architectural
-    numbers, activation time constants and tendon strain with the paper's normalised defaults
-    (:func:`vexatlab.fitting.architecture.muscle_from_architecture`), so a whole study can be
-    run on one muscle file; an OpenSim muscle (a hill file with an ``[opensim]`` table) keeps
-    OpenSim's curves for the Hill model's other tendon. With ``params_sha256`` (the trial
-    specification's) the file must still have that content, else ``ValueError``: a trial never
-    runs on a file other than the one that named it; the hash also keys this function's cache.
+    model/tendon combinations of the study, the set is the file's muscle with that model's and
+    tendon's normalised cat soleus defaults (:func:`vexatlab.fitting.architecture.
+    muscle_from_architecture` on the file's five architectural numbers, activation time
+    constants and tendon strain), and then every value of the file that differs from the
+    defaults of its own model and tendon (its edits, :func:`params_file_use`): all of them for
+    the same model with the other tendon, those of ``[architecture]``, ``[activation]`` and
+    ``[curve_settings]`` for another model (whose ``[sarcomere]`` defaults are its own; the
+    commands warn about the values not used). So one file is one muscle: a file made by
+    ``muscle new`` gives each tendon the cat soleus's own fit for that tendon, and a value
+    edited in the file is used by every trial it applies to. An OpenSim muscle (a hill file
+    with an ``[opensim]`` table) keeps OpenSim's curves for the Hill model's other tendon.
+    With ``params_sha256`` (the trial specification's) the file must still have that content,
+    else ``ValueError``: a trial never runs on a file other than the one that named it; the
+    hash also keys this function's cache.
     """
     if params_file:
         from vexatlab.params import MuscleParameters
@@ -351,28 +516,129 @@ def parameters(
             raise ValueError(
                 f"{params_file}: a muscle parameter file cannot parameterise model {model!r}"
             )
-        from vexatlab.fitting.architecture import muscle_from_architecture
-
-        arch, act = user.architecture, user.activation
-        return muscle_from_architecture(
-            arch.max_isometric_force_N,
-            arch.optimal_fiber_length_m,
-            arch.pennation_angle_rad,
-            arch.max_contraction_velocity_lo_per_s,
-            arch.tendon_slack_length_m,
-            tendon=tendon,
-            model=model,
-            name=f"{user.name} ({model}, {tendon} tendon, from architecture)",
-            activation_time_constant_s=act.activation_time_constant_s,
-            deactivation_time_constant_s=act.deactivation_time_constant_s,
-            tendon_strain_at_one_norm_force=arch.tendon_strain_at_one_norm_force,
-        )
+        derived, carried, _unused = _muscle_for(user, model, tendon)
+        return _with_values(derived, carried)
     spec = registry.get(model)
     if model in FIT_MODELS:
         from vexatlab.presets import cat_soleus
 
         return cat_soleus(tendon=tendon, fit=fit, model=model)
     return spec.default_parameters(tendon)
+
+
+#: The tables of a muscle file whose edits carry over to another model's set (the
+#: ``[sarcomere]`` defaults differ between the VEXAT and the Hill sets, so its edits do not).
+SHARED_SECTIONS = ("architecture", "activation", "curve_settings")
+MUSCLE_SECTIONS = ("architecture", "sarcomere", "activation", "curve_settings")
+_MUSCLE_FLAGS = ("use_calibrated_curves", "use_wlc_titin")
+
+
+def _from_architecture(user, model: str, tendon: str, name: str):
+    from vexatlab.fitting.architecture import muscle_from_architecture
+
+    arch, act = user.architecture, user.activation
+    return muscle_from_architecture(
+        arch.max_isometric_force_N,
+        arch.optimal_fiber_length_m,
+        arch.pennation_angle_rad,
+        arch.max_contraction_velocity_lo_per_s,
+        arch.tendon_slack_length_m,
+        tendon=tendon,
+        model=model,
+        name=name,
+        activation_time_constant_s=act.activation_time_constant_s,
+        deactivation_time_constant_s=act.deactivation_time_constant_s,
+        tendon_strain_at_one_norm_force=arch.tendon_strain_at_one_norm_force,
+    )
+
+
+def _edits(user) -> dict[tuple[str, str], tuple[Any, Any]]:
+    """(table, key) -> (the file's value, the default of its model and tendon) for every value
+    of a muscle file that differs from the normalised cat soleus defaults."""
+    import dataclasses
+
+    own = _from_architecture(user, user.model, user.tendon, user.name)
+    out: dict[tuple[str, str], tuple[Any, Any]] = {}
+    for section in MUSCLE_SECTIONS:
+        mine, default = getattr(user, section), getattr(own, section)
+        for f in dataclasses.fields(mine):
+            a, b = getattr(mine, f.name), getattr(default, f.name)
+            if a != b:
+                out[(section, f.name)] = (a, b)
+    for flag in _MUSCLE_FLAGS:
+        if getattr(user, flag) != getattr(own, flag):
+            out[("muscle", flag)] = (getattr(user, flag), getattr(own, flag))
+    return out
+
+
+def _muscle_for(user, model: str, tendon: str):
+    """The set a muscle file gives (model, tendon) other than its own: (the defaults' set, the
+    edits carried over, the edits not used); see :func:`parameters`."""
+    derived = _from_architecture(
+        user, model, tendon, f"{user.name} ({model}, {tendon} tendon, from the file)"
+    )
+    edits = _edits(user)
+    if model == user.model:
+        return derived, edits, {}
+    carried = {k: v for k, v in edits.items() if k[0] in SHARED_SECTIONS}
+    unused = {k: v for k, v in edits.items() if k[0] not in SHARED_SECTIONS}
+    return derived, carried, unused
+
+
+def _with_values(params, values: Mapping[tuple[str, str], tuple[Any, Any]]):
+    import dataclasses
+
+    top: dict[str, Any] = {}
+    per_section: dict[str, dict[str, Any]] = {}
+    for (section, key), (value, _default) in values.items():
+        if section == "muscle":
+            top[key] = value
+        else:
+            per_section.setdefault(section, {})[key] = value
+    for section, kw in per_section.items():
+        top[section] = dataclasses.replace(getattr(params, section), **kw)
+    return dataclasses.replace(params, **top) if top else params
+
+
+def params_file_use(params_file: str, models: Sequence[str], tendons: Sequence[str]) -> list[str]:
+    """What a muscle file gives the trials of the models and tendons other than its own, one
+    line each (the commands print them before any trial runs): which of its edited values
+    (those that differ from the cat soleus defaults of its model and tendon) are used there,
+    and which are not, and why. Empty for a file of another schema (it serves only its own
+    model and tendon) and for an OpenSim muscle (its curves are kept)."""
+    from vexatlab.params import MuscleParameters
+
+    user = registry.load_parameters(params_file)
+    if not isinstance(user, MuscleParameters) or user.opensim is not None:
+        return []
+    lines = []
+    for model in models:
+        spec = registry.get(model)
+        if not issubclass(spec.parameter_type, MuscleParameters):
+            continue
+        for tendon in tendons:
+            if tendon not in spec.tendons or (model, tendon) == (user.model, user.tendon):
+                continue
+            _derived, carried, unused = _muscle_for(user, model, tendon)
+            if not carried and not unused:
+                continue  # an unedited file: the cat soleus defaults of that model and tendon
+            where = f"{model} {tendon}-tendon trials"
+            named = ", ".join(f"{k} = {v[0]!r}" for (_s, k), v in carried.items())
+            lines.append(
+                f"note: {where}: {params_file}'s architecture with the cat soleus {model} "
+                f"{tendon}-tendon normalised defaults"
+                + (f", and its edited values {named}" if named else "")
+            )
+            if unused:
+                names = ", ".join(
+                    f"{k} = {v[0]!r} (default {v[1]!r})" for (_s, k), v in unused.items()
+                )
+                lines.append(
+                    f"warning: {where}: {params_file}'s values {names} are NOT used: they are "
+                    f"{user.model} values, and the {model} set has its own [sarcomere] defaults "
+                    f"(give --models {user.model}, or a {model} file, to use them)"
+                )
+    return lines
 
 
 def reference_vexat_initial_state(
@@ -519,7 +785,25 @@ def run_trial_with(spec: Mapping[str, Any], params: Any) -> TrialResult:
     )
     result = _trial_result(force_N, activation, wave, wave_set.time_s, analysis)
     result.row["initial_residual_N"] = float(init_residual_N)
+    miss = force_miss(force_N[-1], spec["target_force_N"])
+    if miss is not None and result.row["status"] == "ok":
+        result.row["status"], result.row["error"] = "failed", miss
     return result
+
+
+def force_miss(realised_N: float, target_N: float) -> str | None:
+    """Why a trial's realised force is not its target (None when it is within
+    :data:`FORCE_TOLERANCE`): the impedance of a muscle depends on its force, so a trial that
+    holds another force than the one asked measures another operating point."""
+    error = abs(float(realised_N) - float(target_N)) / float(target_N)
+    if math.isfinite(error) and error <= FORCE_TOLERANCE:
+        return None
+    return (
+        f"the realised force F_end = {float(realised_N):.4g} N misses the target "
+        f"{float(target_N):.4g} N by {100.0 * error:.1f} % (allowed "
+        f"{100 * FORCE_TOLERANCE:g} %): the model cannot hold this force at the Kirsch "
+        "operating point"
+    )
 
 
 def _trial_result(force_N, activation, wave, time_s, analysis) -> TrialResult:
@@ -527,6 +811,10 @@ def _trial_result(force_N, activation, wave, time_s, analysis) -> TrialResult:
     ok = bool(analysis.ok) and fit is not None
     stiffness = fit.stiffness_N_per_m if ok else float("nan")
     damping = fit.damping_Ns_per_m if ok else float("nan")
+    if ok and not (math.isfinite(stiffness) and math.isfinite(damping)):
+        ok, reason = False, f"the fit returned K = {stiffness!r} N/m, B = {damping!r} N s/m"
+    else:
+        reason = "" if ok else f"no fit: {analysis.reason}"
     row = {
         "nominal_force_N": float(force_N[-1]),
         "activation": float(activation),
@@ -535,8 +823,9 @@ def _trial_result(force_N, activation, wave, time_s, analysis) -> TrialResult:
         "vaf": float(analysis.vaf_time) if ok else float("nan"),
         "band_lo_hz": float(band.lo_hz) if ok else float("nan"),
         "band_hi_hz": float(band.hi_hz) if ok else float("nan"),
-        "status": "ok" if ok else "no-band",
-        "error": "" if ok else str(analysis.reason),
+        # a trial without a finite K and B is a failed trial (it has no result)
+        "status": "ok" if ok else "failed",
+        "error": reason,
     }
     arrays = {
         "time_s": np.asarray(time_s, dtype=float),

@@ -13,6 +13,7 @@ from typing import Any
 import pandas as pd
 
 from reports.kirsch_data import KirschData
+from reports.labels import MUSCLE_NOTE_KEY
 from vexatlab._io import csv_text, json_text, output_lock
 from vexatlab.experiments import kirsch1994 as k94
 from vexatlab.provenance import versions
@@ -53,8 +54,8 @@ def run_study(
     out_dir: Path,
     *,
     models: Sequence[str] = k94.FIT_MODELS,
-    tendons: Sequence[str] = k94.TENDONS,
-    forces_N: Sequence[float] = k94.FORCES_N,
+    tendons: Sequence[str] | None = None,
+    forces_N: Sequence[float] | None = None,
     quick: bool = False,
     jobs: int | None = None,
     seed: int = 0,
@@ -70,6 +71,13 @@ def run_study(
     build_report: bool = True,
 ) -> dict[str, Any]:
     """Run (or resume) the study into ``out_dir`` and write every output; return the manifest.
+
+    ``tendons`` (default: both; ``quick``: elastic) and ``forces_N`` are run as given.
+    ``forces_N`` None runs the protocol's forces (:data:`QUICK_FORCES_N` with ``quick``, else
+    :data:`~vexatlab.experiments.kirsch1994.FORCES_N`), which follow each model's muscle: the
+    same fractions of its maximum isometric force as of the cat soleus's
+    (:func:`~vexatlab.experiments.kirsch1994.force_scale`; 1 exactly for the presets); the
+    manifest's ``protocol.forces`` lists them per model.
 
     Finished trials are cached in ``out_dir/cache``; rerunning with the same options computes
     only what is missing. ``stop_after`` interrupts after that many new trials (test hook).
@@ -94,9 +102,11 @@ def run_study(
     started_utc = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    if quick:
-        forces_N = QUICK_FORCES_N
-        tendons = ["elastic"]
+    if tendons is None:
+        tendons = ["elastic"] if quick else list(k94.TENDONS)
+    scale_forces = forces_N is None
+    if forces_N is None:
+        forces_N = QUICK_FORCES_N if quick else k94.FORCES_N
     jobs = jobs or os.cpu_count() or 1
     seed_list = [int(seed)] if seeds is None else [int(s) for s in seeds]
     if not seed_list or len(set(seed_list)) != len(seed_list):
@@ -113,6 +123,7 @@ def run_study(
             params_file=params_file,
             vexat_initialiser=vexat_initialiser,
             params_files=params_files,
+            scale_forces=scale_forces,
         )
     ]
     with output_lock(out_dir):
@@ -134,6 +145,7 @@ def run_study(
                 "models": list(models),
                 "tendons": list(tendons),
                 "forces_N": [float(f) for f in forces_N],
+                "forces_follow_the_muscle": scale_forces,
                 "quick": quick,
                 "jobs": jobs,
                 "seed": seed_list[0],
@@ -235,11 +247,16 @@ def write_outputs(
         "outputs_fingerprint": fingerprint,
         "outputs_reused": False,
     }
+    note = k94.muscle_note(options["models"], options.get("params_file"),
+                           options.get("params_files"))  # fmt: skip
+    if note:  # the tables and the report label their cat soleus comparisons with it
+        manifest[MUSCLE_NOTE_KEY] = note
     # the report reads the manifest, so write a provisional one first
     manifest["wall_s"] = time.perf_counter() - started
     atomic_write_text(out_dir / "manifest.json", json_text(manifest))
 
-    files = reports.write_study_outputs(out_dir, summary=summary, kirsch=kirsch)
+    files = reports.write_study_outputs(out_dir, summary=summary, kirsch=kirsch,
+                                        muscle_note=note)  # fmt: skip
     names = {Path(f).name for f in files} | {"trials.csv", "summary.csv", "waveforms.csv"}
     manifest["files"] = sorted(names | {"report.html"})
     manifest["wall_s"] = time.perf_counter() - started

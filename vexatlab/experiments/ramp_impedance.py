@@ -50,12 +50,13 @@ def trial_specs(
     *, models: Sequence[str] = common.MODELS, tendons: Sequence[str] = common.TENDONS,
     quick: bool = False, realisations: int | None = None, **_: Any,
 ) -> list[dict[str, Any]]:  # fmt: skip
-    """One specification per model × tendon × realisation (``quick``: fewer realisations,
-    elastic tendon only)."""
+    """One specification per model × tendon × realisation (``quick``: fewer realisations;
+    the tendons are run as given: ``vexatlab experiment ramp-impedance --quick`` passes the
+    elastic one unless ``--tendons`` is given)."""
     n = int(realisations or (QUICK_REALISATIONS if quick else N_REALISATIONS))
     if n < 3:
         raise ValueError(f"realisations = {n}; allowed at least 3 (two unknowns per time)")
-    tendon_list = ["elastic"] if quick else list(tendons)
+    tendon_list = list(tendons)
     return [
         {"experiment": NAME, "version": common.PROTOCOL_VERSION, "model": model,
          "tendon": tendon, "realisation": r, "n_realisations": n,

@@ -45,6 +45,7 @@ import numpy as np
 
 from vexatlab.experiments import kirsch1994 as k94
 from vexatlab.models import registry
+from vexatlab.params.validation import check_plausible_length
 from vexatlab.study import TrialResult
 
 SAMPLE_METHODS = ("grid", "random", "latin-hypercube")
@@ -79,6 +80,9 @@ class SweepSpec:
     sample_seed: int
     relative_step: float
     ranges: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: what a base file of another model or tendon gives this sweep's set, and which of its
+    #: values are not used (:func:`vexatlab.experiments.kirsch1994.params_file_use`)
+    notes: tuple[str, ...] = ()
 
 
 def parameter_names(params: Any, prefix: str = "") -> list[str]:
@@ -178,6 +182,10 @@ def load_spec(path: str | Path) -> SweepSpec:
             raise SweepError(f"{src}: unknown key(s) {sorted(set(table) - allowed)} in [{name}]; "
                              f"allowed {sorted(allowed)}")  # fmt: skip
     amplitude = _number(src, "protocol.amplitude_mm", proto.get("amplitude_mm", 1.6), 0.0, True)
+    try:
+        check_plausible_length("perturbation_amplitude_m", amplitude, f"{src}: protocol.", "mm")
+    except ValueError as exc:
+        raise SweepError(str(exc).replace("perturbation_amplitude_m", "amplitude_mm")) from None
     bandwidth = _number(src, "protocol.bandwidth_hz", proto.get("bandwidth_hz", 90.0), 0.0, True)
     if not bandwidth < 0.5 * k94.FS_HZ:
         raise SweepError(f"{src}: protocol.bandwidth_hz = {bandwidth:g}; allowed below "
@@ -217,8 +225,9 @@ def load_spec(path: str | Path) -> SweepSpec:
             raise SweepError(f"{src}: [parameters] {name!r} is 0 in the base set, so a relative "
                              "step around it is undefined; set [sensitivity] relative_step = 0 "
                              "or use a base set where it is not 0")  # fmt: skip
+    notes = tuple(k94.params_file_use(base_file, [model], [tendon])) if base_file else ()
     spec = SweepSpec(src, model, tendon, base_file, amplitude, bandwidth, force, int(seed),
-                     variant, method, int(n), int(sample_seed), step, ranges)  # fmt: skip
+                     variant, method, int(n), int(sample_seed), step, ranges, notes)  # fmt: skip
     total = n_trials(spec)
     if total > MAX_TRIALS:
         raise SweepError(f"{src}: {total} trials; allowed at most {MAX_TRIALS}")

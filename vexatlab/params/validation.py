@@ -50,3 +50,58 @@ def check_choice(obj: Any, name: str, choices: tuple[str, ...]) -> None:
         raise ValueError(
             f"{type(obj).__name__}.{name} = {value!r}; allowed values: {', '.join(choices)}"
         )
+
+
+#: What a muscle's lengths can be, in metres: (lowest, highest) plausible value of each length
+#: field. The highest bounds are generous (the longest fibres known, human sartorius, are about
+#: 0.5 m; the longest tendons, in horses, about 1 m), so a value above them is a unit error, most
+#: likely millimetres typed as metres (a 42.9 mm cat soleus fibre given as 42.9 reads as 42.9 m).
+#: The perturbation amplitude is the peak path-length change of an impedance protocol (Kirsch
+#: et al. 1994: 0.4-1.6 mm; 100 mm would tear any muscle).
+PLAUSIBLE_LENGTHS_M: dict[str, tuple[float, float]] = {
+    "optimal_fiber_length_m": (0.0, 1.0),
+    "tendon_slack_length_m": (0.0, 2.0),
+    "perturbation_amplitude_m": (0.0, 0.1),
+}
+
+
+_SMALLER_UNIT = {"m": ("mm", 1e-3), "mm": ("µm", 1e-3)}
+_TO_M = {"m": 1.0, "mm": 1e-3}
+
+
+def check_plausible_length(field: str, value: float, where: str = "", unit: str = "m") -> None:
+    """Refuse a length that no muscle can have, naming the likely unit mistake.
+
+    The one magnitude check of every entry point that reads a muscle length (parameter
+    dataclasses, and so TOML files, ``muscle new`` and imports; the protocol amplitudes): a
+    value above :data:`PLAUSIBLE_LENGTHS_M` is almost always given in the next smaller unit
+    (millimetres typed as metres, micrometres as millimetres).
+
+    Parameters
+    ----------
+    field : str
+        A key of :data:`PLAUSIBLE_LENGTHS_M` (e.g. ``"optimal_fiber_length_m"``), or a name
+        ending in one of them after a prefix (the name shown is ``field``).
+    value : float
+        The value as read, in ``unit``.
+    where : str, optional
+        Prefix naming the source in the message (``"Architecture."``, a file name, an option).
+    unit : {"m", "mm"}
+        The unit the value is given in.
+
+    Raises
+    ------
+    ValueError
+        ``"<where><field> = 42.9 m is above what a muscle can have (plausible (0, 1] m):
+        was it given in mm? 42.9 mm = 0.0429 m"``.
+    """
+    low, high = PLAUSIBLE_LENGTHS_M[field]
+    value = float(value)
+    value_m = value * _TO_M[unit]
+    if math.isfinite(value_m) and value_m > high:
+        smaller, factor = _SMALLER_UNIT[unit]
+        raise ValueError(
+            f"{where}{field} = {value:g} {unit} is above what a muscle can have (plausible "
+            f"({low:g}, {high:g}] m); was it given in {smaller}? {value:g} {smaller} = "
+            f"{value * factor:g} {unit}"
+        )

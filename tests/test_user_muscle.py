@@ -409,7 +409,23 @@ def test_an_edited_value_reaches_the_other_tendon(tmp_path):
     assert k_edited > 1.2 * k_plain
 
 
-def test_values_another_model_cannot_use_are_named(tmp_path):
+def test_a_sweep_base_file_of_the_other_tendon_keeps_its_edits(tmp_path):
+    from vexatlab.experiments import sweep as sw
+
+    k_et = cat_soleus("elastic", "fig12", "vexat").sarcomere.crossbridge_stiffness_norm
+    _cat_file(tmp_path / "edited.toml", crossbridge_stiffness_norm=2 * k_et)
+    spec_file = tmp_path / "sweep.toml"
+    spec_file.write_text(
+        'model = "vexat"\ntendon = "rigid"\nbase = "edited.toml"\n[parameters]\n'
+        '"sarcomere.crossbridge_damping_norm" = {values = [0.3]}\n'
+    )
+    spec = sw.load_spec(spec_file)
+    base = k94.parameters(spec.model, spec.tendon, "fig12", spec.base_file)
+    assert sw.get_value(base, "sarcomere.crossbridge_stiffness_norm") == 2 * k_et
+    assert any("crossbridge_stiffness_norm" in line for line in spec.notes)
+
+
+def test_values_another_model_cannot_use_are_named(tmp_path, monkeypatch):
     k_et = cat_soleus("elastic", "fig12", "vexat").sarcomere.crossbridge_stiffness_norm
     edited = _cat_file(
         tmp_path / "edited.toml", crossbridge_stiffness_norm=2 * k_et, fv_at_half_vmax=0.2
@@ -424,6 +440,12 @@ def test_values_another_model_cannot_use_are_named(tmp_path):
     hill = k94.parameters("hill", "elastic", "fig12", edited)
     assert hill.curve_settings.fv_at_half_vmax == 0.2
     # and the study command prints them before any trial
+    from vexatlab.experiments import kirsch1994_study
+
+    def no_trials(*args, **kwargs):
+        raise SystemExit(0)
+
+    monkeypatch.setattr(kirsch1994_study, "run_study", no_trials)
     result = CliRunner().invoke(
         main,
         [
@@ -433,13 +455,11 @@ def test_values_another_model_cannot_use_are_named(tmp_path):
             edited,
             "--models",
             "vexat,hill",
-            "--forces-n",
-            "1:1:3000",
             "--out",
             str(tmp_path / "s"),
         ],
     )
-    assert result.exit_code == 2  # too many forces: refused after the notes, before any trial
+    assert result.exit_code == 0, result.output
     assert "NOT used" in result.output
 
 

@@ -45,6 +45,8 @@ def command(spec_file, out_dir, executor, scheduler, workers, jobs, batch_size, 
         spec = sw.load_spec(spec_file)  # every name and range checked before any work
     except sw.SweepError as exc:
         raise click.BadParameter(str(exc), param_hint="SPEC_FILE") from None
+    for line in spec.notes:  # what a base file of another tendon or model gives this sweep
+        click.echo(line, err=True)
     if executor != "local":
         try:
             import dask.distributed  # noqa: F401

@@ -272,8 +272,18 @@ def not_cat_soleus(
         if force is None and length is None:
             continue
         if force != cat.max_isometric_force_N or length != cat.optimal_fiber_length_m:
-            parts = [f"f_o^M = {force:.4g} N" if force is not None else "",
-                     f"l_o = {1e3 * length:.4g} mm" if length is not None else ""]  # fmt: skip
+            amps = (
+                f"the {'/'.join(f'{a:g}' for a in AMPLITUDES_MM)} mm amplitudes are "
+                f"{0.1 * AMPLITUDES_MM[0] / length:.2g}-{0.1 * AMPLITUDES_MM[-1] / length:.2g} "
+                "% of its l_o"
+                if length is not None
+                else ""
+            )
+            parts = [
+                f"f_o^M = {force:.4g} N" if force is not None else "",
+                f"l_o = {1e3 * length:.4g} mm" if length is not None else "",
+                amps,
+            ]
             out[model] = f"{file} ({', '.join(p for p in parts if p)})"
     return out
 
@@ -293,7 +303,10 @@ def muscle_note(
     return (
         "Not the cat soleus: the Kirsch et al. (1994) values and the paper's Tables 4/5 are "
         f"cat soleus (f_o^M = {cat.max_isometric_force_N:.4g} N, l_o = "
-        f"{1e3 * cat.optimal_fiber_length_m:.4g} mm) numbers, and this study's muscle is "
+        f"{1e3 * cat.optimal_fiber_length_m:.4g} mm; the amplitudes "
+        f"{0.1 * AMPLITUDES_MM[0] / cat.optimal_fiber_length_m:.2g}-"
+        f"{0.1 * AMPLITUDES_MM[-1] / cat.optimal_fiber_length_m:.2g} % of l_o) numbers, and "
+        "this study's muscle is "
         f"another ({which}); the errors and ranking against them compare two different "
         "muscles, not a model with its data."
     )

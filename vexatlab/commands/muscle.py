@@ -66,7 +66,7 @@ def command() -> None:
     "fiber_m",
     type=float,
     required=True,
-    help="Optimal fibre length l_o^M [m].",
+    help="Optimal fibre length l_o^M [m] (metres: above 1 m is refused as millimetres).",
 )
 @click.option(
     "--pennation-deg",
@@ -87,7 +87,7 @@ def command() -> None:
     "tendon_m",
     type=float,
     required=True,
-    help="Tendon slack length l_s^T [m].",
+    help="Tendon slack length l_s^T [m] (metres: above 2 m is refused as millimetres).",
 )
 @click.option(
     "--tendon",

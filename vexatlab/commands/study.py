@@ -170,7 +170,11 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
               help="A seed ensemble in place of --seed: start:stop (inclusive, e.g. 0:19) or a "
               "comma list; every table cell as mean, SD and 2.5/97.5 % quantiles over them.")
 @click.option("--params", "params_file", type=click.Path(exists=True, dir_okay=False),
-              default=None, help="A TOML parameter set used in place of the cat soleus presets.")
+              default=None, help="A TOML parameter set used in place of the cat soleus presets: "
+              "as written for its own model and tendon; its architecture and its values that "
+              "differ from the cat soleus defaults for the other tendon and models (a warning "
+              "names the values a model cannot use). The default forces follow its maximum "
+              "isometric force; a comparison with the cat soleus data is labelled.")
 @click.option("--vexat-initialiser", type=click.Choice(["greedy", "equilibrium"]), default=None,
               help="Elastic-tendon VEXAT start state: the reference's greedy halving search "
               "(reference variant; it locks onto a slack tendon from ~8.5 N up, as the "

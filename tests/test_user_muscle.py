@@ -512,3 +512,32 @@ def test_a_perturbation_amplitude_in_micrometres_is_refused(tmp_path):
     )
     with pytest.raises(sw.SweepError, match="amplitude_mm = 1600 mm"):
         sw.load_spec(spec)
+
+
+def test_a_de_groote_file_in_mm_is_refused_by_the_study(tmp_path):
+    """Every schema's lengths are checked where a --params file enters (here De Groote's)."""
+    path = tmp_path / "dg.toml"
+    result = CliRunner().invoke(main, ["models", "template", "degroote2016", "--out", str(path)])
+    assert result.exit_code == 0, result.output
+    text = path.read_text()
+    assert "optimal_fiber_length_m = 0.04285714285714286" in text
+    path.write_text(
+        text.replace(
+            "optimal_fiber_length_m = 0.04285714285714286", "optimal_fiber_length_m = 42.9"
+        )
+    )
+    result = CliRunner().invoke(
+        main,
+        [
+            "study",
+            "kirsch1994",
+            "--models",
+            "degroote2016",
+            "--params",
+            str(path),
+            "--out",
+            str(tmp_path / "s"),
+        ],
+    )
+    assert result.exit_code == 2
+    assert "optimal_fiber_length_m = 42.9 m" in result.output and "mm" in result.output

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from vexatlab.models import registry
-from vexatlab.params.validation import check_plausible_length
+from vexatlab.params.validation import check_plausible_length, check_plausible_lengths
 from vexatlab.study import TrialResult
 
 NAME = "kirsch1994"
@@ -148,11 +148,14 @@ def check_params_file(params_file: str, models: Sequence[str]) -> None:
     Raises
     ------
     ValueError
-        Naming the file and the model it cannot serve (or the parse error).
+        Naming the file and the model it cannot serve (or the parse error), or a length no
+        muscle can have (:func:`vexatlab.params.validation.check_plausible_lengths`).
     """
     from vexatlab.params import MuscleParameters
 
     user = registry.load_parameters(params_file)
+    # every schema's lengths (a muscle's are also checked on construction)
+    check_plausible_lengths(user, f"{params_file}: ")
     own = registry.model_of(user)
     for model in models:
         schema = registry.get(model).parameter_type

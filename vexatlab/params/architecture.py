@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from vexatlab.params.validation import check_finite, check_plausible_length, check_range
+from vexatlab.params.validation import check_finite, check_plausible_lengths, check_range
 
 _EPS = 2.220446049250313e-16
 
@@ -58,8 +58,7 @@ class Architecture:
         check_range(self, "tendon_damping_linear_s", 0.0, math.inf)
         check_range(self, "tendon_damping_constant", 0.0, math.inf)
         check_range(self, "numerical_damping", 0.0, math.inf)
-        for name in ("optimal_fiber_length_m", "tendon_slack_length_m"):
-            check_plausible_length(name, getattr(self, name), "Architecture.")
+        check_plausible_lengths(self, "Architecture.")
 
     @property
     def fixed_width_m(self) -> float:

@@ -69,7 +69,28 @@ _SMALLER_UNIT = {"m": ("mm", 1e-3), "mm": ("µm", 1e-3)}
 _TO_M = {"m": 1.0, "mm": 1e-3}
 
 
-def check_plausible_length(field: str, value: float, where: str = "", unit: str = "m") -> None:
+#: Length fields of the parameter schemas -> the :data:`PLAUSIBLE_LENGTHS_M` entry they are
+#: checked against (:func:`check_plausible_lengths`).
+LENGTH_FIELDS: dict[str, str] = {
+    "optimal_fiber_length_m": "optimal_fiber_length_m",
+    "tendon_slack_length_m": "tendon_slack_length_m",
+    "optimal_ce_length_m": "optimal_fiber_length_m",  # EHTM contractile element
+    "see_rest_length_m": "tendon_slack_length_m",  # EHTM serial elastic element
+}
+
+
+def check_plausible_lengths(obj: Any, where: str = "") -> None:
+    """:func:`check_plausible_length` on every field of ``obj`` named in
+    :data:`LENGTH_FIELDS` (any parameter schema: muscle architecture, De Groote, EHTM)."""
+    for name, kind in LENGTH_FIELDS.items():
+        value = getattr(obj, name, None)
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            check_plausible_length(name, value, where, kind=kind)
+
+
+def check_plausible_length(
+    field: str, value: float, where: str = "", unit: str = "m", kind: str | None = None
+) -> None:
     """Refuse a length that no muscle can have, naming the likely unit mistake.
 
     The one magnitude check of every entry point that reads a muscle length (parameter
@@ -80,14 +101,16 @@ def check_plausible_length(field: str, value: float, where: str = "", unit: str 
     Parameters
     ----------
     field : str
-        A key of :data:`PLAUSIBLE_LENGTHS_M` (e.g. ``"optimal_fiber_length_m"``), or a name
-        ending in one of them after a prefix (the name shown is ``field``).
+        The field's name (shown in the message); a key of :data:`PLAUSIBLE_LENGTHS_M` unless
+        ``kind`` is given.
     value : float
         The value as read, in ``unit``.
     where : str, optional
         Prefix naming the source in the message (``"Architecture."``, a file name, an option).
     unit : {"m", "mm"}
         The unit the value is given in.
+    kind : str, optional
+        The key of :data:`PLAUSIBLE_LENGTHS_M` to check against (default ``field``).
 
     Raises
     ------
@@ -95,7 +118,7 @@ def check_plausible_length(field: str, value: float, where: str = "", unit: str 
         ``"<where><field> = 42.9 m is above what a muscle can have (plausible (0, 1] m):
         was it given in mm? 42.9 mm = 0.0429 m"``.
     """
-    low, high = PLAUSIBLE_LENGTHS_M[field]
+    low, high = PLAUSIBLE_LENGTHS_M[kind or field]
     value = float(value)
     value_m = value * _TO_M[unit]
     if math.isfinite(value_m) and value_m > high:

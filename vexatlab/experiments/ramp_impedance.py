@@ -48,21 +48,17 @@ TAPER_S = 0.2
 REQUIRES = hl.REQUIRES
 
 
-def tendons_used(tendons: Sequence[str], options: Mapping[str, Any]) -> list[str]:
-    """The tendons the run matrix has (``quick``: the elastic tendon only)."""
-    return ["elastic"] if options.get("quick") else list(tendons)
-
-
 def trial_specs(
     *, models: Sequence[str] = common.MODELS, tendons: Sequence[str] = common.TENDONS,
     quick: bool = False, realisations: int | None = None, **_: Any,
 ) -> list[dict[str, Any]]:  # fmt: skip
-    """One specification per model × tendon × realisation (``quick``: fewer realisations,
-    elastic tendon only)."""
+    """One specification per model × tendon × realisation (``quick``: fewer realisations;
+    the tendons are run as given: ``vexatlab experiment ramp-impedance --quick`` passes the
+    elastic one unless ``--tendons`` is given)."""
     n = int(realisations or (QUICK_REALISATIONS if quick else N_REALISATIONS))
     if n < 3:
         raise ValueError(f"realisations = {n}; allowed at least 3 (two unknowns per time)")
-    tendon_list = tendons_used(tendons, {"quick": quick})
+    tendon_list = list(tendons)
     return [
         {"experiment": NAME, "version": common.PROTOCOL_VERSION, "model": model,
          "tendon": tendon, "realisation": r, "n_realisations": n,

@@ -171,6 +171,8 @@ def build_problem(
     (problem, packed) : (vexatlab.simulation.system.Problem, vexatlab.models.contract.PackedModel)
     """
     spec = registry.get(model)
+    # a model without a compiled kernel is refused here, before any step
+    dispatch = registry.dispatch(model)
     tendon = tendon if tendon is not None else getattr(params, "tendon", spec.tendons[0])
     try:
         spec.check_parameters(params, tendon)
@@ -182,7 +184,7 @@ def build_problem(
     brk = np.array(sorted(b for b in breaks if t[0] < b < t[-1]), dtype=float)
     act = packed.activation
     problem = _sys.Problem(
-        kind=registry.kind(model),
+        kind=dispatch.kind,
         offset=1 if packed.has_activation_state else 0,
         tau_act_s=act.activation_time_constant_s if act is not None else 1.0,
         tau_deact_s=act.deactivation_time_constant_s if act is not None else 1.0,
@@ -195,6 +197,9 @@ def build_problem(
         excitation=ex,
         breaks_s=brk,
         n_outputs=len(spec.output_names),
+        evaluate_address=dispatch.evaluate_address,
+        jacobian_address=dispatch.jacobian_address,
+        cache_size=registry.cache_size(),
     )
     return problem, packed
 

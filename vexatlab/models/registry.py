@@ -1,15 +1,23 @@
 """The model registry: every model vexatlab can simulate, and the one compiled dispatch.
 
-A model is registered by one entry in :data:`MODELS` and one branch in each of the two
-compiled dispatch functions below (the numba idiom for calling one of several compiled
-kernels: an integer ``kind``, the model's position in :data:`MODELS`). Nothing outside
-:mod:`vexatlab.models` and :mod:`vexatlab.simulation` uses the kind numbers; everything else
-asks this module by name (:func:`get`, :func:`names`).
+A built-in model is registered by one entry in :data:`BUILTIN_MODELS`, its kind number in
+:data:`_COMPILED_KINDS` and one branch in each of the two compiled dispatch functions below (the
+numba idiom for calling one of several compiled kernels: an integer ``kind``). A model from
+outside the package (an entry point in the group ``vexatlab.models``, or ``--model-file
+PATH.py`` for one run; :mod:`vexatlab.models.plugins`) is registered by :func:`register` and
+called through the addresses of its kernels compiled as C callbacks (kind
+:data:`KIND_PLUGIN`): the integrator stays compiled once for every model set.
+
+Nothing outside :mod:`vexatlab.models` and :mod:`vexatlab.simulation` uses the kind numbers or
+the addresses; everything else asks this module by name (:func:`get`, :func:`names`). A
+registered model without a compiled kernel is an error naming it before any step
+(:func:`dispatch`).
 """
 
 from __future__ import annotations
 
 import tomllib
+from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -20,14 +28,16 @@ from vexatlab.models import ModelError
 from vexatlab.models import degroote2016 as _degroote2016
 from vexatlab.models import ehtm as _ehtm
 from vexatlab.models import hill as _hill
+from vexatlab.models import plugins as _plugins
 from vexatlab.models import spring_damper as _spring_damper
 from vexatlab.models import vexat as _vexat
 from vexatlab.models.contract import Model
 from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
 from vexatlab.models.muscles import HILL, VEXAT
+from vexatlab.models.plugins import call_plugin_evaluate, call_plugin_jacobian
 
-#: The registered models, in the order every command, table and figure lists them.
-MODELS: tuple[Model, ...] = (
+#: The models that ship with vexatlab, in the order every command, table and figure lists them.
+BUILTIN_MODELS: tuple[Model, ...] = (
     VEXAT,
     HILL,
     _spring_damper.MODEL,
@@ -35,14 +45,54 @@ MODELS: tuple[Model, ...] = (
     _degroote2016.MODEL,
 )
 
-#: Curve-cache slots that serve every registered model (one scratch array per trial).
-CACHE_SIZE = max(1, *(m.cache_size for m in MODELS))
+#: Kind numbers of the models compiled into :func:`model_evaluate` and :func:`model_jacobian`.
+_COMPILED_KINDS: dict[str, int] = {
+    "vexat": 0, "hill": 1, "spring-damper": 2, "ehtm": 3, "degroote2016": 4,
+}  # fmt: skip
+
+#: The kind of a model from outside the package: called through its kernels' addresses.
+KIND_PLUGIN = -1
+
+
+@dataclass(frozen=True)
+class PluginEntry:
+    """A registered model from outside the package and its compiled kernels.
+
+    Attributes
+    ----------
+    model : Model
+    kernels : vexatlab.models.plugins.PluginKernels
+        Its module, source hash, origin and (once compiled) kernel addresses.
+    """
+
+    model: Model
+    kernels: _plugins.PluginKernels
+
+
+_PLUGINS: dict[str, PluginEntry] = {}
+
+#: The registered models: the built-in ones, then those registered by :func:`register`.
+MODELS: tuple[Model, ...] = BUILTIN_MODELS
+
+
+def _cache_size_of(models: tuple[Model, ...]) -> int:
+    return max(1, *(int(m.cache_size) for m in models))
+
+
+#: Curve-cache slots that serve every registered model (one scratch array per trial); updated
+#: by :func:`register` (read it as ``registry.CACHE_SIZE`` or :func:`cache_size`).
+CACHE_SIZE = _cache_size_of(MODELS)
+
+
+def cache_size() -> int:
+    """Curve-cache slots that serve every registered model (:data:`CACHE_SIZE`)."""
+    return CACHE_SIZE
 
 
 @njit(cache=True, _nrt=False)
-def model_evaluate(kind, y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off):
-    """Call the ``evaluate`` kernel of model ``kind`` (see :mod:`vexatlab.models.contract`);
-    False for an unknown kind."""
+def model_evaluate(kind, address, y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off):
+    """Call the ``evaluate`` kernel of model ``kind`` (see :mod:`vexatlab.models.contract`;
+    a plugin's through its C-callback ``address``); False for an unknown kind."""
     if kind == 0:
         _vexat.vexat_evaluate_cached(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     elif kind == 1:
@@ -53,13 +103,15 @@ def model_evaluate(kind, y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, o
         _ehtm.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     elif kind == 4:
         _degroote2016.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
+    elif kind == KIND_PLUGIN and address != 0:
+        call_plugin_evaluate(address, y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     else:
         return False
     return True
 
 
 @njit(cache=True, _nrt=False)
-def model_jacobian(kind, y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp):
+def model_jacobian(kind, address, y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp):
     """Call the ``jacobian`` kernel of model ``kind``; False: no analytic Jacobian here."""
     if kind == 0:
         return vexat_jacobian_cached(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
@@ -72,7 +124,120 @@ def model_jacobian(kind, y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfd
     if kind == 4:
         return _degroote2016.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp,
                                       dfddlp)  # fmt: skip
+    if kind == KIND_PLUGIN and address != 0:
+        return call_plugin_jacobian(address, y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp,
+                                    dfddlp)  # fmt: skip
     return False
+
+
+@dataclass(frozen=True)
+class Dispatch:
+    """How the compiled code calls one model: its kind and (plugins) kernel addresses."""
+
+    kind: int
+    evaluate_address: int = 0
+    jacobian_address: int = 0
+
+
+def dispatch(name: str) -> Dispatch:
+    """The compiled dispatch of a registered model; compiles (or loads from the kernel cache)
+    a plugin's kernels on first use.
+
+    Raises
+    ------
+    ModelError
+        If ``name`` is not registered, or is registered without a compiled kernel (a built-in
+        model missing from :func:`model_evaluate`): simulating it would integrate a derivative
+        no kernel writes.
+    """
+    model = get(name)
+    if model.name in _COMPILED_KINDS:
+        return Dispatch(_COMPILED_KINDS[model.name])
+    entry = _PLUGINS.get(model.name)
+    if entry is None:
+        raise ModelError(
+            f"model {model.name!r} is registered but has no compiled kernel: it is neither in "
+            "the built-in dispatch (vexatlab/models/registry.py, model_evaluate) nor registered "
+            "with its kernels (registry.register); it cannot be simulated"
+        )
+    evaluate_address, jacobian_address = entry.kernels.addresses()
+    return Dispatch(KIND_PLUGIN, evaluate_address, jacobian_address)
+
+
+def register(module: Any, origin: str) -> Model:
+    """Register the model of a module written against :mod:`vexatlab.models.contract`.
+
+    The module defines ``MODEL`` (a :class:`~vexatlab.models.contract.Model` instance) and the
+    compiled kernels ``evaluate`` and ``jacobian``; ``origin`` says where it came from (for
+    messages and provenance). Registering the same source again is a no-op.
+
+    Raises
+    ------
+    ModelError
+        If the module does not meet the contract (naming what is missing), or another model of
+        that name is registered.
+    """
+    global MODELS, CACHE_SIZE
+    kernels = _plugins.plugin_kernels(module, origin)
+    model = kernels.model
+    known = _PLUGINS.get(model.name)
+    if known is not None and known.kernels.source_sha256 == kernels.source_sha256:
+        return known.model
+    if model.name in names():
+        where = known.kernels.origin if known is not None else "built in"
+        raise ModelError(
+            f"model = {model.name!r} ({origin}) is already registered ({where}); rename it "
+            "(Model.name)"
+        )
+    _PLUGINS[model.name] = PluginEntry(model, kernels)
+    MODELS = (*MODELS, model)
+    CACHE_SIZE = _cache_size_of(MODELS)
+    return model
+
+
+def load_model_file(path: str | PathLike[str]) -> Model:
+    """Register the model of a Python file (``--model-file PATH.py``) for this process and the
+    worker processes it starts (:data:`vexatlab.models.plugins.MODEL_FILES_ENV`).
+
+    Raises
+    ------
+    ModelError
+        If the file cannot be imported or does not meet the contract.
+    """
+    module, origin = _plugins.import_model_file(path)
+    model = register(module, origin)
+    _plugins.export_model_file(path)
+    return model
+
+
+def source_hash(name: str) -> str | None:
+    """sha256 of the source of a model from outside the package (None for a built-in one):
+    part of its trials' cache keys, so an edited model never reuses stale results."""
+    entry = _PLUGINS.get(name)
+    return None if entry is None else entry.kernels.source_sha256
+
+
+def origin(name: str) -> str:
+    """Where a registered model comes from: ``"built in"``, its entry point or its file."""
+    entry = _PLUGINS.get(get(name).name)
+    return "built in" if entry is None else entry.kernels.origin
+
+
+def _load_installed_plugins() -> None:
+    """Register the entry points of the group ``vexatlab.models`` and the model files of
+    :data:`~vexatlab.models.plugins.MODEL_FILES_ENV`; one that fails is a warning naming it
+    (the other models stay usable)."""
+    for module, where in _plugins.entry_point_modules():
+        try:
+            register(module, where)
+        except ModelError as exc:
+            _plugins.warn(f"model plugin {where} not registered: {exc}")
+    for path in _plugins.exported_model_files():
+        try:
+            module, where = _plugins.import_model_file(path)
+            register(module, where)
+        except ModelError as exc:
+            _plugins.warn(f"model file {path} not registered: {exc}")
 
 
 def names(parameter_type: type | None = None) -> tuple[str, ...]:
@@ -100,8 +265,9 @@ def get(name: str) -> Model:
 
 
 def kind(name: str) -> int:
-    """The compiled dispatch number of a registered model (simulator use only)."""
-    return names().index(get(name).name)
+    """The compiled dispatch number of a registered model (simulator use only;
+    :data:`KIND_PLUGIN` for a model from outside the package); see :func:`dispatch`."""
+    return dispatch(name).kind
 
 
 def model_of(params: Any) -> str | None:
@@ -168,6 +334,10 @@ def load_parameters(path: str | PathLike[str]) -> Any:
     return model.parameter_type.from_dict(data, source=str(p))
 
 
+_load_installed_plugins()
+
 __all__ = [
-    "CACHE_SIZE", "MODELS", "get", "kind", "load_parameters", "model_of", "names", "title",
+    "BUILTIN_MODELS", "CACHE_SIZE", "KIND_PLUGIN", "MODELS", "Dispatch", "cache_size",
+    "dispatch", "get", "kind", "load_model_file", "load_parameters", "model_of", "names",
+    "origin", "register", "source_hash", "title",
 ]  # fmt: skip

@@ -56,7 +56,6 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
-from vexatlab.models.registry import CACHE_SIZE
 from vexatlab.simulation.system import _SQRT_EPS, Problem, system_eval, system_jacobian
 from vexatlab.simulation.system import NO_OUTPUTS as _NO_OUTPUTS
 from vexatlab.simulation.system import OUTPUTS as _OUTPUTS
@@ -536,7 +535,7 @@ def integrate(p, o, y0, t_out, y_out, stats, y_state):
     n = y0.shape[0]
     out = np.empty(p.n_outputs)
     # curve evaluations shared between the stage and finite-difference calls of one trial
-    cache = np.full(CACHE_SIZE, np.nan)
+    cache = np.full(p.cache_size, np.nan)
     y = y0.copy()
     f0 = np.empty(n)
     J = np.empty((n, n))
@@ -736,7 +735,7 @@ def evaluate_outputs(p, t_out, y_out, table, extra):
     y = np.empty(n)
     # consecutive samples are close: warm-start the curve inversions (and the Hill velocity
     # solve) from the previous sample, as inside the integration
-    cache = np.full(CACHE_SIZE, np.nan)
+    cache = np.full(p.cache_size, np.nan)
     for k in range(m):
         for i in range(n):
             y[i] = y_out[k, i]
@@ -794,7 +793,9 @@ def shared_kernel_signatures() -> list[tuple[str, Any, tuple]]:
 
     a1 = np.zeros(1)
     a2 = np.zeros((1, 1))
-    p = typeof(Problem(0, 1, 1.0, 1.0, 0.0, a1, a2, a1, a1, a1, np.zeros(_sys.EXC_SIZE), a1, 1))
+    p = typeof(
+        Problem(0, 1, 1.0, 1.0, 0.0, a1, a2, a1, a1, a1, np.zeros(_sys.EXC_SIZE), a1, 1, 0, 0, 1)
+    )
     f, v, m = types.float64, typeof(a1), typeof(a2)
     piv = typeof(np.zeros(1, dtype=np.int64))
     tab = typeof(RODAS4)

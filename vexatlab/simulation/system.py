@@ -53,6 +53,12 @@ class Problem(NamedTuple):
         Times inside the trial at which a step must end (excitation discontinuities).
     n_outputs : int
         Number of model outputs (size of the output scratch buffer).
+    evaluate_address, jacobian_address : int
+        A model from outside the package (kind
+        :data:`~vexatlab.models.registry.KIND_PLUGIN`): the addresses of its compiled
+        callbacks (:mod:`vexatlab.models.plugins`); 0 for a built-in model.
+    cache_size : int
+        Slots of the per-trial curve cache (:func:`vexatlab.models.registry.cache_size`).
     """
 
     kind: int
@@ -68,6 +74,9 @@ class Problem(NamedTuple):
     excitation: np.ndarray
     breaks_s: np.ndarray
     n_outputs: int
+    evaluate_address: int = 0
+    jacobian_address: int = 0
+    cache_size: int = 1
 
 
 #: Relative perturbation of a forward difference (√eps), shared by the finite-difference
@@ -169,7 +178,10 @@ def system_eval(p, t, y, dy, out, cache, want_outputs):
 
     ``cache`` is a NaN-filled float64 array of :data:`CACHE_SIZE` slots kept for one curve bank
     (or empty: no caching); ``want_outputs`` False skips the model outputs. A model without
-    states is not called when its outputs are not wanted (its derivative is empty).
+    states is not called when its outputs are not wanted (its derivative is empty). A kind
+    no dispatch branch serves (which :func:`vexatlab.models.registry.dispatch` refuses before
+    any step) writes NaN into the model's derivative and outputs, so the integrator stops
+    with "not finite" instead of integrating a derivative nobody wrote.
 
     Returns (activation seen by the model, excitation, ℓ^P, ℓ̇^P) at t.
     """
@@ -183,9 +195,14 @@ def system_eval(p, t, y, dy, out, cache, want_outputs):
         ac = min(max(u, 0.0), 1.0)
     # the models take the whole state with an offset: slicing y[off:] would create array views
     if want_outputs or y.shape[0] > off:
-        model_evaluate(
-            p.kind, y, ac, lp, dlp, p.constants, p.curves, dy, out, cache, want_outputs, off
-        )
+        done = model_evaluate(p.kind, p.evaluate_address, y, ac, lp, dlp, p.constants, p.curves,
+                              dy, out, cache, want_outputs, off)  # fmt: skip
+        if not done:
+            for i in range(off, y.shape[0]):
+                dy[i] = np.nan
+            if want_outputs:
+                for j in range(out.shape[0]):
+                    out[j] = np.nan
     return ac, u, lp, dlp
 
 
@@ -233,9 +250,8 @@ def system_jacobian(p, t, y, J, ft, dfda, dfdlp, dfddlp, cache):
     lp, dlp, slp, sdlp = interp_pair_and_slopes(
         t, p.input_time_s, p.path_length_m, p.path_velocity_m_per_s
     )
-    ok = model_jacobian(
-        p.kind, y, ac, lp, dlp, p.constants, p.curves, cache, off, J, dfda, dfdlp, dfddlp
-    )
+    ok = model_jacobian(p.kind, p.jacobian_address, y, ac, lp, dlp, p.constants, p.curves,
+                        cache, off, J, dfda, dfdlp, dfddlp)  # fmt: skip
     if not ok:
         return False
     if off == 1:

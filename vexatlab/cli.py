@@ -49,6 +49,16 @@ class LazyGroup(click.Group):
     def list_commands(self, ctx: click.Context) -> list[str]:
         return list(COMMANDS)
 
+    def resolve_command(self, ctx: click.Context, args: list[str]):  # noqa: ANN201
+        """Register the ``--model-file`` models first: a command module's choices of models
+        are complete when it is imported."""
+        from vexatlab.commands._runs import load_model_files, model_files_in
+
+        files = model_files_in(args[1:])
+        if files and args and args[0] in COMMANDS:
+            load_model_files(files)
+        return super().resolve_command(ctx, args)
+
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         if cmd_name not in COMMANDS:
             return None

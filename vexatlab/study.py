@@ -135,10 +135,33 @@ def trial_id(spec: Mapping[str, Any], code: str | None = None) -> str:
         Code fingerprint; by default :func:`code_fingerprint`.
     """
     code = code_fingerprint() if code is None else code
-    text = json.dumps(
-        {"spec": spec, "code": code}, sort_keys=True, separators=(",", ":"), default=str
-    )
+    payload: dict[str, Any] = {"spec": spec, "code": code}
+    model_source = _model_source_sha256(spec)
+    if model_source is not None:
+        # a model from outside the package: its source is code that decides the result
+        payload["model_source_sha256"] = model_source
+    text = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+def _model_source_sha256(spec: Mapping[str, Any]) -> str | None:
+    """The source hash of the plugin model a spec names (``spec["model"]``), else None."""
+    name = spec.get("model")
+    if not isinstance(name, str):
+        return None
+    from vexatlab.models import registry
+
+    return registry.source_hash(name)
+
+
+def _check_same_trial(spec: Mapping[str, Any], tid: str, code: str) -> None:
+    """Raise ``RuntimeError`` when this worker would not give ``spec`` the client's trial id
+    ``tid``: it lacks a plugin model the client has, or has another version of it."""
+    if trial_id(spec, code) != tid:
+        raise RuntimeError(
+            f"this worker does not have the client's version of model {spec.get('model')!r} "
+            "(install the same model plugin, or pass the same --model-file, on every worker)"
+        )
 
 
 class TrialCache:
@@ -209,7 +232,10 @@ def _execute(
     those of this process; ``keep_arrays`` False drops the trial's arrays (traces).
     """
     code = code_fingerprint() if code is None else code
-    tid = trial_id(spec, code) if tid is None else tid
+    if tid is None:
+        tid = trial_id(spec, code)
+    else:
+        _check_same_trial(spec, tid, code)
     row, arrays = _run_one(run_trial, spec, tid, code)
     TrialCache(Path(cache_root)).store(tid, TrialResult(row=row, arrays=arrays if keep_arrays
                                                         else {}))  # fmt: skip
@@ -238,6 +264,7 @@ def _execute_batch(
         )
     out = []
     for tid, spec in items:
+        _check_same_trial(spec, tid, code)
         row, arrays = _run_one(run_trial, spec, tid, code)
         out.append((tid, row, arrays if keep_arrays else {}))
     return out

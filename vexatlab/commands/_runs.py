@@ -46,3 +46,52 @@ def exit_if_trials_failed(counts: dict, what: str) -> None:
             err=True,
         )
         raise SystemExit(EXIT_TRIALS_FAILED)
+
+
+def load_model_files(paths: tuple[str, ...] | list[str]) -> None:
+    """Register the models of ``--model-file`` paths (for this run and its workers).
+
+    Raises
+    ------
+    click.BadParameter
+        Naming the file and why it is not a model module (exit status 2).
+    """
+    from vexatlab.models import ModelError, registry
+
+    for path in paths:
+        try:
+            registry.load_model_file(path)
+        except ModelError as exc:
+            raise click.BadParameter(str(exc), param_hint="--model-file") from None
+
+
+def _model_file_callback(ctx: click.Context, param: click.Parameter, value) -> None:
+    load_model_files(tuple(value or ()))
+
+
+#: ``--model-file PATH.py`` (repeatable): a model module registered for this run, exactly like an
+#: installed one (every command that takes ``--model`` or ``--models``).
+model_file_option = click.option(
+    "--model-file",
+    "model_files",
+    multiple=True,
+    type=click.Path(exists=True, dir_okay=False),
+    is_eager=True,
+    expose_value=False,
+    callback=_model_file_callback,
+    help="A Python file defining a model (docs/adding-a-model.md), registered for this run "
+    "like an installed one; repeatable.",
+)
+
+
+def model_files_in(args: list[str]) -> list[str]:
+    """The ``--model-file`` values among command-line ``args`` (``--model-file X`` or
+    ``--model-file=X``), so that the CLI can register them before a command module is imported
+    (its choices of models are then complete)."""
+    found = []
+    for i, arg in enumerate(args):
+        if arg == "--model-file" and i + 1 < len(args):
+            found.append(args[i + 1])
+        elif arg.startswith("--model-file="):
+            found.append(arg.split("=", 1)[1])
+    return found

@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
-from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import exit_if_trials_failed, model_file_option, resolve_jobs
 from vexatlab.commands.study import models_and_tendons, parse_forces
 
 
@@ -52,6 +52,7 @@ def parse_params(values: tuple[str, ...], models: list[str]) -> dict[str, str]:
 
 
 @click.command(name="compare")
+@model_file_option
 @click.option("--models", default=None,
               help="Comma list of registered models [default: every registered model].")
 @click.option("--tendons", default="elastic,rigid", show_default=True,

@@ -16,7 +16,7 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
-from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import exit_if_trials_failed, model_file_option, resolve_jobs
 from vexatlab.experiments import common
 
 #: experiment name -> module
@@ -58,6 +58,7 @@ def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[i
 
 
 @click.command(name="experiment")
+@model_file_option
 @click.argument("name", type=click.Choice(list(EXPERIMENTS)))
 @click.option(
     "--out",

@@ -1,9 +1,12 @@
-"""``vexatlab models list | show NAME``: the registered models and their parameters.
+"""``vexatlab models list | show NAME | check NAME|PATH.py | template NAME``.
 
-``list`` prints every registered model: name, tendons, states (per tendon), whether it has
-activation dynamics, and the keys of its parameter file. ``show NAME`` prints the model's
-description and every parameter of its default set with units. ``--json`` gives the same as
-JSON for scripts. An unknown NAME is a one-line error with exit status 2.
+``list`` prints every registered model: name, where it comes from (built in, an installed
+entry point, a ``--model-file``), tendons, states (per tendon), whether it has activation
+dynamics, and the keys of its parameter file. ``show NAME`` prints the model's description and
+every parameter of its default set with units. ``check NAME|PATH.py`` runs the conformance
+suite (:mod:`vexatlab.models.conformance`): one line per check, exit status 3 when a check
+fails. ``--json`` gives the same as JSON for scripts. An unknown NAME is a one-line error with
+exit status 2.
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ import sys
 
 import click
 
+from vexatlab.commands._errors import EXIT_TRIALS_FAILED
+from vexatlab.commands._runs import load_model_files, model_file_option
 from vexatlab.models import ModelError, registry
 
 
@@ -22,6 +27,7 @@ def _model_record(name: str) -> dict:
     return {
         "name": m.name,
         "title": m.title,
+        "origin": registry.origin(name),
         "description": m.description,
         "tendons": list(m.tendons),
         "states": {t: list(m.state_names(t)) for t in m.tendons},
@@ -64,6 +70,7 @@ def command() -> None:
 
 
 @command.command(name="list")
+@model_file_option
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 def list_models(as_json: bool) -> None:
     """Every registered model: name, tendons, states, parameter file keys."""
@@ -73,6 +80,7 @@ def list_models(as_json: bool) -> None:
         return
     for r in records:
         click.echo(f"{r['name']}: {r['description']}")
+        click.echo(f"  from: {r['origin']}")
         click.echo(f"  tendons: {', '.join(r['tendons'])}")
         for tendon, states in r["states"].items():
             click.echo(f"  states ({tendon}): {', '.join(states) or 'none'}")
@@ -83,6 +91,7 @@ def list_models(as_json: bool) -> None:
 
 
 @command.command(name="show")
+@model_file_option
 @click.argument("name")
 @click.option("--tendon", default=None, help="Tendon variant of the default set shown.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
@@ -112,6 +121,7 @@ def show_model(name: str, tendon: str | None, as_json: bool) -> None:
 
 
 @command.command(name="template")
+@model_file_option
 @click.argument("name")
 @click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False),
               help="TOML file to write (the model's default set, to edit).")  # fmt: skip
@@ -129,3 +139,41 @@ def template_model(name: str, out_path: str, tendon: str | None) -> None:
     except OSError as exc:
         _fail(f"--out = {out_path!r} cannot be written ({exc.strerror})")
     click.echo(f"wrote {path} ({name}, {tendon} tendon defaults)")
+
+
+@command.command(name="check")
+@model_file_option
+@click.argument("target", metavar="NAME|PATH.py")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the random states and parameter sets.")  # fmt: skip
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+def check_model(target: str, seed: int, as_json: bool) -> None:
+    """Run the conformance suite on a registered model or a model file: one line per check;
+    exit status 3 when one fails."""
+    from vexatlab.models.conformance import run_checks
+
+    name = target
+    if target.endswith(".py"):
+        before = set(registry.names())
+        load_model_files([target])
+        new = [n for n in registry.names() if n not in before]
+        if new:
+            name = new[0]
+        else:
+            from vexatlab.models.plugins import import_model_file
+
+            name = import_model_file(target)[0].MODEL.name
+    else:
+        _model_and_tendon(name, None)
+    results = run_checks(name, seed=seed)
+    failed = [r for r in results if r.status == "fail"]
+    if as_json:
+        click.echo(json.dumps([r.__dict__ for r in results], indent=2))
+    else:
+        click.echo(f"{name} ({registry.origin(name)}):")
+        for r in results:
+            click.echo(f"  {r.line()}")
+        click.echo(f"{name}: {len(results) - len(failed)} of {len(results)} checks passed or "
+                   f"skipped, {len(failed)} failed")  # fmt: skip
+    if failed:
+        sys.exit(EXIT_TRIALS_FAILED)

@@ -31,6 +31,7 @@ import click
 import numpy as np
 
 from vexatlab._io import atomic_write_bytes, csv_text, json_text
+from vexatlab.commands._runs import model_file_option
 from vexatlab.provenance import versions
 
 
@@ -141,6 +142,7 @@ def _load_waveform(path: str, column: str | None, velocity_column: str | None):
 
 
 @click.command(name="simulate", context_settings={"help_option_names": ["-h", "--help"]})
+@model_file_option
 @click.option(
     "--model",
     default=None,

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
-from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import exit_if_trials_failed, model_file_option, resolve_jobs
 
 #: Most nominal forces one study runs (each force is ~36 trials).
 MAX_FORCES = 1000
@@ -102,7 +102,7 @@ def models_and_tendons(models: str, tendons: str) -> tuple[list[str], list[str]]
     from vexatlab.experiments import kirsch1994 as k94
     from vexatlab.models import registry
 
-    models_l = _csv_choice(models, k94.MODELS, "--models")
+    models_l = _csv_choice(models, registry.names(), "--models")
     tendons_l = _csv_choice(tendons, k94.TENDONS, "--tendons")
     for model in models_l:
         supported = registry.get(model).tendons
@@ -136,6 +136,7 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
 
 
 @click.command(name="study")
+@model_file_option
 @click.argument("name", type=click.Choice(["kirsch1994"]))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder (created; an existing study there is resumed).")

@@ -192,7 +192,9 @@ def trial_specs(
         raise ValueError(
             f"vexat_initialiser = {vexat_initialiser!r}; allowed {', '.join(VEXAT_INITIALISERS)}"
         )
-    for name, values, allowed in (("models", models, MODELS), ("tendons", tendons, TENDONS)):
+    # registry.names(), not MODELS: a --model-file model registered after this import counts
+    checks = (("models", models, registry.names()), ("tendons", tendons, TENDONS))
+    for name, values, allowed in checks:
         bad = [v for v in values if v not in allowed]
         if bad or not values:
             raise ValueError(f"{name} = {list(values)!r}; allowed a non-empty subset of {allowed}")

@@ -104,9 +104,7 @@ def show_model(name: str, tendon: str | None, as_json: bool) -> None:
         record = _model_record(name) | {
             "default_parameters": getattr(params, "name", None),
             "tendon": tendon,
-            "parameters": [
-                {"name": k, "value": _json_value(v), "unit": u} for k, v, u in rows
-            ],
+            "parameters": [{"name": k, "value": _json_value(v), "unit": u} for k, v, u in rows],
         }
         click.echo(json.dumps(record, indent=2))
         return

@@ -263,9 +263,13 @@ def _check_jacobian(model, rng) -> str:
             lp0, u = _operating_point(model, params, tendon)
             t, lp, dlp = _stretch(lp0, rng)
             sim = _simulate(model, params, tendon, t, lp, dlp, u)
-            y_all = np.column_stack(
-                ([sim.activation] if model.has_activation_dynamics else []) + [sim.states]
-            ) if sim.states.size or model.has_activation_dynamics else np.zeros((t.size, 0))
+            y_all = (
+                np.column_stack(
+                    ([sim.activation] if model.has_activation_dynamics else []) + [sim.states]
+                )
+                if sim.states.size or model.has_activation_dynamics
+                else np.zeros((t.size, 0))
+            )
             if y_all.shape[1] == 0:
                 continue
             for k in rng.choice(np.arange(10, t.size - 10), size=4, replace=False):
@@ -313,8 +317,10 @@ def _check_jacobian(model, rng) -> str:
                     f"the analytic Jacobian declined all {n_fallback} points")  # fmt: skip
     if worst > JACOBIAN_TOL:
         raise _Failed(f"worst relative error {worst:.3g} at {where}; allowed {JACOBIAN_TOL:g}")
-    return (f"{n_points} random states, worst relative error {worst:.3g} (allowed "
-            f"{JACOBIAN_TOL:g}){f'; {n_fallback} fell back to differences' if n_fallback else ''}")
+    return (
+        f"{n_points} random states, worst relative error {worst:.3g} (allowed "
+        f"{JACOBIAN_TOL:g}){f'; {n_fallback} fell back to differences' if n_fallback else ''}"
+    )
 
 
 def _check_hold_drift(model, rng) -> str:
@@ -339,17 +345,26 @@ def _check_hold_drift(model, rng) -> str:
 
 def _check_finite_outputs(model, rng) -> str:
     n_sets = 0
+    infinite: set[str] = set()
     for tendon in model.tendons:
         for label, params in _parameter_sets(model, tendon, rng):
             lp0, u = _operating_point(model, params, tendon)
             t, lp, dlp = _stretch(lp0, None)
             sim = _simulate(model, params, tendon, t, lp, dlp, u)
-            bad = [k for k, v in sim.outputs.items() if not np.all(np.isfinite(v))]
+            # an output identically +inf is a rigid element's (a rigid tendon's stiffness)
+            rigid = {k for k, v in sim.outputs.items() if k not in REQUIRED_OUTPUTS
+                     and v.size and np.all(v == np.inf)}  # fmt: skip
+            infinite |= rigid
+            bad = [k for k, v in sim.outputs.items()
+                   if k not in rigid and not np.all(np.isfinite(v))]  # fmt: skip
+            if not np.all(np.isfinite(sim.states)):
+                bad.append("states")
             if bad:
                 raise _Failed(f"{tendon}, {label}: non-finite {', '.join(bad)}")
             n_sets += 1
     ranged = "declared RANGES" if _declared_ranges(model) else "no declared RANGES"
-    return f"{n_sets} parameter set(s) x sinusoidal stretch, all outputs finite ({ranged})"
+    rigid = f"; identically +inf (rigid): {', '.join(sorted(infinite))}" if infinite else ""
+    return f"{n_sets} parameter set(s) x sinusoidal stretch, outputs finite ({ranged}){rigid}"
 
 
 def _check_determinism(model, rng) -> str:

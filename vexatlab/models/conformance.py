@@ -270,8 +270,9 @@ def _check_jacobian(model, rng) -> str:
                 if sim.states.size or model.has_activation_dynamics
                 else np.zeros((t.size, 0))
             )
-            if y_all.shape[1] == 0:
-                continue
+            off = 1 if model.has_activation_dynamics else 0
+            if y_all.shape[1] <= off:
+                continue  # the activation is the only state (not the model's)
             for k in rng.choice(np.arange(10, t.size - 10), size=4, replace=False):
                 s1, s2 = (lp[k + 1] - lp[k]) * 1000.0, (dlp[k + 1] - dlp[k]) * 1000.0
                 tt = np.array([t[k] - 1.0, t[k] + 1.0])
@@ -305,7 +306,6 @@ def _check_jacobian(model, rng) -> str:
                 h = 1e-7
                 num[:, n] = (f(y.copy(), t[k] + h) - f(y.copy(), t[k] - h)) / (2 * h)
                 ana = np.column_stack([J, ft])
-                off = 1 if model.has_activation_dynamics else 0
                 rows = slice(off, n)
                 scale = np.maximum(np.abs(num[rows]).max(axis=1, keepdims=True), 1e-300)
                 err = float(np.max(np.abs(ana[rows] - num[rows]) / scale))

@@ -216,10 +216,18 @@ def sls_study(sls, tmp_path_factory):
 
 
 def test_the_study_recovers_the_closed_form_stiffness_and_damping(sls, sls_study):
+    """Every trial's K and B against the study's own spring-damper fit (reference objective,
+    the trial's band bins) of the closed-form complex stiffness of the model as simulated: the
+    path interpolated linearly between the waveform's samples (``sampled_complex_stiffness``;
+    measured within 0.14 %). The continuous K*(jω) is not what the samples see at fs = 333 Hz:
+    its fit differs from the study's by up to 0.5 % (K) and 9.5 % (B, 90 Hz band)."""
+    import perturbations
     import sysid
 
     module = sys.modules[type(sls).__module__]
     p = sls.default_parameters("rigid")
+    time_s = perturbations.reference_waveforms().time_s
+    dt_s = float(time_s[1] - time_s[0])
     trials = pd.read_csv(sls_study / "trials.csv")
     assert len(trials) == 9 and set(trials["status"]) == {"ok"}
     worst = 0.0
@@ -228,15 +236,23 @@ def test_the_study_recovers_the_closed_form_stiffness_and_damping(sls, sls_study
         with np.load(trace) as arr:
             freq, first, last = arr["freq_hz"], *arr["band_index"]
         band = np.arange(first, last + 1)
-        assert freq[first] == pytest.approx(row.band_lo_hz) and freq[last] == pytest.approx(
-            row.band_hi_hz)  # fmt: skip
-        H = module.complex_stiffness_N_per_m(p, freq)
+        assert freq[first] == pytest.approx(row.band_lo_hz)
+        assert freq[last] == pytest.approx(row.band_hi_hz)
+        H = module.sampled_complex_stiffness_N_per_m(p, freq, dt_s)
         fit = sysid.fit_spring_damper(SimpleNamespace(freq_hz=freq, H=H), band,
                                       objective="reference")  # fmt: skip
         for got, want in ((row.stiffness_N_per_m, fit.stiffness_N_per_m),
                           (row.damping_Ns_per_m, fit.damping_Ns_per_m)):  # fmt: skip
             worst = max(worst, abs(got / want - 1.0))
     assert worst < 0.005, worst
+
+
+def test_the_sampled_closed_form_is_the_continuous_one_for_fine_samples(sls):
+    module = sys.modules[type(sls).__module__]
+    p = sls.default_parameters("rigid")
+    f = np.array([1.0, 10.0, 50.0])
+    np.testing.assert_allclose(module.sampled_complex_stiffness_N_per_m(p, f, 1e-7),
+                               module.complex_stiffness_N_per_m(p, f), rtol=1e-5)  # fmt: skip
 
 
 def test_the_entry_point_and_the_model_file_give_the_same_numbers(sls, sls_study, tmp_path):

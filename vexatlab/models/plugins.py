@@ -155,15 +155,26 @@ class PluginKernels:
     source_sha256: str
     _addresses: tuple[int, int] | None = field(default=None, repr=False)
 
+    def wrapper_text(self) -> str:
+        """The generated callback module's source."""
+        return _WRAPPER.format(
+            name=self.model.name,
+            origin=self.origin.replace('"', "'"),
+            digest=self.source_sha256,
+            module=self.module.__name__,
+        )
+
     def wrapper_path(self) -> Path:
-        """The generated callback module of this source (and vexatlab's compiled code)."""
+        """The generated callback module of this source, module name and origin (and of
+        vexatlab's compiled code, numba and Python): a new file whenever any of them changes,
+        so numba's cache next to it never serves stale machine code."""
         from numba import __version__ as numba_version
 
         from vexatlab.models._numba_cache import _digest
 
         key = hashlib.sha256(
             "\0".join(
-                (ABI_VERSION, self.source_sha256, _digest(), numba_version, sys.version)
+                (ABI_VERSION, self.wrapper_text(), _digest(), numba_version, sys.version)
             ).encode()
         ).hexdigest()[:20]
         safe = "".join(ch if ch.isalnum() else "_" for ch in self.model.name)
@@ -191,10 +202,7 @@ class PluginKernels:
 
 def _import_wrapper(kernels: PluginKernels, path: Path) -> ModuleType:
     """Write (atomically, once) and import the generated callback module at ``path``."""
-    text = _WRAPPER.format(
-        name=kernels.model.name, origin=kernels.origin.replace('"', "'"),
-        digest=kernels.source_sha256, module=kernels.module.__name__,
-    )  # fmt: skip
+    text = kernels.wrapper_text()
     try:
         if not path.is_file() or path.read_text(encoding="utf-8") != text:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -255,34 +263,70 @@ def plugin_kernels(module: ModuleType, origin: str) -> PluginKernels:
 
 
 def import_model_file(path: str | os.PathLike[str]) -> tuple[ModuleType, str]:
-    """Import a model file as a module (named by its stem and source hash) and its origin.
+    """Import a model file as a module and say where it came from.
+
+    The module gets the name Python would give it: its stem, dotted with the packages it sits
+    in (``examples/plugins/vexatlab_sls/model.py`` is ``vexatlab_sls.model``, the folder above
+    the top package then on ``sys.path``), the same in every process and the same as an
+    installed entry point's; numba's on-disk cache of its kernels refers to the module by
+    that name.
 
     Raises
     ------
     ModelError
-        If the file is missing, not a ``.py`` file, or fails to import (its error, one line).
+        If the file is missing, not a ``.py`` file, its module name is taken by another file,
+        or it fails to import (its error, one line).
     """
     p = Path(path).expanduser().resolve()
     if p.suffix != ".py" or not p.is_file():
         raise ModelError(f"--model-file = {str(path)!r}: not a Python file (PATH.py)")
-    digest = hashlib.sha256(p.read_bytes()).hexdigest()
-    stem = "".join(ch if ch.isalnum() else "_" for ch in p.stem)
-    name = f"vexatlab_model_file_{stem}_{digest[:12]}"
+    parts, root = [p.stem], p.parent
+    while (root / "__init__.py").is_file():
+        parts.insert(0, root.name)
+        root = root.parent
+    name = ".".join(parts)
     origin = f"--model-file {p}"
-    if name in sys.modules:
-        return sys.modules[name], origin
-    spec = importlib.util.spec_from_file_location(name, p)
-    if spec is None or spec.loader is None:
-        raise ModelError(f"--model-file = {str(path)!r}: cannot be imported")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
+
+    def same_file(module: ModuleType) -> bool:
+        f = getattr(module, "__file__", None)
+        return f is not None and Path(f).resolve() == p
+
+    known = sys.modules.get(name)
+    if known is not None:
+        if same_file(known):
+            return known, origin
+        other = getattr(known, "__file__", "a built-in module")
+        raise ModelError(
+            f"--model-file = {str(path)!r}: its module name {name!r} is taken by {other}; "
+            "rename the file"
+        )
     try:
-        spec.loader.exec_module(module)
+        if len(parts) > 1:
+            if str(root) not in sys.path:
+                sys.path.append(str(root))
+            module = importlib.import_module(name)
+        else:
+            spec = importlib.util.spec_from_file_location(name, p)
+            if spec is None or spec.loader is None:
+                raise ModelError(f"--model-file = {str(path)!r}: cannot be imported")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[name]
+                raise
+    except ModelError:
+        raise
     except Exception as exc:
-        del sys.modules[name]
         raise ModelError(
             f"--model-file = {str(path)!r} failed to import: {type(exc).__name__}: {exc}"
         ) from exc
+    if not same_file(module):
+        raise ModelError(
+            f"--model-file = {str(path)!r}: importing {name!r} found another file, "
+            f"{module.__file__}; rename the file"
+        )
     return module, origin
 
 

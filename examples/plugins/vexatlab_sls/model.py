@@ -112,6 +112,24 @@ def complex_stiffness_N_per_m(params: SLSParameters, freq_hz: np.ndarray) -> np.
     return params.parallel_stiffness_N_per_m + k2 * jwc / (k2 + jwc)
 
 
+def sampled_complex_stiffness_N_per_m(
+    params: SLSParameters, freq_hz: np.ndarray, sample_interval_s: float
+) -> np.ndarray:
+    """K* as the samples see it when the path is interpolated linearly between samples
+    ``sample_interval_s`` = T apart (vexatlab's input contract): with z = exp(jωT),
+    a = exp(−k2 T / c) and g = (1 − a) c / (k2 T),
+
+        K*_T = k1 + k2 g (z − 1) / (z − a)  →  K*(jω) as T → 0
+
+    (the Maxwell arm's exact response to a linear ramp over each interval)."""
+    k1, k2 = params.parallel_stiffness_N_per_m, params.maxwell_stiffness_N_per_m
+    t_s = float(sample_interval_s)
+    a = np.exp(-k2 * t_s / params.maxwell_damping_Ns_per_m)
+    g = (1.0 - a) * params.maxwell_damping_Ns_per_m / (k2 * t_s)
+    z = np.exp(2j * np.pi * np.asarray(freq_hz, dtype=float) * t_s)
+    return k1 + k2 * g * (z - 1.0) / (z - a)
+
+
 class StandardLinearSolid(Model):
     """k1 in parallel with (k2 in series with c)."""
 

@@ -103,7 +103,11 @@ def test_a_model_file_is_registered_like_a_builtin(sls):
 def _sls_closed_form(p, t, s0, amp, w):
     """Force of the SLS under s = s0 + amp sin(wt) from its steady initial state (the exact
     solution of x' = r (s - x))."""
-    k1, k2, c = p.parallel_stiffness_N_per_m, p.maxwell_stiffness_N_per_m, p.maxwell_damping_Ns_per_m
+    k1, k2, c = (
+        p.parallel_stiffness_N_per_m,
+        p.maxwell_stiffness_N_per_m,
+        p.maxwell_damping_Ns_per_m,
+    )
     r = k2 / c
     g = amp * r / (r * r + w * w)
     x = s0 + g * (r * np.sin(w * t) - w * np.cos(w * t)) - amp * w**3 / (r * (r * r + w * w)) * (
@@ -208,8 +212,23 @@ def test_a_worker_without_the_plugin_refuses_its_trials(sls, monkeypatch):
 @pytest.fixture(scope="module")
 def sls_study(sls, tmp_path_factory):
     out = tmp_path_factory.mktemp("sls_study")
-    args = ["study", "kirsch1994", "--models", "sls", "--tendons", "rigid", "--forces-n", "5",
-            "--jobs", "1", "--no-progress", "--out", str(out), "--model-file", str(EXAMPLE)]
+    args = [
+        "study",
+        "kirsch1994",
+        "--models",
+        "sls",
+        "--tendons",
+        "rigid",
+        "--forces-n",
+        "5",
+        "--jobs",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+        "--model-file",
+        str(EXAMPLE),
+    ]
     res = CliRunner().invoke(main, args)
     assert res.exit_code == 0, res.output
     return out

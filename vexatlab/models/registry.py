@@ -324,7 +324,7 @@ def load_parameters(path: str | PathLike[str]) -> Any:
     name = data.get("model")
     if not isinstance(name, str):
         raise ValueError(
-            f"{p}: no [muscle] table and no top-level model = \"NAME\" key; registered models: "
+            f'{p}: no [muscle] table and no top-level model = "NAME" key; registered models: '
             f"{', '.join(names())}"
         )
     try:

@@ -4,7 +4,7 @@
 entry point, a ``--model-file``), tendons, states (per tendon), whether it has activation
 dynamics, and the keys of its parameter file. ``show NAME`` prints the model's description and
 every parameter of its default set with units. ``check NAME|PATH.py`` runs the conformance
-suite (:mod:`vexatlab.models.conformance`): one line per check, exit status 3 when a check
+suite (:mod:`vexatlab.conformance`): one line per check, exit status 3 when a check
 fails. ``--json`` gives the same as JSON for scripts. An unknown NAME is a one-line error with
 exit status 2.
 """
@@ -148,7 +148,7 @@ def template_model(name: str, out_path: str, tendon: str | None) -> None:
 def check_model(target: str, seed: int, as_json: bool) -> None:
     """Run the conformance suite on a registered model or a model file: one line per check;
     exit status 3 when one fails."""
-    from vexatlab.models.conformance import run_checks
+    from vexatlab.conformance import run_checks
 
     name = target
     if target.endswith(".py"):

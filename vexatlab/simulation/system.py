@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 
 from vexatlab.models.activation import activation_derivative
+from vexatlab.models.registry import CACHE_SIZE as _CACHE_SIZE
 from vexatlab.models.registry import model_evaluate, model_jacobian
 
 
@@ -58,7 +59,8 @@ class Problem(NamedTuple):
         :data:`~vexatlab.models.registry.KIND_PLUGIN`): the addresses of its compiled
         callbacks (:mod:`vexatlab.models.plugins`); 0 for a built-in model.
     cache_size : int
-        Slots of the per-trial curve cache (:func:`vexatlab.models.registry.cache_size`).
+        Slots of the per-trial curve cache (:func:`vexatlab.models.registry.cache_size`;
+        default: the models registered when this module was imported).
     """
 
     kind: int
@@ -76,7 +78,7 @@ class Problem(NamedTuple):
     n_outputs: int
     evaluate_address: int = 0
     jacobian_address: int = 0
-    cache_size: int = 1
+    cache_size: int = _CACHE_SIZE
 
 
 #: Relative perturbation of a forward difference (√eps), shared by the finite-difference

@@ -20,6 +20,22 @@ Usage::
     python benchmarks/bench_plugin_dispatch.py [--repeats 7] [--code DIR]
 
 Prints one JSON object per measurement. Never asserted in tests.
+
+Measured 2026-12-24 on the shared 2-core machine (three runs; the load changed between them),
+wall time per trial, median (min) [ms]:
+
+=====================  ==========================  ==========================
+run                    plugin, C callbacks         same model compiled in
+=====================  ==========================  ==========================
+1 (``--repeats 7``)    26.5 (25.1), compile 2.0 s  23.8 (19.6), compile 118 s
+2 (``--repeats 9``)    7.9 (7.8), compile 0.46 s   16.4 (11.8), compile 46 s
+3 (``--repeats 9``)    15.6 (7.5), compile 0.72 s  21.2 (16.5), compile 74 s
+=====================  ==========================  ==========================
+
+Built-ins, before (``--code`` = a ``git archive`` of commit 748e80f) / after, two alternating
+runs, median (min) [ms]: VEXAT elastic 102 (98), 218 (124) / 148 (97), 193 (179); EHTM
+elastic 25.9 (24.3), 37.1 (36.8) / 24.0 (23.5), 47.1 (44.9). (Hill rigid integrates nothing
+at rest, its 1.3-1.6 ms are the output evaluation.) docs/adding-a-model.md discusses them.
 """
 
 from __future__ import annotations

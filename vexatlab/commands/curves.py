@@ -7,10 +7,13 @@ from pathlib import Path
 
 import click
 
+from vexatlab.commands._runs import model_file_option
+
 PRESETS = ("cat-soleus-elastic", "cat-soleus-rigid", "rabbit-psoas-linear", "rabbit-psoas-wlc")
 
 
 @click.command(name="curves")
+@model_file_option
 @click.option(
     "--preset",
     default=None,

@@ -7,10 +7,11 @@ from pathlib import Path
 
 import click
 
-from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import exit_if_trials_failed, model_file_option, resolve_jobs
 
 
 @click.command(name="sweep")
+@model_file_option
 @click.argument("spec_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder (created; a rerun computes only the missing trials).")

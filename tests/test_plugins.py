@@ -292,3 +292,19 @@ def test_the_entry_point_and_the_model_file_give_the_same_numbers(sls, sls_study
     a = pd.read_csv(sls_study / "trials.csv")[cols]
     b = pd.read_csv(out / "trials.csv")[cols]
     pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_compare_runs_a_plugin_in_worker_processes(sls, sls_study, tmp_path):
+    """``compare`` with a process pool: the workers have the model file's model and give the
+    numbers the single-process study gave."""
+    out = tmp_path / "cmp"
+    args = ["compare", "--protocol", "kirsch1994", "--models", "sls", "--tendons", "rigid",
+            "--forces-n", "5", "--jobs", "2", "--no-progress", "--out", str(out),
+            "--model-file", str(EXAMPLE)]  # fmt: skip
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 0, res.output
+    got = pd.read_csv(out / "comparison.csv")
+    want = pd.read_csv(sls_study / "trials.csv")
+    assert list(got["model"].unique()) == ["sls"] and set(got["status"]) == {"ok"}
+    cols = ["stiffness_N_per_m", "damping_Ns_per_m"]
+    np.testing.assert_array_equal(got[cols].to_numpy(), want[cols].to_numpy())

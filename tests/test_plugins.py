@@ -308,3 +308,37 @@ def test_compare_runs_a_plugin_in_worker_processes(sls, sls_study, tmp_path):
     assert list(got["model"].unique()) == ["sls"] and set(got["status"]) == {"ok"}
     cols = ["stiffness_N_per_m", "damping_Ns_per_m"]
     np.testing.assert_array_equal(got[cols].to_numpy(), want[cols].to_numpy())
+
+
+def test_the_curve_cache_size_comes_from_the_registered_models(tmp_path):
+    """A plugin needing more cache slots than any built-in gets them in every trial (the
+    compiled integrator does not freeze a size)."""
+    text = EXAMPLE.read_text().replace('"sls"', '"sls-cache"')
+    text = text.replace("        out[4] = arm\n", "        out[4] = cache.shape[0]\n")
+    text = text.replace("    output_names = OUTPUT_NAMES\n",
+                        "    output_names = OUTPUT_NAMES\n    cache_size = 500\n")  # fmt: skip
+    path = tmp_path / "sls_cache.py"
+    path.write_text(text)
+    model = registry.load_model_file(path)
+    assert registry.cache_size() >= 500
+    t = np.linspace(0.0, 0.05, 51)
+    r = simulate("sls-cache", model.default_parameters("rigid"), t, np.full(51, 0.071),
+                 np.zeros(51), 0.0)  # fmt: skip
+    assert np.all(r.outputs["maxwell_arm_force_N"] == registry.cache_size())
+
+
+def test_a_broken_entry_point_is_a_warning_and_the_others_stay(tmp_path):
+    info = tmp_path / "broken_model-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-model\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[vexatlab.models]\nbroken = broken_model_mod\n")
+    (tmp_path / "broken_model_mod.py").write_text("raise RuntimeError('this plugin is broken')\n")
+    env = dict(os.environ)
+    env.pop(plugins.MODEL_FILES_ENV, None)
+    env["PYTHONPATH"] = str(tmp_path)
+    code = "from vexatlab.models import registry; print(','.join(registry.names()))"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True)  # fmt: skip
+    assert "vexat" in run.stdout.split(",")
+    assert "model plugin entry point broken = broken_model_mod (broken-model 0.1) failed to " \
+        "import: RuntimeError: this plugin is broken" in run.stderr  # fmt: skip

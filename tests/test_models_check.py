@@ -83,11 +83,14 @@ def _doc_files(text: str) -> dict[str, str]:
 def test_the_guide_s_code_is_the_example_plugin_s_code():
     text = (ROOT / "docs" / "adding-a-model.md").read_text(encoding="utf-8")
     files = _doc_files(text)
+    skip = {"__pycache__", "build", "dist"}  # what building or installing it leaves
     example = sorted(
-        str(p.relative_to(ROOT)) for p in (ROOT / "examples" / "plugins").rglob("*")
-        if p.is_file() and "__pycache__" not in p.parts and not p.name.endswith(".egg-info")
-        and ".egg-info" not in str(p)
-    )  # fmt: skip
+        str(p.relative_to(ROOT))
+        for p in (ROOT / "examples" / "plugins").rglob("*")
+        if p.is_file()
+        and not skip & set(p.relative_to(ROOT).parts)
+        and not any(part.endswith(".egg-info") for part in p.parts)
+    )
     assert sorted(files) == example
     for path, body in files.items():
         assert body == (ROOT / path).read_text(encoding="utf-8"), path

@@ -480,9 +480,12 @@ def _scipy_integrate(problem, y0, exc_fun, rtol, atol, max_step):
 
 
 __all__ = [
+    "COMPILE_EXPECTED_S",
     "SimulationResult",
     "StepExcitation",
+    "announce_compile",
     "build_problem",
+    "kernels_cached",
     "kirsch_activation",
     "kirsch_operating_point",
     "ramp",
@@ -491,8 +494,44 @@ __all__ = [
 ]
 
 
+#: Wall time of a compile of every kernel on a fresh install [s]: 76 s measured
+#: (``vexatlab study kirsch1994 --quick --models hill --jobs 2`` in a fresh worktree, 2 cores
+#: shared with other work, load ~5.7, the compile helper on; issue 27 reports 69 s). Only
+#: for the message before the compile (:func:`announce_compile`).
+COMPILE_EXPECTED_S = 75.0
+
+
+def kernels_cached() -> bool:
+    """Whether numba's on-disk cache holds every shared kernel, fresh (index present, of
+    this numba, stamped with the source file's current time and size): False when the next
+    simulation will compile them (a fresh install or a changed source file). Reads the cache
+    indexes only (~1 ms); numba's cache internals changing answers False."""
+    try:
+        kernels = [k for _, k, _ in _ros.shared_kernel_signatures()] + [_ros.integrate]
+        return all(bool(k._cache._cache_file._load_index()) for k in kernels)
+    except Exception:  # noqa: BLE001 - a guess for a message: never stop a run over it
+        return False
+
+
+def announce_compile() -> bool:
+    """Say, before it starts, that the kernels will be compiled and for how long (via
+    :func:`vexatlab.progress.note`: stderr unless ``--quiet``, and the log); True if so."""
+    from vexatlab import progress
+
+    if kernels_cached():
+        return False
+    progress.note(
+        f"compiling the numerical kernels: expected ~{COMPILE_EXPECTED_S:.0f} s on 2 cores "
+        "(once after an install or a code change; cached for later runs)"
+    )
+    return True
+
+
 def warm_up() -> None:
     """Compile (or load from numba's on-disk cache) every kernel a simulation uses.
+
+    When they are not in the cache, it says so before it starts (:func:`announce_compile`),
+    and how long it took when done; the running progress lines name the compile.
 
     Runs a 20-sample isometric hold of every registered model and tendon variant on its
     default parameters (the integrator is one compiled function for every model, scheme and
@@ -511,6 +550,19 @@ def warm_up() -> None:
     integrator, which finds all of these in the cache. ``VEXATLAB_COMPILE_HELPER=0`` compiles
     everything here, one after another (the compiled code is the same).
     """
+    from vexatlab import progress
+
+    compiling = announce_compile()
+    t0 = time.perf_counter()
+    with progress.phase(f"compiling the kernels, ~{COMPILE_EXPECTED_S:.0f} s expected"
+                        if compiling else "loading the kernels"):  # fmt: skip
+        _warm_up()
+    if compiling:
+        progress.note(f"compiled the numerical kernels in {time.perf_counter() - t0:.0f} s "
+                      "(cached for later runs)")  # fmt: skip
+
+
+def _warm_up() -> None:
     from vexatlab.protocols import operating_point
 
     helper, vector_field_ready = _start_compile_helper()

@@ -305,9 +305,11 @@ def run_trials(
     jobs : int, default 1
         Worker processes; 1 runs in this process.
     progress : bool, default True
-        Show a progress bar with trial counts and an ETA on stderr.
+        Show the progress on stderr (:class:`vexatlab.progress.Progress`: a bar on a
+        terminal, else a line every ~10 s with done/total, failures, elapsed time and ETA);
+        with ``--log`` every trial's status and seconds also go to the log, whatever this is.
     label : str
-        Progress-bar label.
+        What the progress lines and the log call this run.
     stop_after : int, optional
         Stop (raising :class:`StudyInterrupted`) once this many new trials finished; a hook for
         testing resume, equivalent to killing the process at that point.
@@ -356,13 +358,10 @@ def run_trials(
     root = str(cache.root)
     cache.root.mkdir(parents=True, exist_ok=True)
 
-    bar = click.progressbar(
-        length=len(todo),
-        label=f"{label} ({cached} cached)",
-        show_pos=True,
-        show_eta=True,
-        file=None if progress else io.StringIO(),
-    )
+    from vexatlab.progress import Progress
+
+    bar = Progress(len(todo), label, cached=cached, show=progress)
+    spec_of = dict(todo)
     with bar:
         if executor is not None:
             size = max(1, int(batch_size))
@@ -376,8 +375,8 @@ def run_trials(
                     results = task_result(fut, _n_trials(futures[fut]))
                     for tid, row, arrays in results:
                         cache.store(tid, TrialResult(row=row, arrays=arrays))
+                        bar.trial(row, spec_of[tid])
                     done += len(results)
-                    bar.update(len(results))
                     if stop_after is not None and done >= stop_after:
                         raise StudyInterrupted(f"stopped after {done} trials")
             except BaseException:
@@ -385,32 +384,27 @@ def run_trials(
                     f.cancel()
                 raise
         elif jobs <= 1 or len(todo) <= 1:
+            first = _first_trial_compiles(warm_up, bool(todo))
             for tid, spec in todo:
-                _execute(run_trial, spec, root, tid, code, keep_arrays)
+                with _phase(first if done == 0 else ""):
+                    row = _execute(run_trial, spec, root, tid, code, keep_arrays)
                 done += 1
-                bar.update(1)
+                bar.trial(row, spec)
                 if stop_after is not None and done >= stop_after:
                     raise StudyInterrupted(f"stopped after {done} trials")
         else:
             if warm_up is not None:
-                t0 = time.perf_counter()
-                warm_up()
-                if time.perf_counter() - t0 > 5.0:
-                    click.echo(
-                        f"\ncompiled the numerical kernels in {time.perf_counter() - t0:.0f} s "
-                        "(cached for later runs)",
-                        err=True,
-                    )
+                warm_up()  # says before a compile that it compiles, and for how long
             with process_pool(jobs) as pool:
-                futures = [
-                    pool.submit(_execute, run_trial, spec, root, tid, code, keep_arrays)
+                futures = {
+                    pool.submit(_execute, run_trial, spec, root, tid, code, keep_arrays): spec
                     for tid, spec in todo
-                ]
+                }
                 try:
                     for fut in as_completed(futures):
-                        task_result(fut, "1 trial")
+                        row = task_result(fut, "1 trial")
                         done += 1
-                        bar.update(1)
+                        bar.trial(row, futures[fut])
                         if stop_after is not None and done >= stop_after:
                             raise StudyInterrupted(f"stopped after {done} trials")
                 except BaseException:
@@ -429,6 +423,28 @@ def run_trials(
         "failed": n_failed,
     }
     return rows, counts
+
+
+def _first_trial_compiles(warm_up: Callable[[], None] | None, any_todo: bool) -> str:
+    """Before trials run in this process without a warm-up (one worker): when they simulate
+    (``warm_up`` given) and the kernels are not cached, say before the first trial that it
+    compiles them (:func:`vexatlab.simulate.announce_compile`); the phase to show meanwhile."""
+    if warm_up is None or not any_todo:
+        return ""
+    from vexatlab.simulate import COMPILE_EXPECTED_S, announce_compile
+
+    if not announce_compile():
+        return ""
+    return f"the first trial compiles the kernels, ~{COMPILE_EXPECTED_S:.0f} s expected"
+
+
+def _phase(text: str):
+    """:func:`vexatlab.progress.phase` of ``text``, or nothing when it is empty."""
+    import contextlib
+
+    from vexatlab.progress import phase
+
+    return phase(text) if text else contextlib.nullcontext()
 
 
 def process_pool(max_workers: int, mp_context: Any = None) -> ProcessPoolExecutor:
@@ -607,9 +623,9 @@ def run_batches(
     keep_arrays : bool, default False
         Keep the trials' arrays (traces) in ``cache_dir/traces``.
     progress : bool, default True
-        A progress bar (trials done, ETA) on stderr.
+        Show the progress on stderr, as :func:`run_trials` does.
     label : str
-        Progress-bar label.
+        What the progress lines and the log call this run.
     stop_after : int, optional
         Stop (raising :class:`StudyInterrupted`) once at least this many new trials finished
         (a test hook, like killing the client then).
@@ -668,10 +684,12 @@ def run_batches(
             warm_up()
         pool = executor = process_pool(jobs)
         slots = jobs
+    elif executor is None:
+        _first_trial_compiles(warm_up, True)  # the notice; the batch's trials follow at once
     window = 2 * max(1, int(slots)) + 2
-    bar = click.progressbar(length=sum(todo.values()), label=f"{label} ({counts['cached']} "
-                            "cached)", show_pos=True, show_eta=True,
-                            file=None if progress else io.StringIO())  # fmt: skip
+    from vexatlab.progress import Progress
+
+    bar = Progress(sum(todo.values()), label, cached=counts["cached"], show=progress)
     in_flight: dict[Any, tuple[str, list[str], list[dict[str, Any]] | None]] = {}
 
     def finish(bid, tids, kept, results) -> None:
@@ -683,7 +701,8 @@ def run_batches(
         counts["computed"] += len(new)
         counts["ok"] += len(new) - n_failed
         counts["failed"] += n_failed
-        bar.update(len(new))
+        for row in new.values():
+            bar.trial(row)
 
     try:
         with bar:

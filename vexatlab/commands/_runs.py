@@ -1,9 +1,15 @@
-"""What every command that runs a batch of trials shares: the worker count and the exit
-status of a run whose trials failed."""
+"""What every command that runs a batch of trials shares: the worker count, the progress
+options (``--quiet``, ``--log``) and the exit status of a run whose trials failed."""
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import click
 
@@ -90,3 +96,50 @@ def exit_if_trials_failed(counts: dict, what: str) -> None:
             err=True,
         )
         raise SystemExit(EXIT_TRIALS_FAILED)
+
+
+#: The help text of every long command's progress, in one place (appended to its help).
+PROGRESS_HELP = (
+    "Progress: on a terminal a bar (done/total, ETA) on stderr; without one (a pipe, a log, "
+    "CI) a line when the run starts, then every 10 s (VEXATLAB_PROGRESS_INTERVAL_S), with "
+    "trials done/total, failures, elapsed time and ETA, and one at the end. A first run "
+    "(or one after a code change) says before it compiles the numerical kernels that it does, "
+    "and how long that is expected to take. --no-progress drops the bar and lines; --quiet "
+    "also the notes (warnings and errors still print); --log FILE appends the full record: "
+    "start and end, every note and progress line, and one line per trial run (status, "
+    "seconds, id, fields)."
+)
+
+
+def progress_options(command: Callable[..., Any]) -> Callable[..., Any]:
+    """``--quiet`` and ``--log FILE`` for a long command (study, compare, paper, experiment,
+    sweep): put it right above the function, under its ``click.option`` decorators. The
+    options set :func:`vexatlab.progress.configure` for the command's run, so the runner and
+    the compile notice below it report accordingly; the function itself never sees them.
+    The command's help gets :data:`PROGRESS_HELP`.
+    A log that cannot be opened is an error before anything runs (exit status 2)."""
+    from vexatlab import progress
+
+    @click.option("--quiet", is_flag=True,
+                  help="No progress bar, progress lines or notes on stderr (warnings and "
+                  "errors still print).")  # fmt: skip
+    @click.option("--log", "log_file", type=click.Path(dir_okay=False, path_type=Path),
+                  default=None,
+                  help="Append the full record of the run to this file: every note and "
+                  "progress line and one line per trial (status, seconds), one write a "
+                  "line (safe to share between runs).")  # fmt: skip
+    @functools.wraps(command)
+    def wrapper(*args: Any, quiet: bool, log_file: Path | None, **kwargs: Any) -> Any:
+        line = " ".join(["vexatlab", *sys.argv[1:]])
+        configured = progress.configure(quiet=quiet, log_path=log_file, command=line)
+        try:
+            configured.__enter__()
+        except OSError as exc:
+            raise click.BadParameter(f"{log_file}: cannot append to it ({exc.strerror or exc})",
+                                     param_hint="--log") from None  # fmt: skip
+        with contextlib.ExitStack() as stack:
+            stack.push(configured)
+            return command(*args, **kwargs)
+
+    wrapper.__doc__ = f"{(command.__doc__ or '').rstrip()}\n\n{PROGRESS_HELP}"
+    return wrapper

@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
-from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import exit_if_trials_failed, progress_options, resolve_jobs
 from vexatlab.commands.study import models_and_tendons, parse_forces
 
 
@@ -76,6 +76,7 @@ def parse_params(values: tuple[str, ...], models: list[str]) -> dict[str, str]:
 @click.option("--progress/--no-progress", default=True, show_default=True)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder (created; an existing comparison there is resumed).")
+@progress_options
 def command(models, tendons, protocol, params, forces_n, quick, variant, seed, reference_data,
             jobs, progress, out_dir) -> None:
     """Run one protocol on several models and rank them against the cat soleus.

@@ -16,7 +16,7 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
-from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import exit_if_trials_failed, progress_options, resolve_jobs
 from vexatlab.experiments import common
 
 #: experiment name -> module
@@ -103,6 +103,7 @@ def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[i
     "nominal force to the path (reference code) or not (spec Discrepancy 1).",
 )
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
+@progress_options
 def command(
     name: str,
     out_dir: Path,

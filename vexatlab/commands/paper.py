@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
-from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import exit_if_trials_failed, progress_options, resolve_jobs
 
 
 @click.command(name="paper")
@@ -25,6 +25,7 @@ from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
               help="Also write each experiment's simulations/<name>.csv (the simulator's table "
               "of every trial, ~190 MB; the traces stay in each part's cache either way).")
 @click.option("--progress/--no-progress", default=True, show_default=True)
+@progress_options
 def command(out_dir, only, quick, reference_data, jobs, simulation_tables, progress) -> None:
     """The whole paper: the Kirsch study (Tables 4/5, Figs 5-8, 16), Herzog & Leonard 2002
     (Figs 9, 17, 18), Leonard et al. 2010 (Fig. 10), force-length and force-velocity (Figs 11,

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
-from vexatlab.commands._runs import exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import exit_if_trials_failed, progress_options, resolve_jobs
 
 #: Most nominal forces one study runs (each force is ~36 trials).
 MAX_FORCES = 1000
@@ -164,6 +164,7 @@ def _csv_choice(text: str, allowed: tuple[str, ...], hint: str) -> list[str]:
               "(reference variant; it locks onto a slack tendon from ~8.5 N up, as the "
               "published runs did) or the exact equilibrium (paper variant).")
 @click.option("--progress/--no-progress", default=True, show_default=True)
+@progress_options
 def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_data, variant,
             seed, seeds, params_file, vexat_initialiser, progress) -> None:
     """Run a batch study. NAME: kirsch1994 (paper Tables 4, 5 and Figs 5-8, 16)."""

@@ -7,7 +7,12 @@ from pathlib import Path
 
 import click
 
-from vexatlab.commands._runs import cap_processes, exit_if_trials_failed, resolve_jobs
+from vexatlab.commands._runs import (
+    cap_processes,
+    exit_if_trials_failed,
+    progress_options,
+    resolve_jobs,
+)
 
 
 @click.command(name="sweep")
@@ -29,6 +34,7 @@ from vexatlab.commands._runs import cap_processes, exit_if_trials_failed, resolv
 @click.option("--keep-traces", is_flag=True,
               help="Keep every trial's time series (off: a large sweep would fill the disk).")
 @click.option("--progress/--no-progress", default=True, show_default=True)
+@progress_options
 def command(spec_file, out_dir, executor, scheduler, workers, jobs, batch_size, keep_traces,
             progress) -> None:
     """Run the sweep of SPEC_FILE (TOML: model, base set, Kirsch trial, parameters and their

@@ -13,7 +13,6 @@ from __future__ import annotations
 import datetime as _dt
 import html
 import importlib
-import io
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -254,8 +253,7 @@ def _run_parts_at_once(
     import multiprocessing
     from concurrent.futures import as_completed
 
-    import click
-
+    from vexatlab.progress import Progress, log
     from vexatlab.simulate import warm_up
     from vexatlab.study import process_pool, task_result
 
@@ -270,8 +268,8 @@ def _run_parts_at_once(
     order = sorted(parts, key=lambda p: -PART_COST.get(p, 0.0))
     records: dict[str, Any] = {}
     context = multiprocessing.get_context("fork")
-    bar = click.progressbar(length=len(parts), label=f"paper ({at_once} parts at a time)",
-                            show_pos=True, file=None if progress else io.StringIO())  # fmt: skip
+    bar = Progress(len(parts), f"paper ({at_once} parts at a time)", unit="parts",
+                   show=progress)  # fmt: skip
     # the parts end with this process, however it ends (they hold the folder locks)
     with bar, process_pool(at_once, mp_context=context) as pool:
         futures = {pool.submit(run_part, p, *args): p for p in order}
@@ -280,12 +278,16 @@ def _run_parts_at_once(
             try:
                 records[part] = task_result(fut, f"the part {part}")
             except Exception as exc:  # noqa: BLE001 - one failing part must not stop the others
+                failed = 1
                 errors.append(exc)
                 records[part] = {"folder": PARTS[part], "wall_s": None, "counts": {},
                                  "error": f"{type(exc).__name__}: {exc}"}  # fmt: skip
                 echo(f"paper: {part} failed: {type(exc).__name__}: {exc}")
             else:
+                failed = 0
                 if not progress:
                     echo(f"paper: {part} done ({records[part]['wall_s']:.1f} s)")
-            bar.update(1)
+            log("part", f"paper\t{part}\t{'failed' if failed else 'ok'}\t"
+                        f"{records[part]['wall_s'] or 0:.2f} s")  # fmt: skip
+            bar.update(1, failed=failed)
     return {p: records[p] for p in parts}

@@ -65,11 +65,13 @@ def test_quiet_and_no_progress_print_no_progress_lines(tmp_path, capsys, monkeyp
     specs = [{"x": float(i), "sleep_s": 0.1} for i in range(4)]
     with progress.configure(quiet=True, log_path=tmp_path / "q.log"):
         run_trials(specs, sleepy_trial, tmp_path / "q", label="toy")
+        progress.note("compiling the numerical kernels: expected ~75 s")
     run_trials(specs, sleepy_trial, tmp_path / "n", label="toy", progress=False)
     assert capsys.readouterr().err == ""
     # the log holds every trial and the run's last line whatever is shown
     log_text = (tmp_path / "q.log").read_text()
     assert len(_trial_lines(log_text)) == 4 and "\ttoy: 4/4 trials done, 0 failed, " in log_text
+    assert "\tnote\tcompiling the numerical kernels" in log_text
 
 
 def test_with_a_tty_it_is_the_progress_bar(monkeypatch):

@@ -16,7 +16,12 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
-from vexatlab.commands._runs import exit_if_trials_failed, progress_options, resolve_jobs
+from vexatlab.commands._runs import (
+    exit_if_trials_failed,
+    model_file_option,
+    progress_options,
+    resolve_jobs,
+)
 from vexatlab.experiments import common
 
 #: experiment name -> module
@@ -27,6 +32,7 @@ EXPERIMENTS: dict[str, str] = {
     "force-velocity": "vexatlab.experiments.force_velocity",
     "ramp-impedance": "vexatlab.experiments.ramp_impedance",
 }
+#: the models run when --models is not given (the paper's)
 MODELS = common.MODELS
 TENDONS = ("elastic", "rigid")
 
@@ -58,6 +64,7 @@ def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[i
 
 
 @click.command(name="experiment")
+@model_file_option
 @click.argument("name", type=click.Choice(list(EXPERIMENTS)))
 @click.option(
     "--out",
@@ -68,9 +75,10 @@ def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[i
 )
 @click.option(
     "--models",
-    default="vexat,hill",
+    default=",".join(MODELS),
     show_default=True,
-    help="Comma-separated subset of vexat,hill.",
+    help="Comma-separated registered models (vexatlab models list); a model that lacks what "
+    "the experiment needs is listed 'not applicable' with the reason.",
 )
 @click.option(
     "--tendons",
@@ -85,7 +93,9 @@ def _int_list(value: str | None, allowed: tuple[int, ...], param: str) -> list[i
     default=None,
     help="Worker processes [default: number of CPUs; capped at them].",
 )
-@click.option("--quick", is_flag=True, help="Coarse variant (fewer lengths/speeds/trials).")
+@click.option("--quick", is_flag=True, help="Coarse variant (fewer lengths/speeds/trials; "
+              "ramp-impedance: fewer realisations, elastic tendon unless --tendons is given). "
+              "A --speeds, --trials or --tendons given with it is honoured.")
 @click.option(
     "--speeds",
     default=None,
@@ -125,8 +135,13 @@ def command(
     """
     from vexatlab.experiments import common
 
-    model_list = _split(models, MODELS, "--models")
+    model_list = _split(models, common.allowed_models(), "--models")
     tendon_list = _split(tendons, TENDONS, "--tendons")
+    ctx = click.get_current_context()
+    tendons_given = ctx.get_parameter_source("tendons") not in (
+        None, click.core.ParameterSource.DEFAULT)  # fmt: skip
+    if name == "ramp-impedance" and quick and not tendons_given:
+        tendon_list = ["elastic"]  # the quick set's tendon, unless --tendons says otherwise
     options: dict[str, object] = {"quick": quick}
     if name == "herzog-leonard-2002":
         options["speeds"] = _int_list(speeds, (3, 9, 27), "--speeds")
@@ -135,7 +150,7 @@ def command(
     elif speeds is not None or trials is not None:
         raise click.UsageError("--speeds and --trials apply to herzog-leonard-2002 only")
     if name == "leonard-2010":
-        if "elastic" in tendon_list and tendons != "elastic,rigid":
+        if "elastic" in tendon_list and tendons_given:
             raise click.BadParameter("leonard-2010 has a rigid tendon only", param_hint="--tendons")
         tendon_list = ["rigid"]
     from vexatlab.refdata import ReferenceDataError
@@ -148,6 +163,10 @@ def command(
             "the simulated protocol keeps the reference implementation's constants", err=True
         )
     experiment = importlib.import_module(EXPERIMENTS[name])
+    try:
+        common.require_some_model(experiment, model_list, tendon_list, options)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--models") from None
     try:
         manifest = common.run_experiment(
             experiment,
@@ -163,6 +182,8 @@ def command(
     except ReferenceDataError as exc:
         raise reference_data_error(exc, reference_data) from None
     counts = manifest["counts"]
+    for row in manifest.get("not_applicable", []):
+        click.echo(f"{name}: {row['model']} ({row['tendon']} tendon): {row['reason']}")
     click.echo(
         f"{name}: {counts['ok']}/{counts['total']} simulations ok "
         f"({counts['cached']} cached, {counts.get('retried', 0)} failed before and retried, "

@@ -10,12 +10,14 @@ import click
 from vexatlab.commands._runs import (
     cap_processes,
     exit_if_trials_failed,
+    model_file_option,
     progress_options,
     resolve_jobs,
 )
 
 
 @click.command(name="sweep")
+@model_file_option
 @click.argument("spec_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder (created; a rerun computes only the missing trials).")
@@ -58,6 +60,8 @@ def command(spec_file, out_dir, executor, scheduler, workers, jobs, batch_size, 
         spec = sw.load_spec(spec_file)  # every name and range checked before any work
     except sw.SweepError as exc:
         raise click.BadParameter(str(exc), param_hint="SPEC_FILE") from None
+    for line in spec.notes:  # what a base file of another tendon or model gives this sweep
+        click.echo(line, err=True)
     if executor != "local":
         try:
             import dask.distributed  # noqa: F401

@@ -26,7 +26,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from vexatlab.models.activation import activation_derivative
+from vexatlab.models.activation import activation_rate
+from vexatlab.models.registry import CACHE_SIZE as _CACHE_SIZE
 from vexatlab.models.registry import model_evaluate, model_jacobian
 
 
@@ -53,6 +54,16 @@ class Problem(NamedTuple):
         Times inside the trial at which a step must end (excitation discontinuities).
     n_outputs : int
         Number of model outputs (size of the output scratch buffer).
+    activation_rule, activation_smoothing : int, float
+        Which activation dynamics (:func:`vexatlab.models.activation.activation_rate`; 0 the
+        first-order rule) and the De Groote rule's tanh steepness.
+    evaluate_address, jacobian_address : int
+        A model from outside the package (kind
+        :data:`~vexatlab.models.registry.KIND_PLUGIN`): the addresses of its compiled
+        callbacks (:mod:`vexatlab.models.plugins`); 0 for a built-in model.
+    cache_size : int
+        Slots of the per-trial curve cache (:func:`vexatlab.models.registry.cache_size`;
+        default: the models registered when this module was imported).
     """
 
     kind: int
@@ -68,6 +79,11 @@ class Problem(NamedTuple):
     excitation: np.ndarray
     breaks_s: np.ndarray
     n_outputs: int
+    activation_rule: int = 0
+    activation_smoothing: float = 0.0
+    evaluate_address: int = 0
+    jacobian_address: int = 0
+    cache_size: int = _CACHE_SIZE
 
 
 #: Relative perturbation of a forward difference (√eps), shared by the finite-difference
@@ -169,7 +185,10 @@ def system_eval(p, t, y, dy, out, cache, want_outputs):
 
     ``cache`` is a NaN-filled float64 array of :data:`CACHE_SIZE` slots kept for one curve bank
     (or empty: no caching); ``want_outputs`` False skips the model outputs. A model without
-    states is not called when its outputs are not wanted (its derivative is empty).
+    states is not called when its outputs are not wanted (its derivative is empty). A kind
+    no dispatch branch serves (which :func:`vexatlab.models.registry.dispatch` refuses before
+    any step) writes NaN into the model's derivative and outputs, so the integrator stops
+    with "not finite" instead of integrating a derivative nobody wrote.
 
     Returns (activation seen by the model, excitation, ℓ^P, ℓ̇^P) at t.
     """
@@ -177,15 +196,21 @@ def system_eval(p, t, y, dy, out, cache, want_outputs):
     u = excitation_at(t, p.excitation)
     off = p.offset
     if off == 1:
-        dadt, ac = activation_derivative(u, y[0], p.tau_act_s, p.tau_deact_s, p.min_activation)
+        dadt, ac = activation_rate(p.activation_rule, p.activation_smoothing, u, y[0],
+                                   p.tau_act_s, p.tau_deact_s, p.min_activation)  # fmt: skip
         dy[0] = dadt
     else:
         ac = min(max(u, 0.0), 1.0)
     # the models take the whole state with an offset: slicing y[off:] would create array views
     if want_outputs or y.shape[0] > off:
-        model_evaluate(
-            p.kind, y, ac, lp, dlp, p.constants, p.curves, dy, out, cache, want_outputs, off
-        )
+        done = model_evaluate(p.kind, p.evaluate_address, y, ac, lp, dlp, p.constants, p.curves,
+                              dy, out, cache, want_outputs, off)  # fmt: skip
+        if not done:
+            for i in range(off, y.shape[0]):
+                dy[i] = np.nan
+            if want_outputs:
+                for j in range(out.shape[0]):
+                    out[j] = np.nan
     return ac, u, lp, dlp
 
 
@@ -216,10 +241,11 @@ def system_jacobian(p, t, y, J, ft, dfda, dfdlp, dfddlp, cache):
     if off == 1:
         u = excitation_at(t, p.excitation)
         a = y[0]
-        dadt, ac = activation_derivative(u, a, p.tau_act_s, p.tau_deact_s, p.min_activation)
+        dadt, ac = activation_rate(p.activation_rule, p.activation_smoothing, u, a,
+                                   p.tau_act_s, p.tau_deact_s, p.min_activation)  # fmt: skip
         delta = _SQRT_EPS * max(abs(a), 1e-5)
-        dadt_p, _ = activation_derivative(u, a + delta, p.tau_act_s, p.tau_deact_s,
-                                          p.min_activation)  # fmt: skip
+        dadt_p, _ = activation_rate(p.activation_rule, p.activation_smoothing, u, a + delta,
+                                    p.tau_act_s, p.tau_deact_s, p.min_activation)  # fmt: skip
         if n == 1:
             # the activation is the only state: ȧ depends on a and u alone
             J[0, 0] = (dadt_p - dadt) / delta
@@ -233,9 +259,8 @@ def system_jacobian(p, t, y, J, ft, dfda, dfdlp, dfddlp, cache):
     lp, dlp, slp, sdlp = interp_pair_and_slopes(
         t, p.input_time_s, p.path_length_m, p.path_velocity_m_per_s
     )
-    ok = model_jacobian(
-        p.kind, y, ac, lp, dlp, p.constants, p.curves, cache, off, J, dfda, dfdlp, dfddlp
-    )
+    ok = model_jacobian(p.kind, p.jacobian_address, y, ac, lp, dlp, p.constants, p.curves,
+                        cache, off, J, dfda, dfdlp, dfddlp)  # fmt: skip
     if not ok:
         return False
     if off == 1:

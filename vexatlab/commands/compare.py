@@ -15,7 +15,12 @@ from pathlib import Path
 import click
 
 from vexatlab.commands._refdata import reference_data_error, reference_data_option
-from vexatlab.commands._runs import exit_if_trials_failed, model_file_option, resolve_jobs
+from vexatlab.commands._runs import (
+    exit_if_trials_failed,
+    model_file_option,
+    progress_options,
+    resolve_jobs,
+)
 from vexatlab.commands.experiment import EXPERIMENTS
 from vexatlab.commands.study import given, models_and_tendons, parse_forces
 
@@ -90,6 +95,7 @@ def parse_params(
 @click.option("--progress/--no-progress", default=True, show_default=True)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder (created; an existing comparison there is resumed).")
+@progress_options
 def command(models, tendons, protocol, params, forces_n, quick, variant, seed, reference_data,
             jobs, progress, out_dir) -> None:
     """Run one protocol on several models and rank them against the cat soleus.

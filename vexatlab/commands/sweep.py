@@ -11,6 +11,7 @@ from vexatlab.commands._runs import (
     cap_processes,
     exit_if_trials_failed,
     model_file_option,
+    progress_options,
     resolve_jobs,
 )
 
@@ -35,6 +36,7 @@ from vexatlab.commands._runs import (
 @click.option("--keep-traces", is_flag=True,
               help="Keep every trial's time series (off: a large sweep would fill the disk).")
 @click.option("--progress/--no-progress", default=True, show_default=True)
+@progress_options
 def command(spec_file, out_dir, executor, scheduler, workers, jobs, batch_size, keep_traces,
             progress) -> None:
     """Run the sweep of SPEC_FILE (TOML: model, base set, Kirsch trial, parameters and their

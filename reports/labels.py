@@ -27,6 +27,10 @@ LABELLED_TABLES = (
     "table4_elastic_tendon.csv",
     "table5_rigid_tendon.csv",
     "comparison_tables.csv",
+    # a seed ensemble's: each model cell's spread, and the paper's values placed in it
+    "ensemble_summary.csv",
+    "paper_ensemble_by_block.csv",
+    "paper_ensemble_outside.csv",
 )
 
 

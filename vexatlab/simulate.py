@@ -481,10 +481,25 @@ def _scipy_integrate(problem, y0, exc_fun, rtol, atol, max_step):
     }
 
 
+def for_tendon(params: Any, tendon: str) -> tuple[Any, str | None]:
+    """(the set for ``tendon``, the tendon the set states when it is another, else None).
+
+    A set that states its tendon (a ``tendon`` field: the VEXAT/Hill ``[muscle]`` sets, De
+    Groote's) is rewritten to the tendon that runs, every other value kept, so that what a
+    trial records of its parameters is what ran (the simulator itself runs the ``tendon`` it
+    is given). A set without a ``tendon`` field is returned as it is.
+    """
+    stated = getattr(params, "tendon", None)
+    if stated is None or stated == tendon:
+        return params, None
+    return params.replace(tendon=tendon), stated
+
+
 __all__ = [
     "SimulationResult",
     "StepExcitation",
     "build_problem",
+    "for_tendon",
     "kirsch_activation",
     "kirsch_operating_point",
     "ramp",

@@ -262,9 +262,16 @@ def _run(opts: dict) -> None:
     if opts["waveform"] is not None and opts["ramp_change_m"] is not None:
         _fail("--waveform and --ramp-change-m are mutually exclusive; give one")
 
+    file_tendon = None
     if params is not None:
-        if isinstance(params, MuscleParameters) and params.tendon != tendon:
-            params = params.replace(tendon=tendon)
+        params, file_tendon = sim.for_tendon(params, tendon)
+        if file_tendon is not None:
+            click.echo(
+                f"note: --tendon {tendon}: {opts['params_file']} is a {file_tendon}-tendon set "
+                f"(tendon = {file_tendon!r}); this trial runs the {tendon} tendon with the "
+                "file's other values, and manifest.json's parameter_values say so",
+                err=True,
+            )
         preset = None
     elif issubclass(spec.parameter_type, MuscleParameters):
         from vexatlab.presets import cat_soleus
@@ -404,6 +411,10 @@ def _run(opts: dict) -> None:
         "tendon": tendon,
         "parameters": getattr(params, "name", None),
         "preset": preset,
+        # the set that ran (a --params file's with the --tendon that ran, which the file's
+        # own tendon, when another, is kept beside)
+        "parameter_values": params.to_dict() if hasattr(params, "to_dict") else None,
+        "params_file_tendon": file_tendon,
         "path_length_operating_point_m": lp0,
         "waveform_column": column,
         "path_velocity_source": velocity_source,

@@ -36,6 +36,7 @@ import pandas as pd
 
 from vexatlab._io import atomic_write_text, json_text
 from vexatlab.experiments import common
+from vexatlab.experiments.paper import part_options
 from vexatlab.models import registry
 
 #: experiment parts besides the Kirsch study -> module
@@ -229,10 +230,7 @@ def run_all(
     for part, module in EXPERIMENT_PARTS.items():
         experiment = importlib.import_module(module)
         part_tendons = ["rigid"] if part == "leonard-2010" else list(tendons)
-        options: dict[str, Any] = {"quick": quick}
-        if part == "herzog-leonard-2002":
-            options |= {"rt_prestretch": "reference", "speeds": None if quick else [3, 9, 27],
-                        "trials": None if quick else [1, 2, 3]}  # fmt: skip
+        options = part_options(part, quick)
         try:
             common.require_some_model(experiment, models, part_tendons, options)
         except ValueError as exc:

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from vexatlab.models import registry
-from vexatlab.params.validation import check_plausible_length, check_plausible_lengths
+from vexatlab.params.validation import check_plausible_length
 from vexatlab.study import TrialResult
 
 NAME = "kirsch1994"
@@ -149,13 +149,11 @@ def check_params_file(params_file: str, models: Sequence[str]) -> None:
     ------
     ValueError
         Naming the file and the model it cannot serve (or the parse error), or a length no
-        muscle can have (:func:`vexatlab.params.validation.check_plausible_lengths`).
+        muscle can have (:func:`vexatlab.models.registry.load_parameters` checks them).
     """
     from vexatlab.params import MuscleParameters
 
-    user = registry.load_parameters(params_file)
-    # every schema's lengths (a muscle's are also checked on construction)
-    check_plausible_lengths(user, f"{params_file}: ")
+    user = registry.load_parameters(params_file)  # checks every schema's lengths
     own = registry.model_of(user)
     for model in models:
         schema = registry.get(model).parameter_type
@@ -503,7 +501,10 @@ def parameters(
     ``[curve_settings]`` for another model (whose ``[sarcomere]`` defaults are its own; the
     commands warn about the values not used). So one file is one muscle: a file made by
     ``muscle new`` gives each tendon the cat soleus's own fit for that tendon, and a value
-    edited in the file is used by every trial it applies to. An OpenSim muscle (a hill file
+    edited in the file is used by every trial it applies to. A file of another schema (De
+    Groote, EHTM) serves its own model only; its other tendon takes every value of the file
+    (:func:`vexatlab.simulate.for_tendon`: the set then states the tendon that runs). An
+    OpenSim muscle (a hill file
     with an ``[opensim]`` table) keeps OpenSim's curves for the Hill model's other tendon.
     With ``params_sha256`` (the trial specification's) the file must still have that content,
     else ``ValueError``: a trial never runs on a file other than the one that named it; the
@@ -511,6 +512,7 @@ def parameters(
     """
     if params_file:
         from vexatlab.params import MuscleParameters
+        from vexatlab.simulate import for_tendon
 
         if params_sha256 is not None and file_sha256(params_file) != params_sha256:
             raise ValueError(
@@ -520,8 +522,10 @@ def parameters(
 
         user = registry.load_parameters(params_file)
         if not isinstance(user, MuscleParameters):
+            # its own model only (check_params_file); the other tendon with every value of
+            # the file, and a set that states its tendon says the one that runs
             registry.get(model).check_parameters(user, tendon)
-            return user
+            return for_tendon(user, tendon)[0]
         if user.model == model and user.tendon == tendon:
             return user
         if user.opensim is not None and model == "hill":
@@ -620,14 +624,33 @@ def params_file_use(params_file: str, models: Sequence[str], tendons: Sequence[s
     """What a muscle file gives the trials of the models and tendons other than its own, one
     line each (the commands print them before any trial runs): which of its edited values
     (those that differ from the cat soleus defaults of its model and tendon) are used there,
-    and which are not, and why. Empty for a file of another schema (it serves only its own
-    model and tendon) and for an OpenSim muscle (its curves are kept)."""
+    and which are not, and why. A file of another schema serves only its own model: a note
+    for its other tendon (every value used); an OpenSim muscle keeps its curves (no line). A
+    warning when no trial runs the file's own model and tendon (``--quick``'s elastic tendon
+    on a rigid-tendon file)."""
     from vexatlab.params import MuscleParameters
 
     user = registry.load_parameters(params_file)
-    if not isinstance(user, MuscleParameters) or user.opensim is not None:
-        return []
+    own, stated = registry.model_of(user), getattr(user, "tendon", None)
     lines = []
+    if stated is not None and own in models and stated not in tendons:
+        lines.append(
+            f"warning: {params_file} is a {own} {stated}-tendon set, and no {stated}-tendon "
+            f"trial runs (tendons: {', '.join(tendons)}): no trial uses the file as written "
+            f"(give --tendons {stated} to run it)"
+        )
+    if not isinstance(user, MuscleParameters):
+        # its own model only: the other tendon takes every value of the file
+        others = [t for t in tendons if t != stated] if stated and own in models else []
+        lines.extend(
+            f"note: {own} {t}-tendon trials: {params_file} is a {stated}-tendon set; they run "
+            f"the {t} tendon with every other value of the file"
+            for t in others
+            if t in registry.get(own).tendons
+        )
+        return lines
+    if user.opensim is not None:
+        return lines
     for model in models:
         spec = registry.get(model)
         if not issubclass(spec.parameter_type, MuscleParameters):

@@ -103,7 +103,9 @@ def run_paper(
     only : sequence of str, optional
         Parts to run (:data:`PARTS`; default all).
     quick : bool, default False
-        The reduced variant of every part (smoke test).
+        The reduced variant of every part (smoke test): the same sets as ``vexatlab study
+        kirsch1994 --quick`` and ``vexatlab experiment NAME --quick`` (:func:`part_options`);
+        the fitting chain has no reduced variant and runs in full.
     jobs : int, default 1
         Worker processes of each part; more than 1 also runs :data:`PARTS_AT_ONCE` parts at
         the same time (1: one part after another, in this process).
@@ -190,6 +192,18 @@ PART_COST: dict[str, float] = {
 }
 
 
+def part_options(part: str, quick: bool) -> dict[str, Any]:
+    """The options of an experiment part of the paper (and of ``compare --protocol all``):
+    its ``quick`` set with ``quick`` (as ``vexatlab experiment NAME --quick``), else the
+    whole of it (Herzog & Leonard: every speed and trial, the reference's rigid-tendon
+    prestretch)."""
+    options: dict[str, Any] = {"quick": quick}
+    if part == "herzog-leonard-2002":
+        options |= {"rt_prestretch": "reference", "speeds": None if quick else [3, 9, 27],
+                    "trials": None if quick else [1, 2, 3]}  # fmt: skip
+    return options
+
+
 def run_part(
     part: str,
     out: Path,
@@ -210,9 +224,7 @@ def run_part(
     folder = out / PARTS[part]
     counts: dict[str, int] = {}
     if part in EXPERIMENT_MODULES:
-        options: dict[str, Any] = {"quick": quick}
-        if part == "herzog-leonard-2002":
-            options |= {"speeds": [3, 9, 27], "trials": [1, 2, 3], "rt_prestretch": "reference"}
+        options = part_options(part, quick)
         tendons = ["rigid"] if part == "leonard-2010" else list(common.TENDONS)
         manifest = common.run_experiment(
             importlib.import_module(EXPERIMENT_MODULES[part]), folder,

@@ -133,7 +133,9 @@ def load_parameters(path: str | PathLike[str]) -> Any:
     ------
     ValueError
         If the file cannot be read, is not TOML, or does not validate; the message names the
-        file (and the model's allowed keys).
+        file (and the model's allowed keys). A length no muscle can have (millimetres given
+        as metres) does not validate (:func:`~vexatlab.params.validation.
+        check_plausible_lengths`; a ``[muscle]`` set checks its own on construction).
     """
     p = Path(path)
     try:
@@ -155,6 +157,8 @@ def load_parameters(path: str | PathLike[str]) -> Any:
                 f"{p}: [muscle] model = {params.model!r}; allowed: {', '.join(allowed)}"
             )
         return params
+    from vexatlab.params.validation import check_plausible_lengths
+
     name = data.get("model")
     if not isinstance(name, str):
         raise ValueError(
@@ -165,7 +169,9 @@ def load_parameters(path: str | PathLike[str]) -> Any:
         model = get(name)
     except ModelError as exc:
         raise ValueError(f"{p}: {exc}") from None
-    return model.parameter_type.from_dict(data, source=str(p))
+    params = model.parameter_type.from_dict(data, source=str(p))
+    check_plausible_lengths(params, f"{p}: ")  # lengths in mm read as m (every schema)
+    return params
 
 
 __all__ = [

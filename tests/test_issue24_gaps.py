@@ -210,3 +210,31 @@ def test_seed_ensemble_tables_are_labelled(tmp_path):
         table = pd.read_csv(path)
         assert list(table.columns)[-1] == NOTE_COLUMN, path.name
         assert table[NOTE_COLUMN].tolist() == ["Not the cat soleus: ..."]
+
+
+# ---- 6. found in the acceptance run: a sweep over a De Groote length in mm ---------------------
+
+
+@pytest.mark.parametrize(
+    ("model", "name", "rng"),
+    [
+        ("degroote2016", "optimal_fiber_length_m", "{values = [0.0429, 42.9]}"),
+        ("degroote2016", "tendon_slack_length_m", "{min = 0.02, max = 30.0, n = 2}"),
+        ("ehtm", "optimal_ce_length_m", "{values = [48.6]}"),
+        ("hill", "architecture.optimal_fiber_length_m", "{values = [42.9]}"),
+    ],
+)
+def test_a_swept_length_in_mm_is_refused_before_any_trial(tmp_path, model, name, rng):
+    from vexatlab.experiments import sweep as sw
+
+    tendon = "elastic" if model == "ehtm" else "rigid"
+    path = tmp_path / "sweep.toml"
+    path.write_text(
+        f'model = "{model}"\ntendon = "{tendon}"\n[protocol]\namplitude_mm = 1.6\n'
+        f'[sensitivity]\nrelative_step = 0\n[parameters]\n"{name}" = {rng}\n'
+    )
+    with pytest.raises(sw.SweepError, match=rf"{name} = [0-9.]+ m is above .* given in mm"):
+        sw.load_spec(path)
+    ok = rng.replace("42.9", "0.05").replace("30.0", "0.03").replace("48.6", "0.05")
+    path.write_text(path.read_text().replace(rng, ok))
+    assert sw.load_spec(path).ranges[name]

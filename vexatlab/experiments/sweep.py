@@ -45,7 +45,7 @@ import numpy as np
 
 from vexatlab.experiments import kirsch1994 as k94
 from vexatlab.models import registry
-from vexatlab.params.validation import check_plausible_length
+from vexatlab.params.validation import LENGTH_FIELDS, check_plausible_length
 from vexatlab.study import TrialResult
 
 SAMPLE_METHODS = ("grid", "random", "latin-hypercube")
@@ -221,6 +221,7 @@ def load_spec(path: str | Path) -> SweepSpec:
             raise SweepError(f"{src}: [parameters] {name!r} is not a parameter of model "
                              f"{model!r}; allowed: {', '.join(allowed_names)}")  # fmt: skip
         ranges[name] = _range(src, name, rng, method)
+        _check_length_range(src, name, ranges[name])
         if step > 0 and get_value(base_params, name) == 0.0:
             raise SweepError(f"{src}: [parameters] {name!r} is 0 in the base set, so a relative "
                              "step around it is undefined; set [sensitivity] relative_step = 0 "
@@ -264,6 +265,20 @@ def _range(src: str, name: str, rng: Any, method: str) -> dict[str, Any]:
             raise SweepError(f"{src}: {where}.n = {n!r}; allowed an integer >= 2 (grid)")
         out["n"] = n
     return out
+
+
+def _check_length_range(src: str, name: str, rng: Mapping[str, Any]) -> None:
+    """:class:`SweepError` if a swept length field (:data:`~vexatlab.params.validation.
+    LENGTH_FIELDS`) reaches a length no muscle can have: a schema that does not check its
+    lengths on construction (De Groote, EHTM) would run it."""
+    kind = LENGTH_FIELDS.get(name.rpartition(".")[2])
+    if kind is None:
+        return
+    try:
+        check_plausible_length(name, max(rng.get("values") or [rng["max"]]), f"{src}: "
+                               "[parameters] ", kind=kind)  # fmt: skip
+    except ValueError as exc:
+        raise SweepError(str(exc)) from None
 
 
 def _scaled(u: np.ndarray, rng: Mapping[str, Any]) -> np.ndarray:

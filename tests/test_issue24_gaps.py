@@ -106,7 +106,7 @@ def test_study_rule_on_a_de_groote_file(tmp_path):
     assert other.tendon == "elastic"
     assert dataclasses.replace(other, tendon="rigid") == user
     # another model: refused, naming the file and the model
-    with pytest.raises(ValueError, match="cannot parameterise model 'vexat'"):
+    with pytest.raises(ValueError, match="model 'vexat'; it serves --models degroote2016"):
         k94.check_params_file(rigid, ["degroote2016", "vexat"])
     lines = k94.params_file_use(rigid, ["degroote2016"], ["elastic", "rigid"])
     assert lines == [
@@ -123,7 +123,7 @@ def test_study_rule_on_an_ehtm_file(tmp_path):
     path = _template(tmp_path, "ehtm", sde_damping_factor=0.4)
     user = registry.load_parameters(path)
     assert k94.parameters("ehtm", "elastic", "fig12", path) == user
-    with pytest.raises(ValueError, match="cannot parameterise model 'hill'"):
+    with pytest.raises(ValueError, match="model 'hill'; it serves --models ehtm"):
         k94.check_params_file(path, ["ehtm", "hill"])
     assert k94.params_file_use(path, ["ehtm"], ["elastic"]) == []  # nothing unused, no tendon
 

@@ -155,16 +155,18 @@ def check_params_file(params_file: str, models: Sequence[str]) -> None:
 
     user = registry.load_parameters(params_file)  # checks every schema's lengths
     own = registry.model_of(user)
+    muscle = isinstance(user, MuscleParameters)
     for model in models:
         schema = registry.get(model).parameter_type
-        if isinstance(user, MuscleParameters):
+        if muscle:
             ok = issubclass(schema, MuscleParameters)
         else:
             ok = model == own
         if not ok:
             raise ValueError(
                 f"{params_file}: a {type(user).__name__} file ({own} parameters) cannot "
-                f"parameterise model {model!r}"
+                f"parameterise model {model!r}; it serves --models "
+                + ",".join(registry.names(MuscleParameters) if muscle else (own,))
             )
 
 

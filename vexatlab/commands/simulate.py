@@ -6,8 +6,10 @@ Writes, to ``--out DIR``:
   path length minus the operating-point path length ℓ^P_0, so the file feeds ``vexatlab sysid``
   directly (``--input length_change_m --output tendon_force_N --velocity-col
   path_velocity_m_per_s``);
-* ``manifest.json``: every option, the operating point, the excitation, solver settings and
-  statistics, package versions;
+* ``manifest.json``: every option, the parameter set that ran (``parameter_values``: a
+  ``--params`` file's values with the ``--tendon`` that ran; ``params_file_tendon`` the
+  file's own tendon when it is another, which is also noted on stderr), the operating point,
+  the excitation, solver settings and statistics, package versions;
 * ``trial.json``: the manifest plus a ``summary`` (initial/final/min/max tendon force, activation,
   target vs reached force, wall time);
 * ``trial.png`` with ``--plot``: length change, tendon force, stiffness and damping against time.

@@ -169,6 +169,7 @@ def _experiment_comparison(protocol, models, tendons, params, quick, reference_d
     import pandas as pd
 
     from vexatlab.experiments import common
+    from vexatlab.experiments.paper import part_options
     from vexatlab.models import registry
     from vexatlab.refdata import ReferenceDataError
 
@@ -191,11 +192,8 @@ def _experiment_comparison(protocol, models, tendons, params, quick, reference_d
     experiment = importlib.import_module(EXPERIMENTS[protocol])
     if protocol == "leonard-2010":
         tendon_list = ["rigid"]
-    options: dict = {"quick": quick}
-    if protocol == "herzog-leonard-2002":
-        # --quick: 9 mm/s trial 3 (the experiment's quick set), else every speed and trial
-        options |= {"speeds": None if quick else [3, 9, 27], "rt_prestretch": "reference",
-                    "trials": None if quick else [1, 2, 3]}  # fmt: skip
+    # --quick: the experiment's quick set (Herzog & Leonard: 9 mm/s trial 3), else all of it
+    options = part_options(protocol, quick)
     try:
         common.require_some_model(experiment, chosen, tendon_list, options)
     except ValueError as exc:

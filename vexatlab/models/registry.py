@@ -21,6 +21,7 @@ from vexatlab.models import degroote2016 as _degroote2016
 from vexatlab.models import ehtm as _ehtm
 from vexatlab.models import hill as _hill
 from vexatlab.models import spring_damper as _spring_damper
+from vexatlab.models import thelen2003 as _thelen2003
 from vexatlab.models import vexat as _vexat
 from vexatlab.models.contract import Model
 from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
@@ -33,6 +34,7 @@ MODELS: tuple[Model, ...] = (
     _spring_damper.MODEL,
     _ehtm.MODEL,
     _degroote2016.MODEL,
+    _thelen2003.MODEL,
 )
 
 #: Curve-cache slots that serve every registered model (one scratch array per trial).
@@ -53,6 +55,8 @@ def model_evaluate(kind, y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, o
         _ehtm.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     elif kind == 4:
         _degroote2016.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
+    elif kind == 5:
+        _thelen2003.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     else:
         return False
     return True
@@ -72,6 +76,8 @@ def model_jacobian(kind, y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfd
     if kind == 4:
         return _degroote2016.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp,
                                       dfddlp)  # fmt: skip
+    if kind == 5:
+        return _thelen2003.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
     return False
 
 

@@ -28,8 +28,8 @@ Equations (OpenSim ``Thelen2003Muscle.cpp``; symbols: ℓ̃ = ℓ^M/ℓo, ε = (
 * pennation: h = ℓo sin α_o; α = asin(h/ℓ^M) clamped to the ``maximum_pennation_angle``
   (α_max, default acos(0.1)); ℓ^M_AT = ℓ^M cos α;
 * elastic tendon (state ℓ^M, as OpenSim): ℓ^T = ℓ^P − ℓ^M cos α, F = f^T/cos α − f^PE,
-  ℓ̇^M = v_max ℓo ṽ(F); OpenSim's clamp: at or below the minimum fibre length (the larger of
-  h/sin α_max and 0.01 ℓo) a shortening fibre stops;
+  ℓ̇^M = v_max ℓo ṽ(F); OpenSim's clamp: at or below the minimum fibre length h/sin α_max
+  (``getMinimumFiberLength``) a shortening fibre stops;
 * rigid tendon: ℓ^M_AT = ℓ^P − ℓsT, ℓ̇^M = ℓ̇^P cos α, F^T = f_o (a f^L f^V + f^PE) cos α;
 * activation: OpenSim's ``MuscleFirstOrderActivationDynamicModel``, ȧ = (u − a)/τ with
   τ = τ_a (0.5 + 1.5 a) if u > a else τ_d/(0.5 + 1.5 a), u and a clamped to [a_min, 1]
@@ -250,9 +250,8 @@ class Thelen2003Parameters(FlatParameterFile):
 
     @property
     def minimum_fiber_length_m(self) -> float:
-        """The larger of h/sin α_max and 0.01 ℓo (OpenSim's fibre-length floor) [m]."""
-        return max(self.fiber_width_m / math.sin(self.maximum_pennation_angle_rad),
-                   0.01 * self.optimal_fiber_length_m)  # fmt: skip
+        """h/sin α_max, OpenSim's fibre-length floor (0 without pennation) [m]."""
+        return self.fiber_width_m / math.sin(self.maximum_pennation_angle_rad)
 
 
 def toe_strain(fmax_tendon_strain: float) -> float:
@@ -439,10 +438,16 @@ def evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off):
         cos_a, sin_a = pennation(lm, h, c[C_MAXPEN])
     lt = lp - lat
     ftn, kt_n = tendon_force_length((lt - lts) / lts, c[C_ETOE], c[C_KLIN])
+    if not lm > 0.0:
+        # a trial stage outside the model (ℓ^M ≤ 0): NaN, which the integrator rejects
+        lm = math.nan
     lmn = lm / lo
     fal, dfal = active_force_length(lmn, c[C_KACT])
     fpe, dfpe = passive_force_length(lmn, c[C_KPAS], c[C_E0M])
     afl = a * fal
+    if not afl > 0.0:
+        # f^L underflows far from ℓo: NaN (the integrator rejects the stage), not a raise
+        afl = math.nan
     if elastic:
         fm = ftn / cos_a - fpe
         vn, dvdf = fiber_velocity_norm(a, afl, fm, af, flen, th)
@@ -727,7 +732,7 @@ class Thelen2003(Model):
         a = min(max(float(activation), float(params.minimum_activation)), 1.0)
         lo = params.optimal_fiber_length_m
         static = abs(dlp) < math.sqrt(np.finfo(float).eps)
-        l_lo = params.minimum_fiber_length_m * (1.0 + 1e-9)
+        l_lo = max(params.minimum_fiber_length_m * (1.0 + 1e-9), 1e-6 * lo)
         l_hi = math.hypot(lp, params.fiber_width_m)
 
         def solve(res) -> float:

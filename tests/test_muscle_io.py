@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from vexatlab.models import registry
 from click.testing import CliRunner
 
 from vexatlab.cli import main
@@ -209,14 +211,33 @@ def test_read_thelen_muscle_numbers():
     # OpenSim omitted Thelen's curve properties: the class defaults (Thelen2003Muscle.cpp)
     assert m.defaults_used["FmaxTendonStrain"] == 0.04
     assert "GeometryPath" in m.ignored
-    assert "KshapeActive" in m.unmapped
-    # Thelen's closed-form curves have no model here: an error naming them, unless allowed
+    assert not m.unmapped
+    # Thelen's closed-form curves: the thelen2003 model, property for property
+    p, rec = muscle_parameters_from_osim(FIXTURE, "thelen_muscle")
+    assert type(p).__name__ == "Thelen2003Parameters" and p.tendon == "elastic"
+    assert (p.max_isometric_force_N, p.optimal_fiber_length_m, p.tendon_slack_length_m,
+            p.pennation_angle_at_optimal_rad, p.fmax_tendon_strain, p.kshape_passive) == (
+        1500.0, 0.12, 0.25, 0.2, 0.04, 5.0)  # fmt: skip
+    assert not rec.unmapped
+    # onto the VEXAT model the curve properties cannot be carried: an error naming them
     with pytest.raises(OsimError, match="KshapeActive = 0.45.*--allow-unmapped"):
-        muscle_parameters_from_osim(FIXTURE, "thelen_muscle")
-    p, rec = muscle_parameters_from_osim(FIXTURE, "thelen_muscle", allow_unmapped=True)
+        muscle_parameters_from_osim(FIXTURE, "thelen_muscle", model="vexat")
+    p, rec = muscle_parameters_from_osim(FIXTURE, "thelen_muscle", model="vexat",
+                                         allow_unmapped=True)  # fmt: skip
     assert p.architecture.optimal_fiber_length_m == 0.12
     assert p.architecture.tendon_strain_at_one_norm_force == 0.04
     assert p.tendon == "elastic" and "Flen" in rec.unmapped
+
+
+def test_thelen_with_a_rigid_tendon_is_refused_as_opensim_refuses_it(tmp_path):
+    g = tmp_path / "rigid.osim"
+    text = FIXTURE.read_text()
+    i = text.index('<Thelen2003Muscle name="thelen_muscle">')
+    j = text.index(">", i) + 1
+    g.write_text(text[:j] + "<ignore_tendon_compliance>true</ignore_tendon_compliance>"
+                 + text[j:])  # fmt: skip
+    with pytest.raises(OsimError, match="ignore_tendon_compliance = true.*not currently"):
+        muscle_parameters_from_osim(g, "thelen_muscle")
 
 
 def test_osim_cat_soleus_onto_vexat_keeps_the_architecture_only():
@@ -335,5 +356,15 @@ def test_cli_from_opensim(tmp_path):
         ["muscle", "from-opensim", str(FIXTURE), "--muscle", "thelen_muscle", "--out",
          str(tmp_path / "t.toml")],
     )  # fmt: skip
+    # a Thelen2003Muscle imports onto thelen2003, every property accounted for
+    assert res.exit_code == 0, res.output
+    loaded = registry.load_parameters(tmp_path / "t.toml")
+    assert type(loaded).__name__ == "Thelen2003Parameters"
+    assert loaded.optimal_fiber_length_m == 0.12 and loaded.kshape_active == 0.45
+    res = CliRunner().invoke(
+        main,
+        ["muscle", "from-opensim", str(FIXTURE), "--muscle", "thelen_muscle", "--model",
+         "vexat", "--out", str(tmp_path / "v.toml")],
+    )  # fmt: skip
     assert res.exit_code == 2 and "KshapeActive" in res.output
-    assert not (tmp_path / "t.toml").exists()
+    assert not (tmp_path / "v.toml").exists()

@@ -179,10 +179,10 @@ def test_thelen_printed_by_opensim_imports_without_a_flag(tmp_path):
     f = tmp_path / "th.osim"
     model.printToXML(str(f))
     assert "<max_contraction_velocity>" not in f.read_text()
-    p, record = muscle_parameters_from_osim(f, "th", allow_unmapped=True)
+    p, record = muscle_parameters_from_osim(f, "th")
     reloaded = osim.Model(str(f))  # kept alive: its muscles belong to it
     loaded = reloaded.getMuscles().get("th").getMaxContractionVelocity()
-    assert p.architecture.max_contraction_velocity_lo_per_s == loaded == 10.0
+    assert p.max_contraction_velocity_lo_per_s == loaded == 10.0
     assert record.origins["max_contraction_velocity"] == "class default"
 
 

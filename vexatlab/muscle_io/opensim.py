@@ -12,11 +12,9 @@ simulation:
     activation time constants.
 ``DeGrooteFregly2016Muscle`` -> the ``degroote2016`` model
     (:class:`vexatlab.models.degroote2016.DeGroote2016Parameters`), property for property.
-``Thelen2003Muscle`` -> not imported faithfully: its curves are Thelen's closed-form
-    exponentials and Gaussian, and no registered model runs them (the Hill kernel evaluates
-    quintic Bézier curves only, and a Bézier fit would be an approximation presented as the
-    muscle). It is an error naming the curve properties; ``allow_unmapped=True``
-    (``--allow-unmapped``) imports the architecture onto the cat soleus curves, recorded as such.
+``Thelen2003Muscle`` -> the ``thelen2003`` model
+    (:class:`vexatlab.models.thelen2003.Thelen2003Parameters`), property for property;
+    ``ignore_tendon_compliance`` true is an error (OpenSim 4.6 refuses it too).
 
 Every property of the muscle element is accounted for: *mapped* (carried into the set),
 *ignored* with the reason (the muscle's path, which vexatlab prescribes; initial-state guesses,
@@ -86,7 +84,7 @@ _OTHER_MUSCLE_TYPES = (
 NATIVE_MODEL = {
     "Millard2012EquilibriumMuscle": "hill",
     "DeGrooteFregly2016Muscle": "degroote2016",
-    "Thelen2003Muscle": None,
+    "Thelen2003Muscle": "thelen2003",
 }
 
 #: OpenSim property -> (vexatlab architecture argument, unit)
@@ -480,16 +478,6 @@ def read_osim_muscle(
             values[f"{child.tag}/{prop}"] = value
             origins[f"{child.tag}/{prop}"] = origin
     notes: list[str] = []
-    if el.tag == "Thelen2003Muscle":
-        for prop in _THELEN_CURVES:
-            unmapped[prop] = (
-                f"{values[prop]!r} (Thelen's closed-form curves; no registered model runs them)"
-            )
-        notes.append(
-            "Thelen2003Muscle: its curves are Thelen's exponentials and Gaussian, which no "
-            "registered model evaluates (the Hill kernel runs quintic Bézier curves only); a "
-            "Bézier fit would be an approximation presented as the muscle, so it is not made"
-        )
     return OpenSimMuscle(
         name=muscle,
         type=el.tag,
@@ -599,6 +587,36 @@ def _degroote_set(m: OpenSimMuscle, tendon: str):
         raise OsimError(f"{m.source}: muscle {m.name!r}: {exc}") from None
 
 
+def _thelen_set(m: OpenSimMuscle, tendon: str):
+    """The thelen2003 set of a Thelen2003Muscle, property for property."""
+    from vexatlab.models.thelen2003 import Thelen2003Parameters
+
+    v = m.values
+    try:
+        return Thelen2003Parameters(
+            name=f"{m.name} (OpenSim {m.type})",
+            max_isometric_force_N=v["max_isometric_force"],
+            optimal_fiber_length_m=v["optimal_fiber_length"],
+            tendon_slack_length_m=v["tendon_slack_length"],
+            pennation_angle_at_optimal_rad=v["pennation_angle_at_optimal"],
+            max_contraction_velocity_lo_per_s=v["max_contraction_velocity"],
+            fmax_tendon_strain=v["FmaxTendonStrain"],
+            fmax_muscle_strain=v["FmaxMuscleStrain"],
+            kshape_active=v["KshapeActive"],
+            kshape_passive=v["KshapePassive"],
+            af=v["Af"],
+            flen=v["Flen"],
+            fv_linear_extrap_threshold=v["fv_linear_extrap_threshold"],
+            maximum_pennation_angle_rad=v["maximum_pennation_angle"],
+            activation_time_constant_s=v["activation_time_constant"],
+            deactivation_time_constant_s=v["deactivation_time_constant"],
+            minimum_activation=v["minimum_activation"],
+            tendon=tendon,
+        )
+    except ValueError as exc:
+        raise OsimError(f"{m.source}: muscle {m.name!r}: {exc}") from None
+
+
 def muscle_parameters_from_osim(
     path: str | os.PathLike,
     muscle: str,
@@ -616,7 +634,7 @@ def muscle_parameters_from_osim(
     model : str, optional
         The registered model to import onto. Default: the one that runs the class faithfully
         (``hill`` for Millard2012EquilibriumMuscle, ``degroote2016`` for
-        DeGrooteFregly2016Muscle); Thelen2003Muscle has none and needs ``allow_unmapped``.
+        DeGrooteFregly2016Muscle, ``thelen2003`` for Thelen2003Muscle).
         ``vexat`` (or ``hill`` for a De Groote or Thelen muscle) keeps only the architecture and
         the activation time constants: every curve property is then unmapped.
     allow_unmapped : bool
@@ -669,6 +687,28 @@ def muscle_parameters_from_osim(
                 f"fibre velocity: {params.fiber_velocity_solve} the damping, as OpenSim's "
                 f"{v['tendon_compliance_dynamics_mode']} mode (fiber_damping "
                 f"{params.fiber_damping!r})"
+            )
+    elif model == native == "thelen2003":
+        if m.ignore_tendon_compliance:
+            raise OsimError(
+                f"{m.source}: muscle {m.name!r} (Thelen2003Muscle) sets "
+                "ignore_tendon_compliance = true, which OpenSim 4.6 itself refuses "
+                "(\"Thelen2003Muscle::ignore_tendon_compliance flag is not currently "
+                "implemented\"); set it false (--tendon rigid runs vexatlab's rigid variant)"
+            )
+        unmapped.update(_control_range(m, v["minimum_activation"]))
+        if v["ignore_activation_dynamics"]:
+            unmapped["ignore_activation_dynamics"] = "true (thelen2003 always has them)"
+        params = _thelen_set(m, tendon)
+        notes.append(
+            "activation dynamics: OpenSim's MuscleFirstOrderActivationDynamicModel with these "
+            "time constants and minimum activation (vexatlab's first-order rule, identical for "
+            "activations in [minimum_activation, 1])"
+        )
+        if tendon == "rigid":
+            notes.append(
+                "tendon: rigid was asked for; OpenSim's Thelen2003Muscle has no rigid tendon "
+                "(vexatlab's rigid variant is not OpenSim's muscle)"
             )
     elif model in ("vexat", "hill"):
         # the architecture only, onto the cat soleus normalised curves

@@ -9,12 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from vexatlab.models import registry
 from click.testing import CliRunner
 
 from vexatlab.cli import main
 from vexatlab.fitting.architecture import muscle_from_architecture
+from vexatlab.models import registry
 from vexatlab.muscle_io import (
     OsimError,
     list_muscles,

@@ -39,6 +39,7 @@ def _opensim_muscle(p: T.Thelen2003Parameters):
         ("minimum_activation", p.minimum_activation),
     ):
         getattr(m, f"set_{key}")(value)
+    m.setMinControl(p.minimum_activation)  # OpenSim requires min_control ≥ minimum_activation
     m.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
     m.addNewPathPoint("i", block, osim.Vec3(0))
     model.addForce(m)
@@ -189,3 +190,64 @@ def test_simulated_twitch_of_activation_matches_opensim():
                  tendon="elastic", rtol=1e-10, atol=1e-10)  # fmt: skip
     ours = np.asarray(r.activation)
     assert np.max(np.abs(ours - np.asarray(theirs))) <= 1e-6
+
+
+def test_from_opensim_then_to_opensim_round_trips_exactly(tmp_path):
+    """A Thelen2003Muscle printed by OpenSim (every property off its default) -> ``muscle
+    from-opensim`` -> ``muscle to-opensim``: OpenSim loads the written file and every property
+    reads back exactly; the file omitting all curve properties imports OpenSim's defaults."""
+    from click.testing import CliRunner
+
+    from vexatlab.cli import main
+    from vexatlab.models import registry
+
+    p = PENNATED.replace(fv_linear_extrap_threshold=0.9, maximum_pennation_angle_rad=1.2,
+                         activation_time_constant_s=0.02, deactivation_time_constant_s=0.07,
+                         minimum_activation=0.02, max_contraction_velocity_lo_per_s=8.0,
+                         fmax_muscle_strain=0.5)  # fmt: skip
+    model, _m, _c, _s = _opensim_muscle(p)
+    src = tmp_path / "src.osim"
+    model.printToXML(str(src))
+    out = tmp_path / "t.toml"
+    res = CliRunner().invoke(main, ["muscle", "from-opensim", str(src), "--muscle", "m",
+                                    "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    got = registry.load_parameters(out)
+    assert got.replace(name=p.name) == p
+    back = tmp_path / "back.osim"
+    res = CliRunner().invoke(main, ["muscle", "to-opensim", str(out), "--out", str(back)])
+    assert res.exit_code == 0, res.output
+    loaded = osim.Model(str(back))
+    loaded.initSystem()
+    t = osim.Thelen2003Muscle.safeDownCast(loaded.getMuscles().get(0))
+    assert (t.get_max_isometric_force(), t.get_optimal_fiber_length(), t.get_tendon_slack_length(),
+            t.get_pennation_angle_at_optimal(), t.get_max_contraction_velocity(),
+            t.get_FmaxTendonStrain(), t.get_FmaxMuscleStrain(), t.get_KshapeActive(),
+            t.get_KshapePassive(), t.get_Af(), t.get_Flen(), t.get_fv_linear_extrap_threshold(),
+            t.get_maximum_pennation_angle(), t.get_activation_time_constant(),
+            t.get_deactivation_time_constant(), t.get_minimum_activation()) == (
+        p.max_isometric_force_N, p.optimal_fiber_length_m, p.tendon_slack_length_m,
+        p.pennation_angle_at_optimal_rad, p.max_contraction_velocity_lo_per_s,
+        p.fmax_tendon_strain, p.fmax_muscle_strain, p.kshape_active, p.kshape_passive, p.af,
+        p.flen, p.fv_linear_extrap_threshold, p.maximum_pennation_angle_rad,
+        p.activation_time_constant_s, p.deactivation_time_constant_s,
+        p.minimum_activation)  # fmt: skip
+    assert not t.get_ignore_tendon_compliance()
+    # a file without any of Thelen's properties takes OpenSim's class defaults
+    import re
+
+    model, _m, _c, _s = _opensim_muscle(T.opensim_defaults())
+    model.printToXML(str(src))
+    text = src.read_text()
+    for tag in ("FmaxTendonStrain", "FmaxMuscleStrain", "KshapeActive", "KshapePassive", "Af",
+                "Flen", "fv_linear_extrap_threshold", "maximum_pennation_angle",
+                "activation_time_constant", "deactivation_time_constant",
+                "minimum_activation", "max_contraction_velocity"):  # fmt: skip
+        text = re.sub(rf"<{tag}>[^<]*</{tag}>", "", text)
+    src.write_text(text)
+    assert "KshapeActive" not in text
+    res = CliRunner().invoke(main, ["muscle", "from-opensim", str(src), "--muscle", "m",
+                                    "--out", str(out)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    got = registry.load_parameters(out)
+    assert got.replace(name=T.opensim_defaults().name) == T.opensim_defaults()

@@ -5,6 +5,7 @@ Which sets can be written, and as what:
 * a ``hill`` set with an ``[opensim]`` table (imported from OpenSim, or built for it) ->
   ``Millard2012EquilibriumMuscle`` with every property it carries: the muscle OpenSim loads is
   the one vexatlab runs;
+* a ``thelen2003`` set (elastic tendon) -> ``Thelen2003Muscle``, property for property;
 * a ``degroote2016`` set -> ``DeGrooteFregly2016Muscle``, property for property (vexatlab's
   activation floor has no OpenSim counterpart and is reported);
 * a ``hill`` set without it (the cat soleus presets, the App. B fits) has the 2023 reference's
@@ -184,6 +185,35 @@ def _degroote(parent: ET.Element, name: str, params, tendon: str, notes: list[st
         )
 
 
+def _thelen(parent: ET.Element, name: str, params, notes: list[str]) -> None:
+    m = _sub(parent, "Thelen2003Muscle", name=name)
+    # the excitation floor is the activation floor, as OpenSim's default min_control
+    _sub(m, "min_control", _num(params.minimum_activation))
+    _sub(m, "max_control", "1")
+    _path(m)
+    for tag, value in (
+        ("max_isometric_force", params.max_isometric_force_N),
+        ("optimal_fiber_length", params.optimal_fiber_length_m),
+        ("tendon_slack_length", params.tendon_slack_length_m),
+        ("pennation_angle_at_optimal", params.pennation_angle_at_optimal_rad),
+        ("max_contraction_velocity", params.max_contraction_velocity_lo_per_s),
+        ("FmaxTendonStrain", params.fmax_tendon_strain),
+        ("FmaxMuscleStrain", params.fmax_muscle_strain),
+        ("KshapeActive", params.kshape_active),
+        ("KshapePassive", params.kshape_passive),
+        ("Af", params.af),
+        ("Flen", params.flen),
+        ("fv_linear_extrap_threshold", params.fv_linear_extrap_threshold),
+        ("maximum_pennation_angle", params.maximum_pennation_angle_rad),
+        ("activation_time_constant", params.activation_time_constant_s),
+        ("deactivation_time_constant", params.deactivation_time_constant_s),
+        ("minimum_activation", params.minimum_activation),
+    ):
+        _sub(m, tag, _num(value))
+    _sub(m, "ignore_tendon_compliance", "false")
+    del notes
+
+
 def _curve_gap(a, b, lo: float, hi: float) -> float:
     x = np.linspace(lo, hi, 2001)
     return float(np.max(np.abs(a(x) - b(x))))
@@ -220,7 +250,7 @@ def osim_document(params, *, muscle_name: str = "muscle", tendon: str | None = N
 
     Parameters
     ----------
-    params : MuscleParameters or DeGroote2016Parameters
+    params : MuscleParameters, DeGroote2016Parameters or Thelen2003Parameters
     muscle_name : str
         The muscle's ``name`` in the model.
     tendon : {"elastic", "rigid"}, optional
@@ -237,6 +267,7 @@ def osim_document(params, *, muscle_name: str = "muscle", tendon: str | None = N
     """
     from vexatlab.models import registry
     from vexatlab.models.degroote2016 import DeGroote2016Parameters
+    from vexatlab.models.thelen2003 import Thelen2003Parameters
     from vexatlab.params import MuscleParameters
 
     if not muscle_name or any(c in muscle_name for c in "/<>&\"' "):
@@ -255,6 +286,15 @@ def osim_document(params, *, muscle_name: str = "muscle", tendon: str | None = N
         tendon = params.tendon
         _degroote(forces, muscle_name, params, tendon, notes)
         cls = "DeGrooteFregly2016Muscle"
+    elif isinstance(params, Thelen2003Parameters):
+        tendon = params.tendon if tendon is None else tendon
+        if tendon != "elastic" or params.tendon != "elastic":
+            raise OsimExportError(
+                f"{params.name}: a thelen2003 set for the rigid tendon; OpenSim 4.6's "
+                "Thelen2003Muscle refuses ignore_tendon_compliance (allowed: tendon = elastic)"
+            )
+        _thelen(forces, muscle_name, params, notes)
+        cls = "Thelen2003Muscle"
     elif isinstance(params, MuscleParameters):
         if params.model != "hill":
             raise OsimExportError(
@@ -283,7 +323,7 @@ def osim_document(params, *, muscle_name: str = "muscle", tendon: str | None = N
         name = registry.model_of(params)
         raise OsimExportError(
             f"a {name or type(params).__name__} set cannot be written as an OpenSim muscle "
-            "(allowed: hill, degroote2016)"
+            "(allowed: hill, degroote2016, thelen2003)"
         )
     ET.indent(doc, space="\t")
     return doc, OpenSimExport(cls, gaps, tuple(notes))
@@ -297,4 +337,3 @@ def write_osim(path: str | os.PathLike, params, **kwargs) -> OpenSimExport:
     text = '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(doc, encoding="unicode")
     atomic_write_text(path, text + "\n")
     return export
-

@@ -1,9 +1,10 @@
 """`vexatlab muscle ...`: build a parameter set for your own muscle (issue 6).
 
 * ``muscle new`` — from the five architectural numbers and the paper's normalised defaults;
-* ``muscle from-opensim`` — from a Millard2012EquilibriumMuscle, DeGrooteFregly2016Muscle (or,
-  with ``--allow-unmapped``, a Thelen2003Muscle) in an OpenSim ``.osim`` file;
-* ``muscle to-opensim`` — a Hill (OpenSim curves) or De Groote set as a one-muscle ``.osim``.
+* ``muscle from-opensim`` — from a Millard2012EquilibriumMuscle, DeGrooteFregly2016Muscle or
+  Thelen2003Muscle in an OpenSim ``.osim`` file;
+* ``muscle to-opensim`` — a Hill (OpenSim curves), De Groote or Thelen set as a one-muscle
+  ``.osim``.
 
 Both write a TOML file that ``MuscleParameters.from_toml`` and every ``--params`` option load,
 plus a JSON record (``<out>.json``) of the inputs, what was mapped and what was not.
@@ -289,8 +290,8 @@ def from_opensim_cmd(
 )
 @_usage_errors
 def to_opensim_cmd(params_file, out, muscle_name, tendon, opensim_curves) -> None:
-    """Write PARAMS_FILE (a hill set with an [opensim] table, or a degroote2016 set) as a
-    one-muscle OpenSim model that OpenSim 4 loads (``opensim.Model(path)``)."""
+    """Write PARAMS_FILE (a hill set with an [opensim] table, a degroote2016 or a thelen2003
+    set) as a one-muscle OpenSim model that OpenSim 4 loads (``opensim.Model(path)``)."""
     from vexatlab.muscle_io.opensim_write import write_osim
     from vexatlab.provenance import file_record
 

@@ -216,3 +216,14 @@ def test_static_damping_is_the_stated_mean_of_the_kinked_slopes(tendon):
     assert o["fiber_damping_Ns_per_m"] == pytest.approx(expect, rel=1e-12)
     z_fd = _fd_impedance(p, tendon, a, x, op.path_length_m)
     assert o["musculotendon_damping_Ns_per_m"] == pytest.approx(z_fd.imag, rel=1e-3)
+
+
+def test_force_length_domain_is_bounded_to_physical_fibre_lengths():
+    """The Gaussian is above 1 % from −0.44 ℓo: the experiments' domain must not start at a
+    negative fibre length (the force-length experiment then asked for a path shorter than the
+    tendon)."""
+    lo, hi = T.MODEL.active_force_length_domain_norm(P)
+    assert (lo, hi) == (0.2, 1.8)
+    narrow = P.replace(kshape_active=0.05)
+    w = math.sqrt(0.05 * math.log(100.0))
+    assert T.MODEL.active_force_length_domain_norm(narrow) == (1.0 - w, 1.0 + w)

@@ -647,9 +647,11 @@ class Thelen2003(Model):
         return elementwise(lambda x: active_force_length(x, g)[0])
 
     def active_force_length_domain_norm(self, params) -> tuple[float, float]:
-        """Where f^L ≥ 1 %: 1 ± √(γ ln 100)."""
+        """Where f^L ≥ 1 % (1 ± √(γ ln 100)), within [0.2, 1.8] ℓo: the Gaussian never
+        reaches zero (with γ = 0.45 it is above 1 % from −0.44 to 2.44 ℓo), so the domain is
+        bounded by the fibre-length range OpenSim's other muscles state (as degroote2016)."""
         w = math.sqrt(params.kshape_active * math.log(100.0))
-        return 1.0 - w, 1.0 + w
+        return max(1.0 - w, 0.2), min(1.0 + w, 1.8)
 
     def force_velocity_curve(self, params):
         """f^V(ṽ) at full activation (the velocity scaling s(1) = 1)."""

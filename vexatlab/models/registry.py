@@ -30,6 +30,7 @@ from vexatlab.models import ehtm as _ehtm
 from vexatlab.models import hill as _hill
 from vexatlab.models import plugins as _plugins
 from vexatlab.models import spring_damper as _spring_damper
+from vexatlab.models import thelen2003 as _thelen2003
 from vexatlab.models import vexat as _vexat
 from vexatlab.models.contract import Model
 from vexatlab.models.jacobians import hill_jacobian_cached, vexat_jacobian_cached
@@ -43,11 +44,12 @@ BUILTIN_MODELS: tuple[Model, ...] = (
     _spring_damper.MODEL,
     _ehtm.MODEL,
     _degroote2016.MODEL,
+    _thelen2003.MODEL,
 )
 
 #: Kind numbers of the models compiled into :func:`model_evaluate` and :func:`model_jacobian`.
 _COMPILED_KINDS: dict[str, int] = {
-    "vexat": 0, "hill": 1, "spring-damper": 2, "ehtm": 3, "degroote2016": 4,
+    "vexat": 0, "hill": 1, "spring-damper": 2, "ehtm": 3, "degroote2016": 4, "thelen2003": 5,
 }  # fmt: skip
 
 #: The kind of a model from outside the package: called through its kernels' addresses.
@@ -103,6 +105,8 @@ def model_evaluate(kind, address, y, a, lp, dlp, c, bank, dy, out, cache, want_o
         _ehtm.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     elif kind == 4:
         _degroote2016.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
+    elif kind == 5:
+        _thelen2003.evaluate(y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     elif kind == KIND_PLUGIN and address != 0:
         call_plugin_evaluate(address, y, a, lp, dlp, c, bank, dy, out, cache, want_outputs, off)
     else:
@@ -124,6 +128,8 @@ def model_jacobian(kind, address, y, a, lp, dlp, c, bank, cache, off, J, dfda, d
     if kind == 4:
         return _degroote2016.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp,
                                       dfddlp)  # fmt: skip
+    if kind == 5:
+        return _thelen2003.jacobian(y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp, dfddlp)
     if kind == KIND_PLUGIN and address != 0:
         return call_plugin_jacobian(address, y, a, lp, dlp, c, bank, cache, off, J, dfda, dfdlp,
                                     dfddlp)  # fmt: skip

@@ -191,7 +191,7 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
             seed, seeds, params_file, vexat_initialiser, progress) -> None:
     """Run a batch study. NAME: kirsch1994 (paper Tables 4, 5 and Figs 5-8, 16)."""
     from vexatlab.experiments import kirsch1994 as k94
-    from vexatlab.experiments.kirsch1994_study import run_study
+    from vexatlab.experiments.kirsch1994_study import determinacy_warning, run_study
     from vexatlab.refdata import ReferenceDataError
 
     models_l, tendons_l = models_and_tendons(models, tendons)
@@ -232,6 +232,9 @@ def command(name, out_dir, jobs, models, tendons, forces_n, quick, reference_dat
         raise reference_data_error(exc, reference_data) from None
     if manifest.get("muscle_note"):
         click.echo(f"warning: {manifest['muscle_note']}", err=True)
+    poorly = determinacy_warning(manifest.get("poorly_determined"))
+    if poorly:
+        click.echo(poorly, err=True)
     c = manifest["counts"]
     click.echo(
         f"kirsch1994: {c['total']} trials ({c['cached']} from cache, {c['computed']} computed"

@@ -10,6 +10,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from reports.kirsch_data import KirschData
@@ -46,9 +47,118 @@ TRIAL_COLUMNS = [
 
 QUICK_FORCES_N = (3.5, 8.5)
 
+#: a fitted K (B) is reported as poorly determined when it is less than this fraction of the
+#: fitted impedance magnitude ``|K + j omega B|`` at every band bin: at the lowest bin for K
+#: (where K's share is largest), at the highest for B. Below it the fit hardly depends on the
+#: parameter: K = |Z| cos(phase), so a phase error d_phi moves K by tan(phase) d_phi, which at
+#: a share of 0.2 is 17 % per 2 degrees of phase. On the 1200 N muscle of issue 24
+#: (rigid-tendon Hill, ``--quick``: shares 0.012-0.22) the fitted K at 474 N ranged from -2673
+#: to 15580 N/m against the model's own linearised 3298 N/m, with VAF 0.85-0.999; 17 of its 18
+#: trials are below 0.2. In the default study only the rigid-tendon Hill model's trials are
+#: (89 of 92; its shares 0.001-0.40, every other model/tendon's >= 0.38, B's >= 0.47).
+POORLY_DETERMINED_SHARE = 0.2
+#: the columns of ``trial_diagnostics.csv`` (besides the trial identification)
+DIAGNOSTIC_COLUMNS = [
+    "stiffness_share",
+    "damping_share",
+    "stiffness_poorly_determined",
+    "damping_poorly_determined",
+]
+TRIAL_DIAGNOSTICS_CSV = "trial_diagnostics.csv"
+
 
 def _write_csv(df: pd.DataFrame, path: Path) -> None:
     atomic_write_text(path, csv_text(df))
+
+
+def impedance_shares(
+    stiffness_N_per_m: Any, damping_Ns_per_m: Any, band_lo_hz: Any, band_hi_hz: Any
+) -> tuple[Any, Any]:
+    """How much of the fitted impedance magnitude K and B account for on the band.
+
+    Parameters
+    ----------
+    stiffness_N_per_m, damping_Ns_per_m : float or array
+        The fitted K and B.
+    band_lo_hz, band_hi_hz : float or array
+        The lowest and highest band bin.
+
+    Returns
+    -------
+    stiffness_share, damping_share : float or array
+        ``|K| / |K + j omega_lo B|`` (K's largest share over the band, at its lowest bin) and
+        ``|omega_hi B| / |K + j omega_hi B|`` (B's, at its highest), in [0, 1]; NaN where the
+        fit or the band is missing or the impedance is zero.
+    """
+    k = np.asarray(stiffness_N_per_m, dtype=float)
+    b = np.asarray(damping_Ns_per_m, dtype=float)
+    wb_lo = 2.0 * np.pi * np.asarray(band_lo_hz, dtype=float) * b
+    wb_hi = 2.0 * np.pi * np.asarray(band_hi_hz, dtype=float) * b
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k_share = np.abs(k) / np.hypot(k, wb_lo)
+        b_share = np.abs(wb_hi) / np.hypot(k, wb_hi)
+    return k_share, b_share
+
+
+def trial_diagnostics(trials: pd.DataFrame) -> pd.DataFrame:
+    """The determinacy of each trial's K and B (:func:`impedance_shares`) against
+    :data:`POORLY_DETERMINED_SHARE`: the rows of ``trial_diagnostics.csv``.
+
+    Only ``status == "ok"`` trials are judged (a failed trial has no fit: shares NaN, flags
+    False). The trials' own columns are not changed (``trials.csv`` keeps its schema).
+    """
+    keys = [c for c in ("trial_id", "seed", "model", "tendon", "fit", "amplitude_mm",
+                        "bandwidth_hz", "target_force_N", "status") if c in trials]  # fmt: skip
+    out = trials[keys].copy()
+    k_share, b_share = impedance_shares(trials["stiffness_N_per_m"], trials["damping_Ns_per_m"],
+                                        trials["band_lo_hz"], trials["band_hi_hz"])  # fmt: skip
+    ok = (trials["status"] == "ok").to_numpy()
+    out["stiffness_share"] = np.where(ok, k_share, np.nan)
+    out["damping_share"] = np.where(ok, b_share, np.nan)
+    # NaN shares of an ok trial (a zero impedance) are poorly determined too
+    out["stiffness_poorly_determined"] = ok & ~(k_share >= POORLY_DETERMINED_SHARE)
+    out["damping_poorly_determined"] = ok & ~(b_share >= POORLY_DETERMINED_SHARE)
+    return out
+
+
+def determinacy_counts(diagnostics: pd.DataFrame) -> dict[str, Any]:
+    """The manifest's ``poorly_determined`` record: per ``model/tendon``, how many ok trials
+    have a poorly determined K and B, of how many, with the threshold."""
+    groups: dict[str, dict[str, int]] = {}
+    ok = diagnostics[diagnostics["status"] == "ok"]
+    for (model, tendon), g in ok.groupby(["model", "tendon"], sort=True):
+        groups[f"{model}/{tendon}"] = {
+            "ok_trials": len(g),
+            "stiffness": int(g["stiffness_poorly_determined"].sum()),
+            "damping": int(g["damping_poorly_determined"].sum()),
+        }
+    return {
+        "threshold_share": POORLY_DETERMINED_SHARE,
+        "rule": "K poorly determined: |K| < threshold |K + j omega B| at the lowest band bin; "
+        "B: |omega B| < threshold |K + j omega B| at the highest",
+        "per_trial": TRIAL_DIAGNOSTICS_CSV,
+        "groups": groups,
+    }
+
+
+def determinacy_warning(record: Mapping[str, Any] | None) -> str | None:
+    """One warning line naming, per model/tendon, the trials with a poorly determined K or B
+    (None when there are none). ``record`` is the manifest's ``poorly_determined``."""
+    if not record:
+        return None
+    parts = []
+    for name, g in record["groups"].items():
+        bad = [f"{g[p]} {s}" for p, s in (("stiffness", "K"), ("damping", "B")) if g[p]]
+        if bad:
+            parts.append(f"{name} {' and '.join(bad)} of {g['ok_trials']}")
+    if not parts:
+        return None
+    thr = 100 * record["threshold_share"]
+    return (
+        f"warning: poorly determined fits (counted ok): {'; '.join(parts)} trials; K (B) is "
+        f"under {thr:g} % of the fitted |K + j omega B| at every band bin, so the band holds "
+        f"little information on it and its value is unreliable (see {record['per_trial']})"
+    )
 
 
 def run_study(
@@ -199,6 +309,10 @@ def write_outputs(
     trials["error"] = trials["error"].fillna("")
     trials_csv = trials.to_csv(index=False, float_format="%.10g", lineterminator="\n")
     atomic_write_text(out_dir / "trials.csv", trials_csv)
+    diagnostics = trial_diagnostics(trials)
+    diagnostics_csv = diagnostics.to_csv(index=False, float_format="%.10g", lineterminator="\n")
+    atomic_write_text(out_dir / TRIAL_DIAGNOSTICS_CSV, diagnostics_csv)
+    determinacy = determinacy_counts(diagnostics)
     fingerprint = _fingerprint(trials, options, reference_record)
     previous = _previous_manifest(out_dir)
     if previous.get("outputs_fingerprint") == fingerprint and all(
@@ -212,6 +326,7 @@ def write_outputs(
             started_utc=started_utc,
             finished_utc=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             outputs_reused=True,
+            poorly_determined=determinacy,
         )
         atomic_write_text(out_dir / "manifest.json", json_text(previous))
         return previous
@@ -249,6 +364,7 @@ def write_outputs(
         "started_utc": started_utc,
         "outputs_fingerprint": fingerprint,
         "outputs_reused": False,
+        "poorly_determined": determinacy,
     }
     note = k94.muscle_note(options["models"], options.get("params_file"),
                            options.get("params_files"))  # fmt: skip
@@ -260,7 +376,12 @@ def write_outputs(
 
     files = reports.write_study_outputs(out_dir, summary=summary, kirsch=kirsch,
                                         muscle_note=note)  # fmt: skip
-    names = {Path(f).name for f in files} | {"trials.csv", "summary.csv", "waveforms.csv"}
+    names = {Path(f).name for f in files} | {
+        "trials.csv",
+        "summary.csv",
+        "waveforms.csv",
+        TRIAL_DIAGNOSTICS_CSV,
+    }
     manifest["files"] = sorted(names | {"report.html"})
     manifest["wall_s"] = time.perf_counter() - started
     manifest["finished_utc"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")

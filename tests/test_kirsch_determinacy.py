@@ -62,7 +62,7 @@ def test_damping_dominated_trials_are_flagged_and_counted():
     }
     line = ks.determinacy_warning(record)
     assert line.startswith("warning: ") and "\n" not in line
-    assert "hill/rigid 3 K of 3" in line and "vexat" not in line and "20 %" in line
+    assert "hill/rigid: K in 3 of 3 trials" in line and "vexat" not in line and "20 %" in line
 
 
 def test_no_warning_when_every_fit_is_determined():
@@ -106,7 +106,7 @@ def test_rigid_hill_on_a_1200_N_muscle_warns(tmp_path):
     assert manifest["counts"]["ok"] == g["ok_trials"] == 9
     # measured: all 9 (K's shares 0.012-0.162; fitted K -2673 to 15580 N/m)
     assert g["stiffness"] == 9 and g["damping"] == 0
-    assert "hill/rigid 9 K of 9" in lines[0]
+    assert "hill/rigid: K in 9 of 9 trials;" in lines[0]
     diag = read_study_csv(out / ks.TRIAL_DIAGNOSTICS_CSV)
     assert diag["stiffness_share"].max() == pytest.approx(0.1616, abs=1e-3)
     assert diag["stiffness_poorly_determined"].all()

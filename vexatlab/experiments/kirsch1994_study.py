@@ -148,14 +148,14 @@ def determinacy_warning(record: Mapping[str, Any] | None) -> str | None:
         return None
     parts = []
     for name, g in record["groups"].items():
-        bad = [f"{g[p]} {s}" for p, s in (("stiffness", "K"), ("damping", "B")) if g[p]]
+        bad = [f"{s} in {g[p]}" for p, s in (("stiffness", "K"), ("damping", "B")) if g[p]]
         if bad:
-            parts.append(f"{name} {' and '.join(bad)} of {g['ok_trials']}")
+            parts.append(f"{name}: {' and '.join(bad)} of {g['ok_trials']} trials")
     if not parts:
         return None
     thr = 100 * record["threshold_share"]
     return (
-        f"warning: poorly determined fits (counted ok): {'; '.join(parts)} trials; K (B) is "
+        f"warning: poorly determined fits (counted ok): {'; '.join(parts)}; K (B) is "
         f"under {thr:g} % of the fitted |K + j omega B| at every band bin, so the band holds "
         f"little information on it and its value is unreliable (see {record['per_trial']})"
     )

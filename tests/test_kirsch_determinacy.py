@@ -110,3 +110,22 @@ def test_rigid_hill_on_a_1200_N_muscle_warns(tmp_path):
     diag = read_study_csv(out / ks.TRIAL_DIAGNOSTICS_CSV)
     assert diag["stiffness_share"].max() == pytest.approx(0.1616, abs=1e-3)
     assert diag["stiffness_poorly_determined"].all()
+
+
+def test_compare_prints_the_poorly_determined_warning_too(tmp_path):
+    """``compare`` runs the same study: its damping-dominated fits get the same one line."""
+    muscle = tmp_path / "m.toml"
+    runner = CliRunner()
+    made = runner.invoke(main, ["muscle", "new", "--max-isometric-force-N", "1200",
+                                "--optimal-fiber-length-m", "0.08", "--pennation-deg", "10",
+                                "--max-contraction-velocity", "10", "--tendon-slack-length-m",
+                                "0.25", "--out", str(muscle)])  # fmt: skip
+    assert made.exit_code == 0, made.output
+    res = runner.invoke(main, ["compare", "--models", "hill", "--tendons", "rigid", "--params",
+                               f"hill={muscle}", "--quick", "--forces-n", "474.459778",
+                               "--out", str(tmp_path / "cmp"), "--jobs", "1",
+                               "--no-progress"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    lines = [ln for ln in res.stderr.splitlines() if "poorly determined" in ln]
+    assert len(lines) == 1, res.stderr
+    assert "hill/rigid: K in 9 of 9 trials;" in lines[0]

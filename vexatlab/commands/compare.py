@@ -108,7 +108,7 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
 
     from reports.comparison import SCORE_DEFINITION, headline
     from vexatlab.experiments import kirsch1994 as k94
-    from vexatlab.experiments.kirsch1994_study import run_study
+    from vexatlab.experiments.kirsch1994_study import determinacy_warning, run_study
     from vexatlab.models import registry
     from vexatlab.refdata import ReferenceDataError
 
@@ -153,6 +153,9 @@ def command(models, tendons, protocol, params, forces_n, quick, variant, seed, r
         raise reference_data_error(exc, reference_data) from None
     if manifest.get("muscle_note"):
         click.echo(f"warning: {manifest['muscle_note']}", err=True)
+    poorly = determinacy_warning(manifest.get("poorly_determined"))
+    if poorly:
+        click.echo(poorly, err=True)
     for line in headline(pd.read_csv(out_dir / "ranking.csv"), label=registry.title):
         click.echo(line)
     click.echo(f"Ranking: {SCORE_DEFINITION}.")

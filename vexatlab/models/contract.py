@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -636,3 +637,53 @@ def brent_root(fun: Callable[[float], float], lo: float, hi: float) -> float:
     from scipy.optimize import brentq
 
     return float(brentq(fun, lo, hi, xtol=1e-15, rtol=4.0 * np.finfo(float).eps, maxiter=200))
+
+
+def grid_roots(fun: Callable[[float], float], grid: np.ndarray) -> tuple[list[float], np.ndarray]:
+    """Every root of ``fun`` bracketed by a sign change on ``grid``, refined by
+    :func:`brent_root`, and ``fun``'s values on the grid (for an error message when there is
+    none)."""
+    values = np.array([fun(float(x)) for x in grid])
+    roots = []
+    for i in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) <= 0.0):
+        if values[i] == 0.0:
+            roots.append(float(grid[i]))
+        elif values[i + 1] != 0.0:
+            roots.append(brent_root(fun, float(grid[i]), float(grid[i + 1])))
+    return roots, values
+
+
+def velocity_shared_state(
+    solve: Callable[[Callable[[float], float]], float],
+    outputs_at: Callable[[float], np.ndarray],
+    path_velocity_m_per_s: float,
+    index: Mapping[str, int],
+) -> tuple[float, float]:
+    """The initial state of a moving elastic-tendon muscle: the path velocity shared between
+    fibre and tendon in proportion to their compliances, ℓ̇^M_AT = ℓ̇^P k_T/(k_T + k_fAT),
+    iterated to a fixed point (at most 50 times, to 1e-12 relative).
+
+    ``solve(res)`` returns the state at which ``res(state) = 0``; ``outputs_at(state)`` the
+    model's outputs there, read through ``index`` (output name -> position) for
+    ``fiber_velocity_along_tendon_m_per_s``, ``fiber_stiffness_along_tendon_N_per_m`` and
+    ``tendon_stiffness_N_per_m``. Returns (state, the fibre velocity it was solved for [m/s]).
+    """
+    velocity = index["fiber_velocity_along_tendon_m_per_s"]
+    dlp = float(path_velocity_m_per_s)
+    target = 0.0
+    state = math.nan
+    for _ in range(50):
+
+        def res(x: float, t: float = target) -> float:
+            return float(outputs_at(x)[velocity]) - t
+
+        state = solve(res)
+        o = outputs_at(state)
+        kf = o[index["fiber_stiffness_along_tendon_N_per_m"]]
+        ktend = o[index["tendon_stiffness_N_per_m"]]
+        share = ktend / (ktend + kf) if abs(ktend + kf) > 0.0 else 0.0
+        new = dlp * min(max(share, 0.0), 1.0)
+        if abs(new - target) <= 1e-12 * max(abs(dlp), 1e-12):
+            break
+        target = new
+    return state, target

@@ -105,9 +105,10 @@ from vexatlab.models.contract import (
     Model,
     OperatingPoint,
     PackedModel,
-    brent_root,
     elementwise,
+    grid_roots,
     named_preset,
+    velocity_shared_state,
 )
 
 MODEL_NAME = "degroote2016"
@@ -794,14 +795,7 @@ class DeGroote2016(Model):
             return math.hypot(lat, params.fiber_width_m) / lo
 
         def solve(res) -> float:
-            grid = np.linspace(f_lo, f_hi, _N_SCAN)
-            values = np.array([res(x) for x in grid])
-            roots = []
-            for i in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) <= 0.0):
-                if values[i] == 0.0:
-                    roots.append(float(grid[i]))
-                elif values[i + 1] != 0.0:
-                    roots.append(brent_root(res, float(grid[i]), float(grid[i + 1])))
+            roots, values = grid_roots(res, np.linspace(f_lo, f_hi, _N_SCAN))
             if not roots:
                 raise ModelError(
                     f"no De Groote 2016 equilibrium for activation {a:.6g}, path length "
@@ -825,22 +819,7 @@ class DeGroote2016(Model):
             r = float(static_residual(ftn, a, lp, c))
             what = f"force residual {r * params.max_isometric_force_N:.3g} N"
         else:
-            target = 0.0
-            ftn = math.nan
-            for _ in range(50):
-
-                def res(x: float, t: float = target) -> float:
-                    return float(run(x)[_O["fiber_velocity_along_tendon_m_per_s"]]) - t
-
-                ftn = solve(res)
-                o = run(ftn)
-                kf = o[_O["fiber_stiffness_along_tendon_N_per_m"]]
-                ktend = o[_O["tendon_stiffness_N_per_m"]]
-                share = ktend / (ktend + kf) if abs(ktend + kf) > 0.0 else 0.0
-                new = dlp * min(max(share, 0.0), 1.0)
-                if abs(new - target) <= 1e-12 * max(abs(dlp), 1e-12):
-                    break
-                target = new
+            ftn, target = velocity_shared_state(solve, run, dlp, _O)
             # the velocity mismatch on the fibre's velocity scale v_max ℓo
             r = (float(run(ftn)[_O["fiber_velocity_along_tendon_m_per_s"]]) - target) / (
                 params.max_contraction_velocity_lo_per_s * lo)  # fmt: skip

@@ -72,9 +72,10 @@ from vexatlab.models.contract import (
     Model,
     OperatingPoint,
     PackedModel,
-    brent_root,
     elementwise,
+    grid_roots,
     named_preset,
+    velocity_shared_state,
 )
 
 MODEL_NAME = "thelen2003"
@@ -738,14 +739,7 @@ class Thelen2003(Model):
         l_hi = math.hypot(lp, params.fiber_width_m)
 
         def solve(res) -> float:
-            grid = np.linspace(l_lo, l_hi, _N_SCAN)
-            values = np.array([res(x) for x in grid])
-            roots = []
-            for i in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) <= 0.0):
-                if values[i] == 0.0:
-                    roots.append(float(grid[i]))
-                elif values[i + 1] != 0.0:
-                    roots.append(brent_root(res, float(grid[i]), float(grid[i + 1])))
+            roots, values = grid_roots(res, np.linspace(l_lo, l_hi, _N_SCAN))
             if not roots:
                 raise ModelError(
                     f"no Thelen 2003 equilibrium for activation {a:.6g}, path length "
@@ -769,22 +763,7 @@ class Thelen2003(Model):
             r = float(static_residual(lm, a, lp, c))
             what = f"force residual {r * params.max_isometric_force_N:.3g} N"
         else:
-            target = 0.0
-            lm = math.nan
-            for _ in range(50):
-
-                def res(x: float, t: float = target) -> float:
-                    return float(run(x)[_O["fiber_velocity_along_tendon_m_per_s"]]) - t
-
-                lm = solve(res)
-                o = run(lm)
-                kf = o[_O["fiber_stiffness_along_tendon_N_per_m"]]
-                ktend = o[_O["tendon_stiffness_N_per_m"]]
-                share = ktend / (ktend + kf) if abs(ktend + kf) > 0.0 else 0.0
-                new = dlp * min(max(share, 0.0), 1.0)
-                if abs(new - target) <= 1e-12 * max(abs(dlp), 1e-12):
-                    break
-                target = new
+            lm, target = velocity_shared_state(solve, run, dlp, _O)
             r = (float(run(lm)[_O["fiber_velocity_along_tendon_m_per_s"]]) - target) / (
                 params.max_contraction_velocity_lo_per_s * lo)  # fmt: skip
             what = f"velocity residual {r:.3g} v_max ℓo"
